@@ -96,6 +96,7 @@ class Coupler:
         old = [(v[:, j], w[:, j]) for v, w in self._history for j in range(v.shape[1])]
         new: list[tuple[np.ndarray, np.ndarray]] = []
         r_prev = xh_prev = None
+        norm_prev = np.inf
         for i in range(1, self.max_iterations + 1):
             r, payload = evaluate(x)
             norm = float(np.linalg.norm(r))
@@ -109,8 +110,10 @@ class Coupler:
                     self._history.appendleft((np.column_stack([v for v, _ in new]),
                                               np.column_stack([w for _, w in new])))
                 return CouplingResult(x, payload, i, norm)
-            if i == self.stale_after:
-                old = []  # the older steps' secants no longer describe this step
+            if i == self.stale_after or (r_prev is not None and norm > norm_prev):
+                # The older steps' secants no longer describe this step: they
+                # took too long, or their last update made the residual grow.
+                old = []
             # The newest secants first, no more than the unknowns: older
             # information only fills the directions this step has not probed.
             cols = (new + old)[:dim]
@@ -121,6 +124,6 @@ class Coupler:
                 x_next = x_hat + w @ alpha
             else:
                 x_next = x + self.relaxation * r
-            r_prev, xh_prev = r, x_hat
+            r_prev, xh_prev, norm_prev = r, x_hat, norm
             x = x_next
         self._fail(step, time, self.max_iterations, norm)

@@ -135,6 +135,29 @@ class PotentialHistory:
         return np.zeros_like(mu)
 
 
+def _lu_factor(a: np.ndarray):
+    """LU factors of ``a`` (LAPACK getrf; scipy.linalg.lu_factor's checks
+    and wrappers cost more than a 150 x 150 solve)."""
+    lu, piv, info = sla.lapack.dgetrf(a)
+    if info > 0:
+        raise np.linalg.LinAlgError("the panel system is singular: check the foil's panels")
+    return lu, piv
+
+
+def _lu_solve(factors, b: np.ndarray) -> np.ndarray:
+    x, _ = sla.lapack.dgetrs(factors[0], factors[1], b)
+    return x
+
+
+# Iterative refinement of the bent foil's solve (PanelMethod._solve_bending):
+# stop when a correction is below _REFINED of the solution's size (a direct
+# solve's own rounding is ~1e-14 here); refactorize when the first correction
+# exceeds _REFACTOR_AFTER (then _MAX_REFINEMENTS sweeps would not suffice).
+_REFINED = 1e-14
+_REFACTOR_AFTER = 1e-4
+_MAX_REFINEMENTS = 4
+
+
 class PanelMethod:
     """Source-doublet panel solver for one foil and its wake."""
 
@@ -154,6 +177,7 @@ class PanelMethod:
         # at the leading edge) has a constant influence matrix: factorize once.
         self.rigid = len(self._groups) == 1 and self._deforming.size == 0
         self._doublet = self._source = self._lu = None
+        self._bent_lu = None  # factors of a recent bent-foil matrix, for refinement
 
     # ---- influence -------------------------------------------------------
     def body_influence(self, body: BodyState):
@@ -170,7 +194,7 @@ class PanelMethod:
         if self._doublet is None:
             self._doublet, self._source = kernels.panel_potential_matrices(body.colloc, q1, q2)
             if self.rigid:
-                self._lu = sla.lu_factor(self._doublet)
+                self._lu = _lu_factor(self._doublet)
         elif not self.rigid:
             self._update_blocks(body.colloc, q1, q2)
         return self._doublet, self._source, self._lu
@@ -213,10 +237,34 @@ class PanelMethod:
         """Solve (D + K e^T) mu = rhs, e = e_{N-1} - e_0 (explicit Kutta)."""
         e = self._kutta_vector
         if lu is not None:
-            y = sla.lu_solve(lu, rhs, check_finite=False)
-            z = sla.lu_solve(lu, kutta_col, check_finite=False)
+            y, z = _lu_solve(lu, np.column_stack([rhs, kutta_col])).T
             return y - z * (e @ y) / (1.0 + e @ z)
-        return np.linalg.solve(doublet + np.outer(kutta_col, e), rhs)
+        return self._solve_bending(doublet, kutta_col, rhs)
+
+    def _solve_bending(self, doublet, kutta_col, rhs):
+        """Solve the bent foil's system with the LU factors of an earlier,
+        nearby matrix and iterative refinement, refactorizing when the
+        matrix has moved too far for a few refinements to reach rounding.
+
+        Between coupling iterations of one step the matrix changes by the
+        tiny hinge-angle corrections, so the refinement contracts by ~1e-5
+        per sweep; across a step, by the hinge's motion in one step (~1e-3):
+        then a fresh factorization is cheaper."""
+        e = self._kutta_vector
+        if self._bent_lu is not None:
+            mu = _lu_solve(self._bent_lu, rhs)
+            scale = np.max(np.abs(mu))
+            for sweep in range(_MAX_REFINEMENTS):
+                residual = rhs - doublet @ mu - kutta_col * (e @ mu)
+                correction = _lu_solve(self._bent_lu, residual)
+                mu += correction
+                change = np.max(np.abs(correction))
+                if change <= _REFINED * scale:
+                    return mu
+                if sweep == 0 and change > _REFACTOR_AFTER * scale:
+                    break  # too far: a few sweeps would not reach rounding
+        self._bent_lu = _lu_factor(doublet + np.outer(kutta_col, e))
+        return _lu_solve(self._bent_lu, rhs)
 
     def _loads(self, body, mu, sigma, mu_kutta, dmu_dt) -> FluidSolution:
         dmu_ds = surface_derivative(mu, body.length)

@@ -96,10 +96,11 @@ class Simulation:
                                relaxation=solver.relaxation)
 
     # ---- one step --------------------------------------------------------
-    def body_at(self, t: float, passive=None) -> tuple[BodyState, object]:
+    def body_at(self, t: float, passive=None, pose=None) -> tuple[BodyState, object]:
         """Body at time t; passive = (angles, rates) of elements 1.. or None
-        for a chain moving rigidly with the driven element."""
-        pose = self.motion.pose(t)
+        for a chain moving rigidly with the driven element; ``pose``: the
+        driven element's pose at t, if already known."""
+        pose = self.motion.pose(t) if pose is None else pose
         n_el = self.geometry.n_elements
         if passive is None:
             angles, rates = np.full(n_el, pose.angle), np.full(n_el, pose.rate)
@@ -120,10 +121,9 @@ class Simulation:
         prev = chain_state
         dt = self.dt
         np_ = self.n_passive
-        # Second-order predictor from the last converged state.
-        th_pred = prev.th[1:] + dt * prev.dth[1:] + 0.5 * dt * dt * prev.ddth[1:]
-        dth_pred = prev.dth[1:] + dt * prev.ddth[1:]
-        body0, _ = self.body_at(t, (th_pred, dth_pred))
+        x0 = self._predict(prev)
+        th_pred, dth_pred = x0[:np_], x0[np_:] / dt
+        body0, pose = self.body_at(t, (th_pred, dth_pred))
         wake.attach(body0.te, body0.te_bisector)
         # The free wake is frozen for the step: its potential and gradient at
         # the predicted collocation points, then a first-order Taylor update
@@ -136,7 +136,7 @@ class Simulation:
 
         def evaluate(x):
             th, dth = x[:np_], x[np_:] / dt
-            body, pose = self.body_at(t, (th, dth))
+            body, _ = self.body_at(t, (th, dth), pose)
             wake.attach(body.te, body.te_bisector)
             phi = phi0 + np.einsum("ij,ij->i", grad0, body.colloc - body0.colloc)
             sol = self.fluid.solve(body, wake, phi, history)
@@ -146,10 +146,22 @@ class Simulation:
             r = np.concatenate([new.th[1:] - th, dt * (new.dth[1:] - dth)])
             return r, (body, pose, sol, new)
 
-        x0 = np.concatenate([th_pred, dt * dth_pred])
         out = self.coupler.solve(evaluate, x0, step=n, time=t)
         body, pose, sol, new = out.payload
         return body, pose, sol, new, out.iterations
+
+    def _predict(self, prev: ChainState) -> np.ndarray:
+        """First guess of x = [Theta, dt Theta'] at the step's end: Taylor
+        from the last converged state (error O(dt^3)).
+
+        A guess corrected by the previous step's miss converges in fewer
+        iterations (2.2 against 2.8 per step, one hinge), but then every
+        step stops just under the tolerance with a residual of one sign,
+        and a stiff hinge (Pi_k = 0.01) accumulates that bias: its thrust
+        drifted by 1 % over ten cycles.  Not worth it."""
+        dt = self.dt
+        return np.concatenate([prev.th[1:] + dt * prev.dth[1:] + 0.5 * dt * dt * prev.ddth[1:],
+                               dt * (prev.dth[1:] + dt * prev.ddth[1:])])
 
     def _initial_chain(self, wake, history):
         """Straight chain moving with the driven element at t = 0; the first

@@ -36,14 +36,33 @@ N_s sub-steps per fluid step; at each sub-step the implicit equations are
 solved by Gauss-Seidel sweeps across the elements (the paper's Eq. 10: each
 element's angle from its own equation with the latest values of the others),
 repeated until the update falls below ``tol``; the state-dependent inertia
-terms are re-evaluated at every sweep.  The fluid load Q is interpolated
-linearly in time across the fluid step.
+terms are re-evaluated at every sweep.
+
+Load across the fluid step
+--------------------------
+The fluid load Q is known only at the fluid steps t_n.  Interpolated
+linearly across the step, its impulse is the trapezoid h (Q_{n-1} + Q_n)/2.
+Coupled to a pressure that takes d mu/dt by second-order backward
+differences, that quadrature has a spurious root that tends to z = -1 as
+the added mass m_a of an element outgrows its own mass m_s: an undamped
+step-to-step (period-2) oscillation of the loads (model m_s v' = Q,
+Q = -m_a BDF2(v): roots of z^4 - z^3 + (r/2) b(z) (3z^2 - 4z + 1), r = m_a/m_s,
+b(z) the quadrature weights).  We shift the linear load by the constant
+(Q_n - 2 Q_{n-1} + Q_{n-2})/16, i.e. the impulse h (9 Q_n + 6 Q_{n-1} + Q_{n-2})/16:
+still exact for linear Q (second order), and the spurious root stays below
+1/3 in modulus for every mass ratio (0.999 at r = 1000 with the trapezoid).
+The same model with a spring shows the shift destabilizing the step once
+the chain's vacuum frequency omega is not resolved by the fluid step
+(omega dt >= pi): the shift is tapered to zero there
+(:func:`load_shift_weight`); a hinge that stiff moves quasi-statically, and
+the plain interpolation is used.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -88,6 +107,13 @@ class Chain:
         lam = np.linalg.eigvals(np.linalg.solve(m, self.stiffness_matrix()))
         return np.sort(np.sqrt(np.real(lam))) / (2.0 * math.pi)
 
+    @cached_property
+    def highest_vacuum_omega(self) -> float:
+        """Largest vacuum angular frequency [rad/s] (0 without hinges)."""
+        if self.n_passive == 0:
+            return 0.0
+        return 2.0 * math.pi * float(np.max(self.vacuum_frequencies()))
+
     def energy(self, angles, rates, le_vel) -> float:
         """Kinetic energy of every element plus the springs' energy [J/m]."""
         return float(_kinetic_energy(angles, rates, le_vel, self.lengths, self.mass,
@@ -107,32 +133,58 @@ def _tridiagonal(k: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _joint_accelerations(th, dth, ddth, a0, lengths):
+def _joint_accelerations_into(th, dth, ddth, a0, lengths, ap):
     n = th.size
-    ap = np.empty((n, 2))
-    ap[0] = a0
+    ap[0, 0] = a0[0]
+    ap[0, 1] = a0[1]
     for e in range(n - 1):
         c, s = math.cos(th[e]), math.sin(th[e])
         ap[e + 1, 0] = ap[e, 0] + lengths[e] * (-ddth[e] * s - dth[e] ** 2 * c)
         ap[e + 1, 1] = ap[e, 1] + lengths[e] * (ddth[e] * c - dth[e] ** 2 * s)
+
+
+@njit(cache=True)
+def _joint_accelerations(th, dth, ddth, a0, lengths):
+    ap = np.empty((th.size, 2))
+    _joint_accelerations_into(th, dth, ddth, a0, lengths, ap)
     return ap
+
+
+@njit(cache=True)
+def _tail_inertial_forces_into(th, dth, ddth, ap, mass, static, r):
+    n = th.size
+    r[n, 0] = 0.0
+    r[n, 1] = 0.0
+    for i in range(n - 1, -1, -1):
+        c, s = math.cos(th[i]), math.sin(th[i])
+        r[i, 0] = r[i + 1, 0] + mass[i] * ap[i, 0] + static[i] * (-ddth[i] * s - dth[i] ** 2 * c)
+        r[i, 1] = r[i + 1, 1] + mass[i] * ap[i, 1] + static[i] * (ddth[i] * c - dth[i] ** 2 * s)
 
 
 @njit(cache=True)
 def _tail_inertial_forces(th, dth, ddth, ap, mass, static):
     """R_j = sum_{i >= j} m_i a_{G_i}; row n is zero."""
-    n = th.size
-    r = np.zeros((n + 1, 2))
-    for i in range(n - 1, -1, -1):
-        c, s = math.cos(th[i]), math.sin(th[i])
-        r[i, 0] = r[i + 1, 0] + mass[i] * ap[i, 0] + static[i] * (-ddth[i] * s - dth[i] ** 2 * c)
-        r[i, 1] = r[i + 1, 1] + mass[i] * ap[i, 1] + static[i] * (ddth[i] * c - dth[i] ** 2 * s)
+    r = np.empty((th.size + 1, 2))
+    _tail_inertial_forces_into(th, dth, ddth, ap, mass, static, r)
     return r
 
 
 @njit(cache=True)
-def _cross(ux, uy, v):
-    return ux * v[1] - uy * v[0]
+def _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
+                   ap, r, out):
+    """:func:`chain_residual` into ``out``, with work arrays ap (n, 2) and
+    r (n + 1, 2): the structure's inner loop allocates nothing."""
+    n = th.size
+    _joint_accelerations_into(th, dth, ddth, a0, lengths, ap)
+    _tail_inertial_forces_into(th, dth, ddth, ap, mass, static, r)
+    for e in range(1, n):
+        ux, uy = math.cos(th[e]), math.sin(th[e])
+        lhs = inertia[e] * ddth[e] + static[e] * (ux * ap[e, 1] - uy * ap[e, 0]) \
+            + lengths[e] * (ux * r[e + 1, 1] - uy * r[e + 1, 0])
+        lhs += stiff[e] * (th[e] - th[e - 1]) + damp[e] * (dth[e] - dth[e - 1])
+        if e + 1 < n:
+            lhs -= stiff[e + 1] * (th[e + 1] - th[e]) + damp[e + 1] * (dth[e + 1] - dth[e])
+        out[e - 1] = lhs - q[e - 1]
 
 
 @njit(cache=True)
@@ -140,33 +192,42 @@ def chain_residual(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, 
     """Left-hand side of Eq. (4') minus Q for every passive element (index
     p = e - 1); all angle arrays cover every element, element 0 driven."""
     n = th.size
-    ap = _joint_accelerations(th, dth, ddth, a0, lengths)
-    r = _tail_inertial_forces(th, dth, ddth, ap, mass, static)
     out = np.empty(n - 1)
-    for e in range(1, n):
-        ux, uy = math.cos(th[e]), math.sin(th[e])
-        lhs = inertia[e] * ddth[e] + static[e] * _cross(ux, uy, ap[e]) \
-            + lengths[e] * _cross(ux, uy, r[e + 1])
-        lhs += stiff[e] * (th[e] - th[e - 1]) + damp[e] * (dth[e] - dth[e - 1])
-        if e + 1 < n:
-            lhs -= stiff[e + 1] * (th[e + 1] - th[e]) + damp[e + 1] * (dth[e + 1] - dth[e])
-        out[e - 1] = lhs - q[e - 1]
+    _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
+                   np.empty((n, 2)), np.empty((n + 1, 2)), out)
     return out
+
+
+@njit(cache=True)
+def _mass_diagonal_into(th, lengths, mass, static, inertia, zero, dd, ap, r, res, diag):
+    """Diagonal of the inertia matrix at orientation th (work arrays given;
+    ``zero`` must hold zeros, ``dd`` is overwritten)."""
+    n = th.size
+    a0 = zero[:2]
+    q = zero[: n - 1]
+    for f in range(1, n):
+        dd[:] = 0.0
+        dd[f] = 1.0
+        # With zero rates, springs and load the residual is M dd.
+        _residual_into(th, zero, dd, a0, q, lengths, mass, static, inertia, zero, zero,
+                       ap, r, res)
+        diag[f - 1] = res[f - 1]
 
 
 @njit(cache=True)
 def _mass_matrix(th, lengths, mass, static, inertia):
     n = th.size
-    zero = np.zeros(n)
-    a0 = np.zeros(2)
-    q = np.zeros(n - 1)
-    k = np.zeros(n)
+    zero = np.zeros(max(n, 2))
     m = np.empty((n - 1, n - 1))
-    base = chain_residual(th, zero, zero, a0, q, lengths, mass, static, inertia, k, k)
+    ap = np.empty((n, 2))
+    r = np.empty((n + 1, 2))
+    res = np.empty(n - 1)
     for f in range(1, n):
         dd = np.zeros(n)
         dd[f] = 1.0
-        m[:, f - 1] = chain_residual(th, zero, dd, a0, q, lengths, mass, static, inertia, k, k) - base
+        _residual_into(th, zero[:n], dd, zero[:2], zero[: n - 1], lengths, mass, static,
+                       inertia, zero[:n], zero[:n], ap, r, res)
+        m[:, f - 1] = res
     return m
 
 
@@ -199,14 +260,24 @@ def integrate(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_start, q_end,
     th = th.copy()
     dth = dth.copy()
     ddth = ddth.copy()
+    th_old = np.empty(n)
+    dth_old = np.empty(n)
+    ddth_old = np.empty(n)
+    q = np.empty(n - 1)
     diag = np.empty(n - 1)
+    res = np.empty(n - 1)
+    ap = np.empty((n, 2))
+    r = np.empty((n + 1, 2))
+    zero = np.zeros(max(n, 2))
+    dd = np.empty(n)
     worst = 0
     for m in range(ns):
         frac = (m + 1) / ns
-        q = (1.0 - frac) * q_start + frac * q_end
-        th_old = th.copy()
-        dth_old = dth.copy()
-        ddth_old = ddth.copy()
+        for p in range(n - 1):
+            q[p] = (1.0 - frac) * q_start[p] + frac * q_end[p]
+        th_old[:] = th
+        dth_old[:] = dth
+        ddth_old[:] = ddth
         th[0] = drv_th[m + 1]
         dth[0] = drv_dth[m + 1]
         ddth[0] = drv_ddth[m + 1]
@@ -214,12 +285,12 @@ def integrate(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_start, q_end,
         # Predictor: constant acceleration.
         for e in range(1, n):
             th[e] = th_old[e] + h * dth_old[e] + 0.5 * h * h * ddth_old[e]
-        mm = _mass_matrix(th, lengths, mass, static, inertia)
+        _mass_diagonal_into(th, lengths, mass, static, inertia, zero, dd, ap, r, res, diag)
         for p in range(n - 1):
             e = p + 1
             kk = stiff[e] + (stiff[e + 1] if e + 1 < n else 0.0)
             cc = damp[e] + (damp[e + 1] if e + 1 < n else 0.0)
-            diag[p] = mm[p, p] * (2.0 / h) ** 2 + cc * (2.0 / h) + kk
+            diag[p] = diag[p] * (2.0 / h) ** 2 + cc * (2.0 / h) + kk
         sweeps = 0
         while True:
             sweeps += 1
@@ -229,7 +300,8 @@ def integrate(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_start, q_end,
                 for f in range(1, n):  # Newmark relations, Eqs. (8)-(9)
                     ddth[f] = (2.0 / h) ** 2 * (th[f] - th_old[f]) - (4.0 / h) * dth_old[f] - ddth_old[f]
                     dth[f] = (2.0 / h) * (th[f] - th_old[f]) - dth_old[f]
-                res = chain_residual(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp)
+                _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
+                               ap, r, res)
                 step = -res[p] / diag[p]
                 th[e] += step
                 change = max(change, abs(step))
@@ -259,23 +331,22 @@ def _kinetic_energy(th, dth, le_vel, lengths, mass, static, inertia):
 
 def generalized_forces(panel_force, mid, panel_element, chain_points, angles, lengths):
     """Q_e for the passive elements: fluid moment about P_e of element e's
-    panels plus L_e w_e . (fluid force on every element behind e)."""
+    panels plus L_e w_e . (fluid force on every element behind e).
+
+    Returns Q (n_el - 1,), and each element's fluid force (n_el, 2) and
+    moment about its leading point P_e (n_el,)."""
     n_el = angles.size
-    forces = np.zeros((n_el, 2))
-    moments = np.zeros(n_el)
-    for e in range(n_el):
-        sel = panel_element == e
-        f = panel_force[sel]
-        r = mid[sel] - chain_points[e]
-        forces[e] = f.sum(axis=0)
-        moments[e] = np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
-    tail = np.cumsum(forces[::-1], axis=0)[::-1]  # tail[e] = sum_{j >= e}
-    q = np.empty(n_el - 1)
-    for e in range(1, n_el):
-        w = np.array([-math.sin(angles[e]), math.cos(angles[e])])
-        behind = tail[e + 1] if e + 1 < n_el else np.zeros(2)
-        q[e - 1] = moments[e] + lengths[e] * (w @ behind)
-    return q, forces, moments
+    r = mid - chain_points[panel_element]
+    arm = r[:, 0] * panel_force[:, 1] - r[:, 1] * panel_force[:, 0]
+    forces = np.column_stack([np.bincount(panel_element, panel_force[:, 0], n_el),
+                              np.bincount(panel_element, panel_force[:, 1], n_el)])
+    moments = np.bincount(panel_element, arm, n_el)
+    # behind[e] = fluid force on the elements after e
+    behind = np.cumsum(forces[::-1], axis=0)[::-1][1:]
+    behind = np.vstack([behind, np.zeros((1, 2))])
+    w = np.column_stack([-np.sin(angles), np.cos(angles)])
+    q = moments + lengths * np.einsum("ij,ij->i", w, behind)
+    return q[1:], forces, moments
 
 
 def actuator_load(chain: Chain, th, dth, ddth, a0, fluid_forces, fluid_moments):
@@ -304,11 +375,15 @@ def damping_power(chain: Chain, dth) -> float:
 
 @dataclass(frozen=True)
 class ChainState:
-    """Orientations, rates and accelerations of every element (0: driven)."""
+    """Orientations, rates and accelerations of every element (0: driven),
+    and the generalized fluid loads on the passive elements at this instant
+    and one fluid step earlier (None before the first step)."""
 
     th: np.ndarray
     dth: np.ndarray
     ddth: np.ndarray
+    load: np.ndarray | None = None
+    previous_load: np.ndarray | None = None
 
 
 def initial_chain_state(chain: Chain, pose, q: np.ndarray) -> ChainState:
@@ -322,7 +397,7 @@ def initial_chain_state(chain: Chain, pose, q: np.ndarray) -> ChainState:
         ddth[1:] = consistent_accelerations(th, dth, pose.le_acc, pose.accel, q, chain.lengths,
                                             chain.mass, chain.static, chain.inertia,
                                             chain.stiffness, chain.damping)
-    return ChainState(th, dth, ddth)
+    return ChainState(th, dth, ddth, load=np.asarray(q, dtype=float).copy())
 
 
 # Gauss-Seidel stops when no angle changes by more than this [rad].
@@ -334,16 +409,51 @@ def advance_chain(chain: Chain, prev: "ChainState", driven, q_end: np.ndarray, d
                   q_start: np.ndarray | None = None) -> ChainState:
     """Integrate the chain over one fluid step from ``prev``; ``driven`` are
     the driven element's arrays at the sub-step times (see
-    :meth:`flexfin.kinematics.PitchHeave.driven_arrays`).  The fluid load is
-    interpolated from ``q_start`` (default: the value that balances the
-    previous state, i.e. the load at the step start) to ``q_end``."""
+    :meth:`flexfin.kinematics.PitchHeave.driven_arrays`).
+
+    The fluid load across the step is ``load_across_step``: the linear
+    interpolation from ``q_start`` (default: ``prev.load``, or the load
+    the previous state's accelerations imply) to ``q_end``, shifted so that
+    its impulse is the damped second-order quadrature of the module
+    docstring."""
     if q_start is None:
-        q_start = prev_load(chain, prev, driven)
+        q_start = prev.load if prev.load is not None else prev_load(chain, prev, driven)
+    q0, q1 = load_across_step(q_start, q_end, prev.previous_load,
+                              load_shift_weight(chain.highest_vacuum_omega * dt))
     th, dth, ddth, _ = integrate(prev.th, prev.dth, prev.ddth, driven[0], driven[1], driven[2],
-                                 driven[3], q_start, q_end, chain.lengths, chain.mass,
+                                 driven[3], q0, q1, chain.lengths, chain.mass,
                                  chain.static, chain.inertia, chain.stiffness, chain.damping,
                                  dt, GAUSS_SEIDEL_TOL, GAUSS_SEIDEL_MAX_SWEEPS)
-    return ChainState(th, dth, ddth)
+    return ChainState(th, dth, ddth, load=np.array(q_end, dtype=float), previous_load=q_start)
+
+
+def load_across_step(q_start, q_end, q_before=None, weight: float = 1.0):
+    """End values of the (linear) fluid load the structure sees across one
+    fluid step from t_{n-1} to t_n, given Q_{n-1} = ``q_start``, Q_n =
+    ``q_end`` and Q_{n-2} = ``q_before`` (None: plain linear interpolation).
+
+    Both ends are shifted by beta (Q_n - 2 Q_{n-1} + Q_{n-2}), beta =
+    ``weight`` / 16, so that the impulse over the step is
+    h (9 Q_n + 6 Q_{n-1} + Q_{n-2}) / 16 at full weight: second order like
+    the trapezoid h (Q_n + Q_{n-1}) / 2, but without its undamped
+    step-to-step mode when the element is light against its added mass (see
+    the module docstring, "Load across the fluid step").  The shift is
+    O(h^2) and sums to zero over a periodic cycle."""
+    if q_before is None or weight <= 0.0:
+        return q_start, q_end
+    shift = weight * (q_end - 2.0 * q_start + q_before) / 16.0
+    return q_start + shift, q_end + shift
+
+
+def load_shift_weight(omega_dt: float) -> float:
+    """Weight of the load shift for a chain whose highest vacuum frequency
+    times the fluid step is ``omega_dt``: 1 - (omega_dt / pi)^2, zero from
+    omega_dt = pi on.  Inside a step the structure is integrated under a
+    prescribed load; once its vacuum oscillation is no longer resolved by
+    the fluid step (two steps per period or fewer) a shifted load drives it
+    unstably (single-element model), while the plain interpolation stays
+    neutral."""
+    return max(0.0, 1.0 - (omega_dt / math.pi) ** 2)
 
 
 def prev_load(chain: Chain, state: "ChainState", driven) -> np.ndarray:

@@ -9,19 +9,25 @@ from flexfin.errors import ConvergenceError
 from flexfin.simulation import simulate
 
 
-def one_hinge(coupling, relaxation=1e-2):
+def one_hinge(coupling, relaxation=1e-2, max_iterations=200):
     case = case_from_dict({
         "foil": {"panels": 80},
         "hinge": [{"position": 0.4, "pi_k": 0.3}],
         "solver": {"steps_per_cycle": 60, "max_cycles": 2, "min_cycles": 2,
-                   "coupling": coupling, "relaxation": relaxation}})
+                   "coupling": coupling, "relaxation": relaxation,
+                   "fsi_max_iterations": max_iterations}})
     return simulate(case, progress=False)
 
 
 def test_schemes_agree_and_quasi_newton_is_fastest():
     aitken = one_hinge("aitken")
     iqn = one_hinge("iqn")
-    fixed = one_hinge("fixed_point", relaxation=0.05)
+    # The coupled map's Jacobian has the eigenvalues ~ -25 (added mass) and 0
+    # (the structure's answer depends on x only through the one fluid load):
+    # constant relaxation contracts them by |1 - 26 omega| and 1 - omega.
+    # The gain reaches -32 in the first steps (median -25), so omega = 0.04,
+    # and the slow 1 - omega needs a few hundred iterations per step.
+    fixed = one_hinge("fixed_point", relaxation=0.04, max_iterations=1000)
     for other in (iqn, fixed):
         for key in ("Ct", "Cp", "A_star"):
             assert other.metrics[key] == pytest.approx(aitken.metrics[key], rel=1e-5)

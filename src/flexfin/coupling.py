@@ -10,13 +10,25 @@ The step has converged when ||r|| <= delta.
 Schemes
 -------
 ``aitken``      the paper's algorithm (Sec. 3): x_{i+1} = x_i + omega_i r_i
-                with omega_i = omega_0 for the first two iterations, then
+                with omega_i = omega_0 for the first two updates, then
                 omega_i = -omega_{i-1} r_{i-1}.(r_i - r_{i-1}) / |r_i - r_{i-1}|^2.
 ``fixed_point`` constant relaxation, x_{i+1} = x_i + omega_0 r_i.
 ``iqn``         IQN-ILS (Degroote et al. 2009): a least-squares model of the
                 inverse Jacobian from the differences of residuals and
                 structure outputs, reusing those of the previous steps, so a
                 step typically converges in two or three evaluations.
+
+The structure's answer x_hat depends on x only through the n generalized
+fluid loads, so the answers of a step lie on an n-dimensional (nearly
+affine) set, of which the 2n-dimensional x has n directions more.  Relaxed
+from a predictor off that set, those directions would shrink only by
+(1 - omega) per iteration (slow for the small omega the added mass needs,
+and a stall of the scalar Aitken factor with two hinges).  So the relaxed
+schemes take the structure's first answer as it is, x_1 = x_hat_0 (when
+the first residual is small, see ``_PROJECT_BELOW``), and relax from there: every later iterate is an affine combination of answers,
+and the iteration sees the paper's n unknowns (its omega_0 then applies to
+the next iteration, the Aitken update from the one after).  IQN-ILS stays
+on that set by construction (x_{i+1} = x_hat_i + W alpha).
 
 All three converge to the same fixed point (the coupled solution); they
 differ only in how many evaluations it takes.  A step that does not
@@ -33,6 +45,11 @@ import numpy as np
 from .errors import ConvergenceError
 
 SCHEMES = ("aitken", "fixed_point", "iqn")
+# The relaxed schemes take the structure's first answer as it is only when
+# the first residual is below this [rad]: the answer's own error is below the
+# residual (|J| / (1 + |J|) of it for an added-mass gain J), so the body never
+# jumps further than this; a start-up step with a poor predictor is relaxed.
+_PROJECT_BELOW = 1e-3
 
 
 @dataclass
@@ -84,9 +101,18 @@ class Coupler:
                 self._fail(step, time, i, norm)
             if norm <= self.tolerance:
                 return CouplingResult(x, payload, i, norm)
-            if self.scheme == "aitken" and i >= 3:
+            if i == 1 and norm <= _PROJECT_BELOW:
+                # Onto the structure's answers: see the module docstring.
+                x = x + r
+                continue
+            if self.scheme == "aitken" and r_prev is not None:
                 dr = r - r_prev
                 omega = -omega * float(r_prev @ dr) / float(dr @ dr)
+                if not omega > 0.0:
+                    # The added mass makes every useful factor positive; a
+                    # factor <= 0 (or NaN) means the scalar secant was fooled
+                    # by residuals of different directions: start afresh.
+                    omega = self.relaxation
             r_prev = r
             x = x + omega * r
         self._fail(step, time, self.max_iterations, norm)

@@ -47,12 +47,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "performance.md"
-PRESERVED_SECTIONS = ("## Flexible foils", "## Optimization history")
+PRESERVED_SECTIONS = ("## Flexible foils", "## Optimization history", "## Sweeps: the paper's study")
 FLEXIBLE_PLACEHOLDER = ("## Flexible foils\n\n"
-                        "_To be filled in: cost per step of coupled (hinged) runs, "
-                        "FSI iterations per step, and the share of the O(N^2) "
-                        "influence matrices, which a flexible foil rebuilds at every "
-                        "coupling iteration._\n")
+                        "_Coupled (hinged) runs: run `python benchmarks/bench_flexible.py`, "
+                        "which writes its table here._\n")
 
 BASELINE_CASE = {"foil": {"panels": 150},
                  "solver": {"steps_per_cycle": 150, "max_cycles": 6, "min_cycles": 6}}

@@ -5,12 +5,14 @@ point P_e (P_0 is the leading edge, P_e for e >= 1 is hinge e) and has the
 absolute orientation theta_e (counterclockwise).  A node owned by element e
 with body coordinates (x, y) sits at
 
-    X = P_e + R(theta_e) (x - lambda_e c, y),
+    X = P_e + R(theta_e) (x - lambda_e c, 0) + R(phi) (0, y),
 
-and moves with V = V_{P_e} + theta_e' z x (X - P_e).  A node exactly on
-hinge h (upper or lower surface) follows the bisector of the two elements it
-joins, R((theta_h + theta_{h+1})/2), so the surface stays closed and
-symmetric about the kink.  Panel mid-points move with the mean velocity of
+phi = w . theta the angle of its thickness offset: theta_e away from the
+hinges, blended between the two elements within about a thickness of a
+hinge (:func:`flexfin.geometry.hinge_blend_weights`; the node on the hinge
+takes the bisector, (theta_h + theta_{h+1})/2), so the surface bends
+smoothly over that length instead of folding at the hinge.  It moves with
+V = V_{P_e} + theta_e' z x R(theta_e)(x - lambda_e c, 0) + phi' z x R(phi)(0, y).  Panel mid-points move with the mean velocity of
 their end nodes (exact for a straight segment).
 """
 
@@ -28,25 +30,18 @@ class BodyLayout:
     """Per-node data derived once from the geometry."""
 
     ref_point: np.ndarray  # (N+1,) index e of the chain point P_e each node hangs from
-    rel: np.ndarray  # (N+1, 2) body-frame offset of the node from that point [m]
-    angle_weights: np.ndarray  # (N+1, n_el) node angle = weights @ theta
+    rel: np.ndarray  # (N+1, 2) body-frame offset (x - x_e, y) of the node from that point [m]
+    angle_weights: np.ndarray  # (N+1, n_el) thickness offset turns by weights @ theta
     element_lengths: np.ndarray  # (n_el,) [m]
     collocation_shift: np.ndarray  # (N,) inward shift of collocation points [m]
 
 
 def make_layout(geometry: FoilGeometry, shift_fraction: float) -> BodyLayout:
     """Precompute how each node follows the element chain."""
-    n_el = geometry.n_elements
     bounds = geometry.breakpoints * geometry.chord
     ref = np.where(geometry.node_element >= 0, geometry.node_element, geometry.node_hinge + 1)
     rel = geometry.nodes - np.column_stack([bounds[ref], np.zeros(ref.size)])
-    weights = np.zeros((ref.size, n_el))
-    owned = geometry.node_element >= 0
-    weights[np.flatnonzero(owned), geometry.node_element[owned]] = 1.0
-    for k in np.flatnonzero(~owned):
-        h = geometry.node_hinge[k]
-        weights[k, h] = weights[k, h + 1] = 0.5
-    return BodyLayout(ref_point=ref, rel=rel, angle_weights=weights,
+    return BodyLayout(ref_point=ref, rel=rel, angle_weights=geometry.thickness_weights,
                       element_lengths=np.diff(bounds),
                       collocation_shift=shift_fraction * geometry.panel_thickness)
 
@@ -106,13 +101,17 @@ def body_state(layout: BodyLayout, le: np.ndarray, le_vel: np.ndarray,
                angles: np.ndarray, rates: np.ndarray) -> BodyState:
     """Place the panels for element orientations ``angles`` and rates."""
     pts, pvel = chain_points(le, le_vel, angles, rates, layout.element_lengths)
+    ref = layout.ref_point
+    # Chord part along the node's own element, thickness part turned by the
+    # (near a hinge, blended) angle of the layout's weights.
+    c, s = np.cos(angles[ref]), np.sin(angles[ref])
+    ax, ay = c * layout.rel[:, 0], s * layout.rel[:, 0]
     node_angle = layout.angle_weights @ angles
     node_rate = layout.angle_weights @ rates
-    c, s = np.cos(node_angle), np.sin(node_angle)
-    rx = c * layout.rel[:, 0] - s * layout.rel[:, 1]
-    ry = s * layout.rel[:, 0] + c * layout.rel[:, 1]
-    nodes = pts[layout.ref_point] + np.column_stack([rx, ry])
-    node_vel = pvel[layout.ref_point] + node_rate[:, None] * np.column_stack([-ry, rx])
+    bx, by = -np.sin(node_angle) * layout.rel[:, 1], np.cos(node_angle) * layout.rel[:, 1]
+    nodes = pts[ref] + np.column_stack([ax + bx, ay + by])
+    node_vel = pvel[ref] + rates[ref][:, None] * np.column_stack([-ay, ax]) \
+        + node_rate[:, None] * np.column_stack([-by, bx])
     nodes[-1] = nodes[0]  # the trailing edge is one point
     node_vel[-1] = node_vel[0]
     seg = nodes[1:] - nodes[:-1]

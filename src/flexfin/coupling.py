@@ -50,6 +50,9 @@ SCHEMES = ("aitken", "fixed_point", "iqn")
 # residual (|J| / (1 + |J|) of it for an added-mass gain J), so the body never
 # jumps further than this; a start-up step with a poor predictor is relaxed.
 _PROJECT_BELOW = 1e-3
+# IQN-ILS converges in 2-8 evaluations when it works; after this many it has
+# lost its way (e.g. a badly bent body), and Aitken takes the step over.
+IQN_PATIENCE = 30
 
 
 @dataclass
@@ -70,6 +73,7 @@ class Coupler:
     relaxation: float = 1e-2
     reuse_steps: int = 8
     stale_after: int = 8
+    fallback_steps: int = 0
     _history: deque = field(default_factory=lambda: deque(maxlen=8))
 
     def __post_init__(self):
@@ -78,10 +82,31 @@ class Coupler:
         self._history = deque(maxlen=self.reuse_steps)
 
     def solve(self, evaluate, x0: np.ndarray, *, step: int, time: float) -> CouplingResult:
-        """Iterate ``evaluate(x) -> (r, payload)`` from ``x0`` to ||r|| <= tol."""
-        if self.scheme == "iqn":
+        """Iterate ``evaluate(x) -> (r, payload)`` from ``x0`` to ||r|| <= tol.
+
+        IQN-ILS that has not converged within ``IQN_PATIENCE`` evaluations
+        (or met a non-finite residual) hands the step to the paper's Aitken
+        scheme, from ``x0`` again; ``fallback_steps`` counts such steps."""
+        if self.scheme != "iqn":
+            return self._relaxed(evaluate, x0, step, time, aitken=self.scheme == "aitken")
+        try:
             return self._iqn(evaluate, x0, step, time)
-        return self._relaxed(evaluate, x0, step, time)
+        except ConvergenceError as first:
+            self._history.clear()
+            self.fallback_steps += 1
+            try:
+                out = self._relaxed(evaluate, x0, step, time, aitken=True)
+            except ConvergenceError as second:
+                raise ConvergenceError(
+                    f"fluid-structure coupling did not converge: IQN-ILS stopped at residual "
+                    f"{first.residual:.3e} after {first.iterations} iterations, and the Aitken "
+                    f"retry at {second.residual:.3e} after {second.iterations} (tolerance "
+                    f"{self.tolerance:g} rad); try more steps per cycle",
+                    step=step, time=time, quantity="hinge angles",
+                    iterations=first.iterations + second.iterations,
+                    residual=second.residual) from None
+            return CouplingResult(out.x, out.payload, out.iterations + first.iterations,
+                                  out.residual)
 
     def _fail(self, step, time, iterations, residual):
         raise ConvergenceError(
@@ -91,7 +116,7 @@ class Coupler:
             step=step, time=time, quantity="hinge angles", iterations=iterations,
             residual=residual)
 
-    def _relaxed(self, evaluate, x, step, time) -> CouplingResult:
+    def _relaxed(self, evaluate, x, step, time, aitken: bool) -> CouplingResult:
         omega = self.relaxation
         r_prev = None
         for i in range(1, self.max_iterations + 1):
@@ -105,7 +130,7 @@ class Coupler:
                 # Onto the structure's answers: see the module docstring.
                 x = x + r
                 continue
-            if self.scheme == "aitken" and r_prev is not None:
+            if aitken and r_prev is not None:
                 dr = r - r_prev
                 omega = -omega * float(r_prev @ dr) / float(dr @ dr)
                 if not omega > 0.0:
@@ -118,12 +143,13 @@ class Coupler:
         self._fail(step, time, self.max_iterations, norm)
 
     def _iqn(self, evaluate, x, step, time) -> CouplingResult:
+        limit = min(self.max_iterations, IQN_PATIENCE)
         dim = x.size
         old = [(v[:, j], w[:, j]) for v, w in self._history for j in range(v.shape[1])]
         new: list[tuple[np.ndarray, np.ndarray]] = []
         r_prev = xh_prev = None
         norm_prev = np.inf
-        for i in range(1, self.max_iterations + 1):
+        for i in range(1, limit + 1):
             r, payload = evaluate(x)
             norm = float(np.linalg.norm(r))
             if not np.isfinite(norm):
@@ -152,4 +178,4 @@ class Coupler:
                 x_next = x + self.relaxation * r
             r_prev, xh_prev, norm_prev = r, x_hat, norm
             x = x_next
-        self._fail(step, time, self.max_iterations, norm)
+        self._fail(step, time, limit, norm)

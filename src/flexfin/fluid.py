@@ -76,8 +76,10 @@ class FluidSolution:
 
 def rigid_groups(geometry):
     """Panels grouped by the rigid element that carries them, and the panels
-    that touch a hinge node off the chord line (they follow two elements)."""
-    bent_nodes = (geometry.node_hinge >= 0) & (geometry.nodes[:, 1] != 0.0)
+    that touch a node off the chord line whose offset follows two elements
+    (at and near a hinge: they deform as the foil bends)."""
+    blended = np.count_nonzero(geometry.thickness_weights, axis=1) > 1
+    bent_nodes = blended & (geometry.nodes[:, 1] != 0.0)
     touches = bent_nodes[:-1] | bent_nodes[1:]
     deforming = np.flatnonzero(touches)
     groups = []

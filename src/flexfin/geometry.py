@@ -76,6 +76,9 @@ class FoilGeometry:
     panel_element : (N,) element owning each panel (by its mid-chord station).
     panel_thickness : (N,) local full thickness 2 y_t [m] at each panel's
         mid-chord station, used to shift collocation points inward.
+    thickness_weights : (N+1, n_el) weights of the element angles that turn
+        each node's thickness offset (see :func:`hinge_blend_weights`): one-hot
+        away from the hinges, blended within a thickness of each hinge.
     """
 
     chord: float
@@ -88,6 +91,7 @@ class FoilGeometry:
     node_hinge: np.ndarray
     panel_element: np.ndarray
     panel_thickness: np.ndarray
+    thickness_weights: np.ndarray
 
     @property
     def n_panels(self) -> int:
@@ -132,10 +136,54 @@ def build_foil(chord: float, section: str, thickness: float, panels: int,
     xi_mid = 0.5 * (xi_nodes[:-1] + xi_nodes[1:])
     panel_element = np.clip(np.searchsorted(bounds, xi_mid, side="right") - 1, 0, len(hinges))
     panel_thickness = 2.0 * chord * half_thickness(section, thickness, xi_mid)
+    weights = hinge_blend_weights(xi_nodes, node_element, node_hinge, tuple(hinges),
+                                  2.0 * half_thickness(section, thickness, np.array(hinges)))
     return FoilGeometry(chord=chord, section=section, thickness=thickness,
                         xi_nodes=xi_nodes, nodes=nodes, hinges=tuple(hinges),
                         node_element=node_element, node_hinge=node_hinge,
-                        panel_element=panel_element, panel_thickness=panel_thickness)
+                        panel_element=panel_element, panel_thickness=panel_thickness,
+                        thickness_weights=weights)
+
+
+def hinge_blend_weights(xi_nodes, node_element, node_hinge, hinges, hinge_thickness):
+    """Weights w (N+1, n_el) of the element angles by which each node's
+    thickness offset turns: the node sits at P_e + R(theta_e) (x - x_e, 0)
+    + R(w . theta) (0, y), its chord point on its own element e.
+
+    Within a half-width l_h of hinge h, the local full thickness t/c there
+    (at most 0.45 of the distance to the next hinge or end), the offset
+    turns with w_own = 1/2 + |xi - lambda_h| / (2 l_h) of its own element's
+    angle and the rest of the neighbour's: the bend is spread over about a
+    thickness, as a real fin's surface would be, instead of a kink at the
+    hinge node, whose inner-side panels cross as soon as the panels are
+    shorter than half the thickness times tan(bend / 2) (700 panels on the
+    paper's Fig. 2 foil folded at a 0.5 rad bend).  Away from hinges, and at a
+    hinge at the leading edge (nothing ahead to blend with), w is one-hot;
+    the hinge node itself takes 1/2 of each.  Mass, inertia and the chord
+    line stay piecewise rigid.
+    """
+    n_el = len(hinges) + 1
+    weights = np.zeros((xi_nodes.size, n_el))
+    own = np.where(node_element >= 0, node_element, 0)
+    weights[np.arange(xi_nodes.size), own] = 1.0
+    bounds = np.array([0.0, *hinges, 1.0])
+    for h, lam in enumerate(hinges):
+        at = node_hinge == h
+        weights[at] = 0.0
+        weights[at, h] = weights[at, h + 1] = 0.5
+        if lam <= 0.0:
+            continue
+        room = 0.45 * min(lam - bounds[h], bounds[h + 2] - lam)
+        width = min(float(hinge_thickness[h]), room)
+        near = (~at) & (np.abs(xi_nodes - lam) < width)
+        for k in np.flatnonzero(near):
+            e = node_element[k]
+            other = h + 1 if e == h else h
+            w_own = 0.5 + 0.5 * abs(xi_nodes[k] - lam) / width
+            weights[k] = 0.0
+            weights[k, e] = w_own
+            weights[k, other] = 1.0 - w_own
+    return weights
 
 
 def section_area_properties(geometry: FoilGeometry) -> list[tuple[float, float, float]]:

@@ -291,6 +291,7 @@ class Simulation:
             metrics = {}
         info = {"cycles": n / self.steps_per_cycle, "steps": n,
                 "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
+                "fsi_fallback_steps": self.coupler.fallback_steps,
                 "wall_time_s": wall_time}
         return Result(metrics=metrics, info=info, dataset=self._dataset(rec, body, wake, metrics))
 

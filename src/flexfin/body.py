@@ -124,3 +124,43 @@ def body_state(layout: BodyLayout, le: np.ndarray, le_vel: np.ndarray,
     return BodyState(nodes=nodes, node_vel=node_vel, mid=mid, tangent=tangent, normal=normal,
                      length=length, panel_vel=panel_vel, colloc=colloc, chain_points=pts,
                      chain_vel=pvel, angles=np.asarray(angles, float), rates=np.asarray(rates, float))
+
+
+def generalized_forces(body: BodyState, layout: BodyLayout, panel_force: np.ndarray):
+    """Generalized fluid forces on the element angles, by virtual work of
+    the panel forces on the surface's own kinematics.
+
+    A panel's velocity is the mean of its end nodes', so its force acts half
+    on each node. With node k hanging from P_r (r its element), chord arm
+    a_k = R(theta_r)(x - x_r, 0) and thickness arm b_k = R(phi_k)(0, y),
+    its velocity is V_LE + sum_{j<r} L_j theta_j' z x u_j + theta_r' z x a_k
+    + (w_k . theta') z x b_k, so the force g_k does the power g_k . V_k and
+
+        Q_e = M_e + L_e u_e x sum_{j>e} F_j,
+        F_e = sum_{r_k = e} g_k,
+        M_e = sum_{r_k = e} a_k x g_k + sum_k w_ke b_k x g_k
+
+    (F_e, M_e: the "force" and the "moment about P_e" of element e; with
+    one-hot weights, the moment of its panels' forces).  Then
+    sum_e Q_e theta_e' + (sum_e F_e) . V_LE is exactly the power of the
+    panel forces on the body, blended hinge zones included.
+
+    Returns Q for the passive elements (n_el - 1,), F (n_el, 2), M (n_el,).
+    """
+    n_el = body.angles.size
+    g = np.zeros((body.nodes.shape[0], 2))
+    half = 0.5 * panel_force
+    g[:-1] += half
+    g[1:] += half
+    ref = layout.ref_point
+    u = np.column_stack([np.cos(body.angles), np.sin(body.angles)])
+    a = layout.rel[:, 0][:, None] * u[ref]
+    b = body.nodes - body.chain_points[ref] - a
+    a_x_g = a[:, 0] * g[:, 1] - a[:, 1] * g[:, 0]
+    b_x_g = b[:, 0] * g[:, 1] - b[:, 1] * g[:, 0]
+    forces = np.column_stack([np.bincount(ref, g[:, 0], n_el), np.bincount(ref, g[:, 1], n_el)])
+    moments = np.bincount(ref, a_x_g, n_el) + layout.angle_weights.T @ b_x_g
+    # behind[e] = fluid force on the elements after e
+    behind = np.vstack([np.cumsum(forces[::-1], axis=0)[::-1][1:], np.zeros((1, 2))])
+    q = moments + layout.element_lengths * (u[:, 0] * behind[:, 1] - u[:, 1] * behind[:, 0])
+    return q[1:], forces, moments

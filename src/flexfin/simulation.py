@@ -16,13 +16,13 @@ import xarray as xr
 from threadpoolctl import threadpool_limits
 
 from . import __version__
-from .body import BodyState, body_state, make_layout
+from .body import BodyState, body_state, generalized_forces, make_layout
 from .errors import SimulationError
 from .coupling import Coupler
 from .fluid import PanelMethod, PotentialHistory, trailing_edge_slip
 from .geometry import build_foil, section_area_properties
 from .structure import (Chain, ChainState, actuator_load, advance_chain, damping_power,
-                        generalized_forces, initial_chain_state)
+                        initial_chain_state)
 from .kinematics import PitchHeave
 from .metrics import coefficients, periodic, rigid_te_amplitude
 from .results import Result
@@ -140,8 +140,7 @@ class Simulation:
             wake.attach(body.te, body.te_bisector)
             phi = phi0 + np.einsum("ij,ij->i", grad0, body.colloc - body0.colloc)
             sol = self.fluid.solve(body, wake, phi, history)
-            q, _, _ = generalized_forces(sol.panel_force, body.mid, self.geometry.panel_element,
-                                         body.chain_points, body.angles, self.chain.lengths)
+            q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
             new = advance_chain(self.chain, prev, driven, q, dt)
             r = np.concatenate([new.th[1:] - th, dt * (new.dth[1:] - dth)])
             return r, (body, pose, sol, new)
@@ -169,8 +168,7 @@ class Simulation:
         body, pose = self.body_at(0.0)
         wake.attach(body.te, body.te_bisector)
         sol = self.fluid.solve(body, wake, self.fluid.wake_potential(body.colloc, wake), history)
-        q, _, _ = generalized_forces(sol.panel_force, body.mid, self.geometry.panel_element,
-                                     body.chain_points, body.angles, self.chain.lengths)
+        q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
         return initial_chain_state(self.chain, pose, q), body, pose, sol
 
     # ---- the loop --------------------------------------------------------
@@ -256,9 +254,7 @@ class Simulation:
     def _record(self, rec, n, t, body, pose, sol, wake, state, iterations) -> None:
         force = sol.force
         moment = sol.moment_about(body.mid, body.chain_points[0])
-        _, el_forces, el_moments = generalized_forces(
-            sol.panel_force, body.mid, self.geometry.panel_element, body.chain_points,
-            body.angles, self.chain.lengths)
+        _, el_forces, el_moments = generalized_forces(body, self.layout, sol.panel_force)
         f_act, tau_act = actuator_load(self.chain, state.th, state.dth, state.ddth,
                                        pose.le_acc, el_forces, el_moments)
         rec.time[n] = t

@@ -24,7 +24,8 @@ forces of the elements behind it are eliminated (Newton-Euler), is
 with R_j = sum_{i >= j} m_i a_{G_i} the inertial force of the tail from
 element j on, a_{G_i} = a_{P_i} + d_i (theta_i'' w_i - theta_i'^2 u_i), and
 Q_e the generalized fluid force on theta_e: the fluid moment about P_e of
-element e's panels plus L_e w_e . (fluid force on all elements behind e).
+element e's panels plus L_e w_e . (fluid force on all elements behind e)
+(:func:`flexfin.body.generalized_forces`, by virtual work of the surface).
 Linearized about a straight chain this is the paper's Eq. 4 with I the
 (full, symmetric) inertia matrix, K = [[k1 + k2, -k2], [-k2, k2]] and C alike
 on the absolute angles; the inertial coupling terms are the paper's N_i, N_h.
@@ -327,26 +328,6 @@ def _kinetic_energy(th, dth, le_vel, lengths, mass, static, inertia):
         vp[0] += lengths[e] * dth[e] * -s
         vp[1] += lengths[e] * dth[e] * c
     return total
-
-
-def generalized_forces(panel_force, mid, panel_element, chain_points, angles, lengths):
-    """Q_e for the passive elements: fluid moment about P_e of element e's
-    panels plus L_e w_e . (fluid force on every element behind e).
-
-    Returns Q (n_el - 1,), and each element's fluid force (n_el, 2) and
-    moment about its leading point P_e (n_el,)."""
-    n_el = angles.size
-    r = mid - chain_points[panel_element]
-    arm = r[:, 0] * panel_force[:, 1] - r[:, 1] * panel_force[:, 0]
-    forces = np.column_stack([np.bincount(panel_element, panel_force[:, 0], n_el),
-                              np.bincount(panel_element, panel_force[:, 1], n_el)])
-    moments = np.bincount(panel_element, arm, n_el)
-    # behind[e] = fluid force on the elements after e
-    behind = np.cumsum(forces[::-1], axis=0)[::-1][1:]
-    behind = np.vstack([behind, np.zeros((1, 2))])
-    w = np.column_stack([-np.sin(angles), np.cos(angles)])
-    q = moments + lengths * np.einsum("ij,ij->i", w, behind)
-    return q[1:], forces, moments
 
 
 def actuator_load(chain: Chain, th, dth, ddth, a0, fluid_forces, fluid_moments):

@@ -9,7 +9,7 @@ import pytest
 from flexfin.case import case_from_dict
 from flexfin.geometry import build_foil, section_area_properties
 from flexfin.simulation import make_chain
-from flexfin.structure import ChainState, advance_chain, generalized_forces
+from flexfin.structure import ChainState, advance_chain
 
 
 def chain_for(hinges, stiffness, damping=0.0, panels=100):
@@ -112,14 +112,34 @@ def test_damped_decay_rate_matches_theory():
     assert rate == pytest.approx(c / (2 * j), rel=5e-3)
 
 
-def test_generalized_forces_of_a_uniform_load():
-    """A force F on the tail element's panels gives Q = moment about its hinge."""
-    angles = np.zeros(2)
-    mid = np.array([[0.05, 0.0], [0.07, 0.0], [0.09, 0.0]])
-    panel_element = np.array([0, 1, 1])
-    force = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 3.0]])
-    points = np.array([[0.0, 0.0], [0.06, 0.0]])
-    q, forces, moments = generalized_forces(force, mid, panel_element, points, angles,
-                                            np.array([0.06, 0.04]))
-    assert q[0] == pytest.approx(2.0 * 0.01 + 3.0 * 0.03)
-    assert np.allclose(forces[1], [0.0, 5.0])
+def test_generalized_forces_do_the_panel_forces_virtual_work():
+    """sum_e Q_e theta_e' + F . V_LE equals the power of the panel forces on
+    the surface, for a bent two-hinge body (blended hinge zones included),
+    and a force on the tail element's chord gives Q = its moment about the hinge."""
+    from flexfin.body import body_state, generalized_forces, make_layout
+    from flexfin.geometry import build_foil
+
+    rng = np.random.default_rng(3)
+    g = build_foil(0.1, "teardrop", 0.1, 120, (0.3, 0.7))
+    layout = make_layout(g, 0.01)
+    angles, rates = np.array([0.1, 0.5, -0.4]), rng.normal(size=3)
+    le, le_vel = np.array([0.01, -0.02]), rng.normal(size=2)
+    body = body_state(layout, le, le_vel, angles, rates)
+    force = rng.normal(size=(g.n_panels, 2))
+    q, forces, moments = generalized_forces(body, layout, force)
+    power = np.sum(force * body.panel_vel)
+    tail_force = forces[1:].sum(axis=0)
+    q0 = moments[0] + layout.element_lengths[0] * (np.cos(angles[0]) * tail_force[1]
+                                                    - np.sin(angles[0]) * tail_force[0])
+    q_all = np.concatenate([[q0], q])
+    assert q_all @ rates + forces.sum(axis=0) @ le_vel == pytest.approx(power, rel=1e-12)
+    assert np.allclose(forces.sum(axis=0), force.sum(axis=0))
+
+    straight = body_state(layout, np.zeros(2), np.zeros(2), np.zeros(3), np.zeros(3))
+    tail = (g.panel_element == 2) & (np.abs(g.xi_nodes[:-1] - 0.7) > 0.05) \
+        & (np.abs(g.xi_nodes[1:] - 0.7) > 0.05)
+    load = np.zeros((g.n_panels, 2))
+    load[tail, 1] = 1.0  # upward unit forces on the tail, away from the blend zone
+    q, _, _ = generalized_forces(straight, layout, load)
+    arm = straight.mid[tail, 0] - 0.07
+    assert q[1] == pytest.approx(arm.sum(), rel=1e-12)

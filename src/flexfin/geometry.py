@@ -137,7 +137,7 @@ def build_foil(chord: float, section: str, thickness: float, panels: int,
     panel_element = np.clip(np.searchsorted(bounds, xi_mid, side="right") - 1, 0, len(hinges))
     panel_thickness = 2.0 * chord * half_thickness(section, thickness, xi_mid)
     weights = hinge_blend_weights(xi_nodes, node_element, node_hinge, tuple(hinges),
-                                  2.0 * half_thickness(section, thickness, np.array(hinges)))
+                                  half_thickness(section, thickness, np.array(hinges)))
     return FoilGeometry(chord=chord, section=section, thickness=thickness,
                         xi_nodes=xi_nodes, nodes=nodes, hinges=tuple(hinges),
                         node_element=node_element, node_hinge=node_hinge,
@@ -145,19 +145,20 @@ def build_foil(chord: float, section: str, thickness: float, panels: int,
                         thickness_weights=weights)
 
 
-def hinge_blend_weights(xi_nodes, node_element, node_hinge, hinges, hinge_thickness):
+def hinge_blend_weights(xi_nodes, node_element, node_hinge, hinges, half_width):
     """Weights w (N+1, n_el) of the element angles by which each node's
     thickness offset turns: the node sits at P_e + R(theta_e) (x - x_e, 0)
     + R(w . theta) (0, y), its chord point on its own element e.
 
-    Within a half-width l_h of hinge h, the local full thickness t/c there
-    (at most 0.45 of the distance to the next hinge or end), the offset
-    turns with w_own = 1/2 + |xi - lambda_h| / (2 l_h) of its own element's
-    angle and the rest of the neighbour's: the bend is spread over about a
-    thickness, as a real fin's surface would be, instead of a kink at the
-    hinge node, whose inner-side panels cross as soon as the panels are
-    shorter than half the thickness times tan(bend / 2) (700 panels on the
-    paper's Fig. 2 foil folded at a 0.5 rad bend).  Away from hinges, and at a
+    Within a half-width l_h of hinge h (``half_width``, in chords: the local
+    half thickness y_t/c there, at most 0.45 of the distance to the next
+    hinge or end), the offset turns with w_own = 1/2 + |xi - lambda_h| / (2 l_h)
+    of its own element's angle and the rest of the neighbour's: the bend is
+    spread over one thickness, as a real fin's surface would be, instead of
+    a kink at the hinge node, whose inner-side panels cross as soon as the
+    panels are shorter than half the thickness times tan(bend / 2) (700
+    panels on the paper's Fig. 2 foil folded at a 0.5 rad bend).  With the
+    blend the inner surface would fold only beyond a 2 rad bend.  Away from hinges, and at a
     hinge at the leading edge (nothing ahead to blend with), w is one-hot;
     the hinge node itself takes 1/2 of each.  Mass, inertia and the chord
     line stay piecewise rigid.
@@ -174,7 +175,7 @@ def hinge_blend_weights(xi_nodes, node_element, node_hinge, hinges, hinge_thickn
         if lam <= 0.0:
             continue
         room = 0.45 * min(lam - bounds[h], bounds[h + 2] - lam)
-        width = min(float(hinge_thickness[h]), room)
+        width = min(float(half_width[h]), room)
         near = (~at) & (np.abs(xi_nodes - lam) < width)
         for k in np.flatnonzero(near):
             e = node_element[k]

@@ -77,7 +77,7 @@ def test_thickness_offsets_blend_over_a_thickness_near_hinges():
     # the node on the hinge at 0.5 takes the bisector; nodes a thickness away are one-hot
     on = g.node_hinge == 1
     assert np.allclose(w[on][:, 1:], 0.5)
-    local_t = 2 * half_thickness("teardrop", 0.1, np.array([0.5]))[0]
+    local_t = half_thickness("teardrop", 0.1, np.array([0.5]))[0]  # the blend's half-width
     far = (np.abs(g.xi_nodes - 0.5) >= local_t) & (g.node_hinge < 0)
     assert np.all(np.count_nonzero(w[far], axis=1) == 1)
     near = (np.abs(g.xi_nodes - 0.5) < local_t) & ~on

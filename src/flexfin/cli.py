@@ -173,6 +173,10 @@ def run(
         result = simulate(the_case, progress=False if quiet else None)
     except SimulationError as err:
         _report_failure(err, output, quiet)
+    fallbacks = result.info.get("fsi_fallback_steps", 0)
+    if fallbacks and not quiet:
+        typer.echo(f"note: in {fallbacks} step(s) the IQN coupling did not converge and the "
+                   "paper's Aitken scheme took over (same tolerance)", err=True)
     if output is not None:
         write_result(result, output)
         if not quiet:

@@ -56,3 +56,18 @@ def test_linear_model_problem():
         Coupler(scheme="fixed_point", relaxation=1.0, max_iterations=30).solve(
             evaluate, np.zeros(2), step=7, time=0.5)
     assert err.value.step == 7 and err.value.iterations == 30
+
+
+def test_iqn_hands_a_stuck_step_to_aitken(monkeypatch):
+    """An IQN step that has not converged within IQN_PATIENCE evaluations is
+    redone by the paper's Aitken scheme from the same start, and counted."""
+    from flexfin import coupling
+
+    a = np.array([[-10.0, 1.0], [0.5, -8.0]])
+    b = np.array([1.0, 2.0])
+    exact = np.linalg.solve(np.eye(2) - a, b)
+    monkeypatch.setattr(coupling, "IQN_PATIENCE", 2)
+    coupler = Coupler(scheme="iqn", tolerance=1e-10, relaxation=1e-2)
+    out = coupler.solve(lambda x: (a @ x + b - x, None), np.zeros(2), step=3, time=0.1)
+    assert np.allclose(out.x, exact, atol=1e-9)
+    assert coupler.fallback_steps == 1 and out.iterations > 2

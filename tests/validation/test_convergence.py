@@ -63,7 +63,7 @@ def test_paper_fig2_flexible_resolution():
     eta converges under refinement of steps and of panels; the last refinement
     (400 -> 800 steps per cycle at 150 panels; 400 -> 700 panels at 150
     steps) changes eta by less than 1% (the paper: < 4% when its 700 panels
-    and 800 steps are doubled). Measured: 0.04% and 0.7%; the default
+    and 800 steps are doubled). Measured: 0.01% and 0.7%; the default
     (150, 150) is 0.1% (steps) and 2.4% (panels) from the finest values here
     (3% and 5% before the damped load quadrature and the blended hinge)."""
     steps = [flexible(150, s)["eta"] for s in (400, 800)]

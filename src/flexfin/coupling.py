@@ -25,10 +25,12 @@ from a predictor off that set, those directions would shrink only by
 (1 - omega) per iteration (slow for the small omega the added mass needs,
 and a stall of the scalar Aitken factor with two hinges).  So the relaxed
 schemes take the structure's first answer as it is, x_1 = x_hat_0 (when
-the first residual is small, see ``_PROJECT_BELOW``), and relax from there: every later iterate is an affine combination of answers,
-and the iteration sees the paper's n unknowns (its omega_0 then applies to
-the next iteration, the Aitken update from the one after).  IQN-ILS stays
-on that set by construction (x_{i+1} = x_hat_i + W alpha).
+the first residual is small, see ``_PROJECT_BELOW``), and relax from
+there: every later iterate is an affine combination of answers, and the
+iteration sees the paper's n unknowns (its omega_0 then applies to the
+next iteration, the Aitken update from the one after; a factor <= 0
+restarts at omega_0).  IQN-ILS stays on that set by construction
+(x_{i+1} = x_hat_i + W alpha).
 
 All three converge to the same fixed point (the coupled solution); they
 differ only in how many evaluations it takes.  A step that does not

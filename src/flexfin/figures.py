@@ -87,7 +87,24 @@ _CURVE_KEYS = ("A_star", "Ct", "Cp", "eta", "Ct_prime", "Cp_prime", "Cp_actuator
 # --------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class StudyConfig:
+class _RunConfig:
+    """What every study of this module shares: a tag for its folders, the
+    coupling of its flexible cases (with a retry by Aitken on failure) and
+    the examples folder (None: the package's)."""
+
+    tag: str = ""
+    coupling: str = "iqn"
+    coupling_fallback: bool = True
+    examples: Path | None = None
+
+
+# The quick modes' coarse resolution: seconds per case, not converged.
+_QUICK_RESOLUTION = {"foil.panels": 60, "solver.steps_per_cycle": 60,
+                     "solver.max_cycles": 3, "solver.min_cycles": 3}
+
+
+@dataclass(frozen=True)
+class StudyConfig(_RunConfig):
     """What :func:`make_figures` runs.
 
     ``resolution`` holds case keys (dotted, as in a sweep's ``[set]``) put on
@@ -101,7 +118,6 @@ class StudyConfig:
     LE, heaving by ``moore_heave`` chords, at ``moore_resolution``.
     """
 
-    tag: str = ""
     resolution: Mapping[str, Any] = field(default_factory=dict)
     lambdas: Sequence[float] | None = None
     pi_ks: Sequence[float] | None = None
@@ -117,9 +133,6 @@ class StudyConfig:
     moore_thickness: float = 0.02
     moore_resolution: Mapping[str, Any] = field(default_factory=lambda: {
         "foil.panels": 300, "solver.steps_per_cycle": 100, "solver.max_cycles": 8})
-    coupling: str = "iqn"
-    coupling_fallback: bool = True
-    examples: Path | None = None
 
 
 def full_config() -> StudyConfig:
@@ -129,8 +142,7 @@ def full_config() -> StudyConfig:
 
 def quick_config() -> StudyConfig:
     """A coarse grid that draws every figure in a few minutes."""
-    res = {"foil.panels": 60, "solver.steps_per_cycle": 60,
-           "solver.max_cycles": 3, "solver.min_cycles": 3}
+    res = dict(_QUICK_RESOLUTION)
     return StudyConfig(
         tag="quick", resolution=res, lambdas=(0.0, 0.4, 0.8), pi_ks=(0.1, 0.3, 0.5, 0.8),
         # The grid holds the Pi_k of Fig. 7, whose cases are then reused.
@@ -142,7 +154,7 @@ def quick_config() -> StudyConfig:
 
 
 @dataclass(frozen=True)
-class ValidationConfig:
+class ValidationConfig(_RunConfig):
     """What :func:`run_validation` runs.
 
     Garrick: a thin teardrop (``thickness``) in pure heave
@@ -156,7 +168,6 @@ class ValidationConfig:
     ``energy_resolution`` on top).
     """
 
-    tag: str = ""
     garrick_k: Sequence[float] = (0.5, 1.0, 2.0, 2.87)
     strouhal: float = 0.02
     thickness: float = 0.02
@@ -169,9 +180,6 @@ class ValidationConfig:
         "position": 0.6, "pi_k": 0.4, "damping": 2e-3})
     energy_resolution: Mapping[str, Any] = field(default_factory=lambda: {
         "solver.max_cycles": 10, "solver.min_cycles": 8})
-    coupling: str = "iqn"
-    coupling_fallback: bool = True
-    examples: Path | None = None
 
 
 def full_validation_config() -> ValidationConfig:
@@ -181,8 +189,7 @@ def full_validation_config() -> ValidationConfig:
 
 def quick_validation_config() -> ValidationConfig:
     """Coarse: seconds per case, about a minute in all."""
-    res = {"foil.panels": 60, "solver.steps_per_cycle": 60,
-           "solver.max_cycles": 3, "solver.min_cycles": 3}
+    res = dict(_QUICK_RESOLUTION)
     return ValidationConfig(
         tag="quick", garrick_k=(1.0, 2.87),
         garrick_resolution={**res, "foil.panels": 200, "solver.steps_per_cycle": 80},

@@ -30,17 +30,6 @@ METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
 INFO_KEYS = ("cycles", "steps", "fsi_iterations_mean", "wall_time_s")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-TINY_CASE = """\
-# A rigid foil, as small as the solver allows: seconds, not minutes.
-[foil]
-panels = 40
-[solver]
-steps_per_cycle = 20
-max_cycles = 2
-min_cycles = 1
-"""
-
-
 def runner() -> CliRunner:
     """A runner that keeps stdout and stderr apart (old and new click)."""
     try:
@@ -51,13 +40,6 @@ def runner() -> CliRunner:
 
 def invoke(*args: str):
     return runner().invoke(app, [str(a) for a in args])
-
-
-@pytest.fixture
-def tiny_case(tmp_path) -> Path:
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY_CASE)
-    return path
 
 
 @pytest.fixture

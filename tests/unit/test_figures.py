@@ -24,16 +24,6 @@ TINY = {"foil.panels": 40, "solver.steps_per_cycle": 20, "solver.max_cycles": 1,
         "solver.min_cycles": 1, "solver.structural_substeps": 10,
         "solver.fsi_tolerance": 1e-6}
 
-TINY_CASE = """\
-[foil]
-panels = 40
-[solver]
-steps_per_cycle = 20
-max_cycles = 2
-min_cycles = 1
-"""
-
-
 def tiny_study() -> figures.StudyConfig:
     return figures.StudyConfig(
         tag="tiny", resolution=TINY, lambdas=(0.2, 0.6), pi_ks=(0.2, 0.4),
@@ -85,9 +75,8 @@ def test_figures_quick_writes_every_figure_and_reuses_cases(tmp_path, monkeypatc
     assert again["cases_reused"] > 0
 
 
-def test_animate_writes_a_playable_file_and_reads_saved_frames(tmp_path):
-    case = tmp_path / "tiny.toml"
-    case.write_text(TINY_CASE)
+def test_animate_writes_a_playable_file_and_reads_saved_frames(tmp_path, tiny_case):
+    case = tiny_case
     target = tmp_path / "tiny.mp4"
     saved = tmp_path / "tiny_frames.nc"
     result = invoke("animate", case, "-o", target, "--fps", "10", "--save", saved, "-q")

@@ -557,6 +557,43 @@ def _targets(data: dict[str, Any], parts: list[str | int], key: str, value: Any)
     return [(items[i], parts[2]) for i in selected]
 
 
+def _normalized_path(key: str) -> list[str | int]:
+    """A key path as compared for overlaps: a hinge's ``pi_k`` and
+    ``stiffness`` are one quantity (setting one drops the other)."""
+    parts = _parse_path(key, None)
+    if len(parts) == 3 and parts[0] == "hinge" and parts[2] in _PAIRED_KEYS:
+        parts[2] = "pi_k|stiffness"
+    return parts
+
+
+def _sets_naca(values: Any) -> bool:
+    values = values if isinstance(values, (list, tuple)) else [values]
+    return any(isinstance(v, str) and _NACA.fullmatch(v.strip().lower().replace(" ", ""))
+               for v in values)
+
+
+def updates_overlap(key: str, other: str, values: Any = None, other_values: Any = None) -> bool:
+    """Do two update keys reach a common value of the case, so that the one
+    applied last would silently win?
+
+    True for the same key; a table or list and a key inside it (``hinge``
+    or ``hinge[0]`` and ``hinge[0].pi_k``); a wildcard and an index
+    (``hinge[*].pi_k`` and ``hinge[1].pi_k``); a hinge's ``pi_k`` and its
+    ``stiffness`` (setting one drops the other); ``foil.section`` set to a
+    NACA name (``values``, which brings its own thickness) and
+    ``foil.thickness``. Keys that are not paths raise CaseError.
+    """
+    a, b = _normalized_path(key), _normalized_path(other)
+    if {tuple(a), tuple(b)} == {("foil", "section"), ("foil", "thickness")}:
+        return _sets_naca(values if a == ["foil", "section"] else other_values)
+    return all(_same_slot(x, y) for x, y in zip(a, b))
+
+
+def _same_slot(x: str | int, y: str | int) -> bool:
+    """One step of two key paths names the same slot ('*' meets any index)."""
+    return x == y or (x == "*" and isinstance(y, int)) or (y == "*" and isinstance(x, int))
+
+
 def _apply_updates(data: dict[str, Any], updates: Mapping[str, Any]) -> None:
     """Apply all updates; explicit thickness wins over a section's default."""
     for key, value in updates.items():

@@ -62,6 +62,21 @@ Names
     ``name`` or its key), and a labelled axis of plain values keeps them as
     ``<name>_value``.
 
+One value, one owner
+    No case value may be set twice, because the one applied last would win
+    while the grid kept the other's labels. Refused: two axes (or two keys
+    of a zipped axis) whose keys reach a common value: the same key, a
+    table or list and a key inside it (``hinge`` and ``hinge[0].pi_k``,
+    ``foil`` and ``foil.panels``), a wildcard and an index (``hinge[*].pi_k``
+    and ``hinge[0].pi_k``), a hinge's ``pi_k`` and ``stiffness``, a NACA
+    ``foil.section`` (it brings its thickness) and ``foil.thickness``; the
+    same within ``[set]`` (``"foil.panels" = 41`` beside ``foil = {panels =
+    40}``). ``[set]`` is applied to the base before the axes: an axis may
+    refine a ``[set]`` table (``[set] hinge = [...]`` with an axis on
+    ``hinge[0].pi_k``) or override a ``[set]`` key (a shared resolution in
+    ``[set]``, one axis over ``solver.steps_per_cycle``); the grid's labels
+    are the axis values, which the cases hold.
+
 Unknown keys anywhere in the sweep file are refused; so is an axis key that
 the case does not have, an empty axis, and any grid point that is not a
 valid case. All of that is checked before anything runs
@@ -651,16 +666,65 @@ def _flatten_set(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """{'foil': {'panels': 40}, 'hinge[0]': {...}} -> {'foil.panels': 40, 'hinge[0]': {...}}.
 
     Plain table names are walked into; a key with an index or a dot is a
-    path already and keeps its (table) value whole.
+    path already and keeps its (table) value whole. A path reached twice
+    (``"foil.panels" = 41`` beside ``foil = {panels = 40}``) is refused:
+    one of the two would be dropped without a word.
     """
     out: dict[str, Any] = {}
     for key, value in table.items():
         path = f"{prefix}.{key}" if prefix else key
         if isinstance(value, Mapping) and _NAME.fullmatch(key) and key != "hinge":
-            out.update(_flatten_set(value, path))
+            items = _flatten_set(value, path).items()
         else:
-            out[path] = value
+            items = [(path, value)]
+        for flat_key, flat_value in items:
+            if flat_key in out:
+                raise ValueError(f'"{flat_key}" is set twice')
+            out[flat_key] = flat_value
     return out
+
+
+def _first_overlap(keys: Sequence[tuple[str, Any, str]]):
+    """The first pair of (key, values, owner) entries whose keys reach a
+    common case value, or None. Keys that are not case paths are skipped
+    here: planning refuses them, naming their axis."""
+    from flexfin.case import updates_overlap
+
+    for i, (key, values, owner) in enumerate(keys):
+        for other, other_values, other_owner in keys[:i]:
+            try:
+                if updates_overlap(key, other, values, other_values):
+                    return (other, other_owner), (key, owner)
+            except CaseError:
+                continue
+    return None
+
+
+def _refuse_overlaps(spec: SweepSpec, updates: Mapping[str, Any], source: str) -> None:
+    """Refuse a sweep in which one value of the case is set twice.
+
+    Two axes (or two keys of one zipped axis) that reach a common case value
+    would label the grid with values that one of them overrides; so would
+    two [set] keys. [set] is applied to the base before the axes, so an axis
+    wins over a [set] key it covers, and the grid's labels say so.
+    """
+    axis_keys = [(m.key, m.resolved(), f"axis {axis.title}")
+                 for axis in spec.axis for m in axis.members]
+    clash = _first_overlap(axis_keys)
+    if clash is not None:
+        (a, a_owner), (b, b_owner) = clash
+        same = a_owner == b_owner
+        where = f"{a_owner} sets" if same else f"{a_owner} and {b_owner} set"
+        raise SweepError(f"sweep error: {source}: {where} the same case value "
+                         f"(keys {a!r} and {b!r}); one would override the other "
+                         "while the grid kept both labels")
+    set_keys = [(k, v, "[set]") for k, v in updates.items()]
+    clash = _first_overlap(set_keys)
+    if clash is not None:
+        (a, _), (b, _) = clash
+        raise SweepError(f"sweep error: {source}: [set] sets the same case value twice "
+                         f"(keys {a!r} and {b!r})")
+
 
 
 def _key_matches(axis_key: str, error_path: str) -> bool:
@@ -687,9 +751,14 @@ def _resolve_base(spec: SweepSpec, source: str, base_dir: Path):
             base = case_from_dict(spec.base)
         except CaseError as err:
             raise SweepError(f"sweep error: {source}: [base]: {err}") from None
-    if spec.set:
+    try:
+        updates = _flatten_set(spec.set)
+    except ValueError as err:
+        raise SweepError(f"sweep error: {source}: [set]: {err}") from None
+    _refuse_overlaps(spec, updates, source)
+    if updates:
         try:
-            base = base.with_updates(_flatten_set(spec.set))
+            base = base.with_updates(updates)
         except CaseError as err:
             raise SweepError(f"sweep error: {source}: [set]: {err}") from None
     return base

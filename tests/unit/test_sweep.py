@@ -18,6 +18,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -256,6 +257,110 @@ def test_axes_that_give_an_invalid_case_are_refused_naming_axis_and_case(axes, e
     assert "\n" not in message
     for text in expected:
         assert text in message
+
+
+ONE_HINGE = TINY | {"hinge": [{"position": 0.5, "pi_k": 0.3}]}
+TWO_HINGES = TINY | {"hinge": [{"position": 0.2, "pi_k": 0.3}, {"position": 0.7, "pi_k": 0.3}]}
+HINGE_LISTS = {"key": "hinge", "labels": ["l04", "l08"],
+               "values": [[{"position": 0.4, "pi_k": 0.3}], [{"position": 0.8, "pi_k": 0.3}]]}
+
+
+@pytest.mark.parametrize("base, axes, keys", [
+    # The reproducer: the later hinge-list axis overrode the pi_k axis.
+    (ONE_HINGE, [{"key": "hinge[0].pi_k", "values": [0.1, 0.5]}, HINGE_LISTS],
+     ["hinge[0].pi_k", "hinge"]),
+    (ONE_HINGE, [HINGE_LISTS, {"key": "hinge[0].pi_k", "values": [0.1, 0.5]}],
+     ["hinge", "hinge[0].pi_k"]),
+    (TWO_HINGES, [{"key": "hinge[*].pi_k", "values": [0.1, 0.5]},
+                  {"key": "hinge[0].pi_k", "values": [0.2, 0.4]}], ["hinge[*].pi_k", "hinge[0].pi_k"]),
+    (ONE_HINGE, [{"key": "hinge[0].pi_k", "values": [0.1, 0.5]},
+                 {"key": "hinge[0].stiffness", "values": [1e-4, 1e-3]}], ["pi_k", "stiffness"]),
+    (ONE_HINGE, [{"key": "hinge[0]", "labels": ["a", "b"],
+                  "values": [{"position": 0.4, "pi_k": 0.3}, {"position": 0.6, "pi_k": 0.3}]},
+                 {"key": "hinge[0].position", "values": [0.2, 0.8]}], ["hinge[0]", "position"]),
+    (TINY, [{"key": "foil", "labels": ["a", "b"], "values": [{"panels": 40}, {"panels": 60}]},
+            {"key": "foil.thickness", "values": [0.05, 0.1]}], ["foil", "foil.thickness"]),
+    (TINY, [{"key": "foil.section", "values": ["naca0012", "naca0020"]},
+            {"key": "foil.thickness", "values": [0.05, 0.1]}], ["section", "thickness"]),
+    # Two keys of one zipped axis.
+    (TWO_HINGES, [{"name": "p", "zip": [{"key": "hinge[*].pi_k", "values": [0.1, 0.5]},
+                                        {"key": "hinge[1].pi_k", "values": [0.2, 0.4]}]}],
+     ["hinge[*].pi_k", "hinge[1].pi_k"]),
+])
+def test_axes_that_set_one_case_value_twice_are_refused(base, axes, keys):
+    with pytest.raises(SweepError) as info:
+        plan_sweep({"base": base, "axis": axes})
+    message = str(info.value)
+    assert "\n" not in message and "same case value" in message
+    for key in keys:
+        assert key in message
+
+
+@pytest.mark.parametrize("set_table, expected", [
+    # The second spelling of foil.panels used to drop the first (41, invalid).
+    ({"foil.panels": 41, "foil": {"panels": 40}}, ['"foil.panels" is set twice']),
+    ({"hinge[0]": {"position": 0.4, "pi_k": 0.3}, "hinge[0].pi_k": 0.2}, ["twice", "hinge[0]"]),
+    ({"hinge[0].pi_k": 0.2, "hinge[0].stiffness": 1e-3}, ["twice", "stiffness"]),
+])
+def test_set_keys_that_set_one_case_value_twice_are_refused(set_table, expected):
+    with pytest.raises(SweepError) as info:
+        plan_sweep({"base": ONE_HINGE, "set": set_table,
+                    "axis": [{"key": "motion.frequency", "values": [1.0]}]})
+    message = str(info.value)
+    assert "\n" not in message and "[set]" in message
+    for text in expected:
+        assert text in message
+
+
+def _case_value(case, key: str):
+    """The value a case holds at an axis key (``hinge[*].x``: every hinge's, which must agree)."""
+    data = case.to_dict()
+    node: Any = data
+    for part in key.replace("[", ".").replace("]", "").split("."):
+        if part == "*":
+            values = {json.dumps(item) for item in node}
+            assert len(values) == 1, f"{key}: hinges differ"
+            node = node[0]
+        else:
+            node = node[int(part)] if part.isdigit() else node[part]
+    return node
+
+
+@pytest.mark.parametrize("base, set_table, axes", [
+    # A [set] hinge list refined by axes on its members (allowed: applied first).
+    (TINY, {"hinge": [{"position": 0.5, "pi_k": 0.3}]},
+     [{"key": "hinge[0].position", "values": [0.2, 0.6]},
+      {"key": "hinge[0].pi_k", "values": [0.1, 0.5, 0.9]}]),
+    (TWO_HINGES, {"hinge[*].damping": 1e-4},
+     [{"key": "hinge[0].pi_k", "values": [0.1, 0.5]},
+      {"key": "hinge[1].stiffness", "values": [1e-4, 3e-4]},
+      {"key": "motion.frequency", "values": [1.0, 2.0]}]),
+    (TWO_HINGES, {},
+     [{"name": "pk", "zip": [{"key": "hinge[0].pi_k", "values": [0.1, 0.2]},
+                             {"key": "hinge[1].pi_k", "values": [0.3, 0.4]}]},
+      {"key": "foil.section", "values": ["teardrop", "naca0012"]}]),
+    (TINY, {"foil.section": "teardrop"},
+     [{"key": "foil.thickness", "values": [0.05, 0.1]}, HINGE_LISTS]),
+    # Axes override [set] keys they cover (the rule the labels follow).
+    (ONE_HINGE, {"hinge[0].pi_k": 0.2, "solver.steps_per_cycle": 30},
+     [{"key": "hinge", "values": HINGE_LISTS["values"], "labels": HINGE_LISTS["labels"]},
+      {"key": "solver.steps_per_cycle", "values": [20, 40]}]),
+    (ONE_HINGE, {"hinge[0].stiffness": 1e-3},
+     [{"key": "hinge[*].pi_k", "values": [0.1, 0.5]}]),
+])
+def test_every_grid_point_holds_the_values_its_labels_say(base, set_table, axes):
+    plan = plan_sweep({"base": base, "set": set_table, "axis": axes})
+    assert len(plan.cases) == math.prod(a.size for a in plan.axes)
+    assert len({c.id for c in plan.cases}) == len(plan.cases)  # distinct cases
+    for point in plan.cases:
+        case = point.case()
+        for axis, i in zip(plan.axes, point.index):
+            for key, values in zip(axis.keys, axis.values):
+                expected = values[i]
+                got = _case_value(case, key)
+                if isinstance(expected, list):  # a hinge list: the tables it gave
+                    got = [{k: h[k] for k in item} for h, item in zip(got, expected)]
+                assert got == expected, (key, point.values)
 
 
 def test_the_command_refuses_a_bad_sweep_with_exit_2_before_anything_runs(tmp_path):

@@ -11,7 +11,7 @@ Public API::
     result.metrics["eta"]; result.to_netcdf("out.nc")
 """
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = ["__version__", "load_case", "simulate", "Result", "open_result",
            "run_sweep", "open_sweep"]

@@ -21,17 +21,14 @@ from typing import Annotated, Any, NoReturn, Optional
 
 import typer
 
-from flexfin import __version__
+from flexfin._version import __version__
 from flexfin.errors import CaseError, SimulationError
+from flexfin.results import INFO_KEYS, METRIC_KEYS
 
 EXIT_OUTPUT = 1
 EXIT_CASE = 2
 EXIT_SIMULATION = 3
 
-# Order of the human summary table; other metric keys follow.
-_TABLE_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
-               "A", "A_star", "Ct_prime", "Cp_prime", "St")
-_INFO_KEYS = ("cycles", "steps", "fsi_iterations_mean", "wall_time_s")
 
 app = typer.Typer(
     name="flexfin",
@@ -74,14 +71,6 @@ def json_number(value: Any) -> Any:
     return value if math.isfinite(value) else None
 
 
-def run_summary(result) -> dict[str, Any]:
-    """Metrics plus run facts (cycles, steps, ...), one flat dict."""
-    out = {key: json_number(v) for key, v in result.metrics.items()}
-    for key in _INFO_KEYS:
-        out[key] = json_number(result.info.get(key, math.nan))
-    return out
-
-
 def emit_json(obj: dict[str, Any]) -> None:
     """Print ``obj`` as one line of strict JSON (the last line of stdout)."""
     clean = {key: json_number(v) if not isinstance(v, str) else v for key, v in obj.items()}
@@ -96,9 +85,9 @@ def _format(value: Any) -> str:
 
 def print_table(summary: dict[str, Any]) -> None:
     """A short human-readable table of the metrics and run facts."""
-    keys = [k for k in _TABLE_KEYS if k in summary]
-    keys += [k for k in summary if k not in keys and k not in _INFO_KEYS]
-    keys += [k for k in _INFO_KEYS if k in summary]
+    keys = [k for k in METRIC_KEYS if k in summary]
+    keys += [k for k in summary if k not in keys and k not in INFO_KEYS]
+    keys += [k for k in INFO_KEYS if k in summary]
     width = max((len(k) for k in keys), default=0)
     for key in keys:
         typer.echo(f"{key:<{width}}  {_format(summary[key])}")
@@ -188,7 +177,7 @@ def run(
         plot_snapshot(result, figure)
         if not quiet:
             typer.echo(f"figure written to {figure}", err=True)
-    summary = run_summary(result)
+    summary = {key: json_number(value) for key, value in result.summary().items()}
     if as_json:
         emit_json(summary)
     elif not quiet:

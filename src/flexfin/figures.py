@@ -55,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-from flexfin import __version__
+from flexfin._version import __version__
 
 __all__ = [
     "StudyConfig",

@@ -21,10 +21,6 @@ import math
 
 import numpy as np
 
-METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
-               "A", "A_star", "Ct_prime", "Cp_prime", "St")
-
-
 def cycle_mean(values: np.ndarray, steps_per_cycle: int, cycle: int | None = None) -> float:
     """Mean of ``values`` over the last full cycle (or over cycle ``cycle``,
     counted from 0)."""

@@ -1,23 +1,52 @@
-"""Results of one simulation: metrics, run information and an xarray Dataset
-of time histories, saved as NetCDF (h5netcdf engine)."""
+"""The result layout: what one simulation gives and how it is stored.
+
+A :class:`Result` holds
+
+* ``metrics``: the cycle-averaged coefficients, keys :data:`METRIC_KEYS`
+  (docs/theory.md, Sec. 5; computed by :mod:`flexfin.metrics`);
+* ``info``: run facts, at least :data:`INFO_KEYS`;
+* ``dataset``: an xarray Dataset of time histories (dimension ``time``,
+  one row per fluid step) and the final body and wake geometry, built by
+  :func:`history_dataset`.
+
+On disk a result is one NetCDF file (h5netcdf engine): the dataset, with
+each metric as attribute ``metric_<key>`` and ``info`` as the JSON string
+attribute ``info_json``. :func:`read_summary` reads only those attributes
+(a sweep asks that of every finished case).
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import xarray as xr
+from ._version import __version__
 
-from .metrics import METRIC_KEYS
+if TYPE_CHECKING:
+    import xarray as xr
+
+# numpy and xarray are imported where used: a sweep's worker process imports
+# this module (for the key lists) before it sets its thread counts, which
+# must happen before numpy loads.
+
+METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
+               "A", "A_star", "Ct_prime", "Cp_prime", "St")
+"""The cycle-averaged coefficients of a run, in the order they are printed."""
+
+INFO_KEYS = ("cycles", "steps", "fsi_iterations_mean", "wall_time_s")
+"""Run facts that ``flexfin run --json`` prints after the metrics."""
 
 
 @dataclass
 class Result:
     """One simulation's outcome.
 
-    metrics : SPEC Sec. 5 coefficients (floats).
+    metrics : coefficients (floats), keys :data:`METRIC_KEYS`.
     info : run facts: cycles, steps, fsi_iterations_mean, wall_time_s, ...
     dataset : time histories and final body/wake geometry.
     """
@@ -27,11 +56,11 @@ class Result:
     dataset: xr.Dataset = field(repr=False)
 
     def summary(self) -> dict[str, float]:
-        """Metrics plus run facts, as one flat dict (what ``--json`` prints)."""
-        out = {k: float(self.metrics[k]) for k in METRIC_KEYS if k in self.metrics}
-        for key in ("cycles", "steps", "fsi_iterations_mean", "wall_time_s"):
-            if key in self.info:
-                out[key] = self.info[key]
+        """Every metric, then the run facts of :data:`INFO_KEYS` (NaN when
+        unknown), as one flat dict: what ``flexfin run --json`` prints."""
+        out = {key: float(value) for key, value in self.metrics.items()}
+        for key in INFO_KEYS:
+            out[key] = self.info.get(key, math.nan)
         return out
 
     def to_netcdf(self, path: str | os.PathLike) -> Path:
@@ -50,8 +79,116 @@ class Result:
 
 def open_result(path: str | os.PathLike) -> Result:
     """Read a Result written by :meth:`Result.to_netcdf`."""
+    import xarray as xr
+
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         ds = ds.load()
     metrics = {k[len("metric_"):]: float(v) for k, v in ds.attrs.items() if k.startswith("metric_")}
     info = json.loads(ds.attrs.get("info_json", "{}"))
     return Result(metrics=metrics, info=info, dataset=ds)
+
+
+def read_summary(path: str | os.PathLike) -> dict[str, float] | None:
+    """Metrics and numeric run facts of a result file, from its attributes
+    alone; None if the file does not exist, does not open or holds no
+    metrics (a finished case is one whose file opens with its metrics)."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    import numpy as np
+
+    try:
+        import h5py  # attributes only: far cheaper than opening the Dataset
+
+        with h5py.File(path, "r") as f:
+            attrs = dict(f.attrs)
+    except Exception:  # any unreadable file is simply not finished
+        return None
+    if "metric_Ct" not in attrs:
+        return None
+    out = {key[len("metric_"):]: float(np.asarray(value, dtype=float).ravel()[0])
+           for key, value in attrs.items() if key.startswith("metric_")}
+    info = attrs.get("info_json", "{}")
+    if isinstance(info, bytes):
+        info = info.decode("utf-8")
+    try:
+        for key, value in json.loads(str(info)).items():
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                out[key] = float(value)
+    except ValueError:
+        pass
+    return out
+
+
+# --------------------------------------------------------------------------
+# Reading the time histories
+# --------------------------------------------------------------------------
+
+def period(ds: xr.Dataset) -> float | None:
+    """The flapping period T = 1/f (s) from the dataset's attributes, if known."""
+    if "period" in ds.attrs:
+        return float(ds.attrs["period"])
+    if "frequency" in ds.attrs and float(ds.attrs["frequency"]) > 0:
+        return 1.0 / float(ds.attrs["frequency"])
+    return None
+
+
+def last_cycles(ds: xr.Dataset, cycles: int = 1) -> slice:
+    """Index window of the last ``cycles`` full cycles of the ``time``
+    dimension (the cycles the metrics average over, for ``cycles = 1``);
+    the whole record when it is shorter."""
+    n = ds.sizes["time"]
+    spc = int(ds.attrs.get("steps_per_cycle", n)) or n
+    full = n // spc
+    if full == 0:
+        return slice(0, n)
+    take = min(cycles, full)
+    return slice((full - take) * spc, full * spc)
+
+
+# --------------------------------------------------------------------------
+# Building the dataset of a run
+# --------------------------------------------------------------------------
+
+def _history_variables(rec) -> dict[str, tuple]:
+    """The time-history variables of a run record (:class:`flexfin.simulation.Record`)."""
+    import numpy as np
+
+    theta = rec.theta
+    return {
+        "theta": (("time", "element"), theta, {"units": "rad", "long_name": "element orientation (ccw)"}),
+        "hinge_deflection": (("time", "hinge"), np.diff(theta, axis=1),
+                             {"units": "rad", "long_name": "angle of each element relative to the one ahead"}),
+        "thrust": ("time", -rec.force[:, 0], {"units": "N/m"}),
+        "lift": ("time", rec.force[:, 1], {"units": "N/m"}),
+        "moment_le": ("time", rec.moment_le, {"units": "N m/m", "long_name": "fluid moment about the LE (ccw)"}),
+        "power": ("time", rec.power, {"units": "W/m", "long_name": "input power (paper's definition)"}),
+        "power_fluid": ("time", rec.power_fluid, {"units": "W/m"}),
+        "power_actuator": ("time", rec.power_actuator, {"units": "W/m"}),
+        "power_damping": ("time", rec.power_damping, {"units": "W/m", "long_name": "power dissipated by hinge dampers"}),
+        "te_x": ("time", rec.te[:, 0], {"units": "m"}),
+        "te_y": ("time", rec.te[:, 1], {"units": "m"}),
+        "bound_circulation": ("time", rec.bound_circulation, {"units": "m^2/s"}),
+        "wake_circulation": ("time", rec.wake_circulation, {"units": "m^2/s"}),
+        "fsi_iterations": ("time", rec.fsi_iterations),
+    }
+
+
+def history_dataset(rec, body, wake, attrs: Mapping[str, Any]) -> xr.Dataset:
+    """The Dataset of a run: the record's histories, the final body outline
+    (``body_node``) and wake (``wake_node``, ``wake_panel``), and ``attrs``
+    (chord, frequency, speed, density, steps_per_cycle, n_elements,
+    case_toml) with ``flexfin_version`` added."""
+    import xarray as xr
+
+    data = _history_variables(rec)
+    if body is not None:
+        data["body_x"] = ("body_node", body.nodes[:, 0], {"units": "m"})
+        data["body_y"] = ("body_node", body.nodes[:, 1], {"units": "m"})
+    if wake is not None:
+        m = wake.n_nodes
+        data["wake_x"] = ("wake_node", wake.nodes[:m, 0], {"units": "m"})
+        data["wake_y"] = ("wake_node", wake.nodes[:m, 1], {"units": "m"})
+        data["wake_mu"] = ("wake_panel", wake.mu[: m - 1], {"units": "m^2/s"})
+    return xr.Dataset(data, coords={"time": rec.time},
+                      attrs={"flexfin_version": __version__, **attrs})

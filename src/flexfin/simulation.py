@@ -15,7 +15,6 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from . import __version__
 from .body import BodyState, body_state, generalized_forces, make_layout
 from .errors import SimulationError
 from .coupling import Coupler
@@ -25,7 +24,7 @@ from .structure import (Chain, ChainState, actuator_load, advance_chain, damping
                         initial_chain_state)
 from .kinematics import PitchHeave
 from .metrics import coefficients, periodic, rigid_te_amplitude
-from .results import Result
+from .results import Result, history_dataset
 from .wake import Wake
 
 # Length of the Kutta panel as a fraction of the distance the trailing-edge
@@ -289,41 +288,14 @@ class Simulation:
                 "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
                 "fsi_fallback_steps": self.coupler.fallback_steps,
                 "wall_time_s": wall_time}
-        return Result(metrics=metrics, info=info, dataset=self._dataset(rec, body, wake, metrics))
+        return Result(metrics=metrics, info=info, dataset=self._dataset(rec, body, wake))
 
-    def _dataset(self, rec: Record, body, wake, metrics) -> xr.Dataset:
-        n_el = self.geometry.n_elements
-        theta = rec.theta
-        data = {
-            "theta": (("time", "element"), theta, {"units": "rad", "long_name": "element orientation (ccw)"}),
-            "hinge_deflection": (("time", "hinge"), np.diff(theta, axis=1),
-                                 {"units": "rad", "long_name": "angle of each element relative to the one ahead"}),
-            "thrust": ("time", -rec.force[:, 0], {"units": "N/m"}),
-            "lift": ("time", rec.force[:, 1], {"units": "N/m"}),
-            "moment_le": ("time", rec.moment_le, {"units": "N m/m", "long_name": "fluid moment about the LE (ccw)"}),
-            "power": ("time", rec.power, {"units": "W/m", "long_name": "input power (paper's definition)"}),
-            "power_fluid": ("time", rec.power_fluid, {"units": "W/m"}),
-            "power_actuator": ("time", rec.power_actuator, {"units": "W/m"}),
-            "power_damping": ("time", rec.power_damping, {"units": "W/m", "long_name": "power dissipated by hinge dampers"}),
-            "te_x": ("time", rec.te[:, 0], {"units": "m"}),
-            "te_y": ("time", rec.te[:, 1], {"units": "m"}),
-            "bound_circulation": ("time", rec.bound_circulation, {"units": "m^2/s"}),
-            "wake_circulation": ("time", rec.wake_circulation, {"units": "m^2/s"}),
-            "fsi_iterations": ("time", rec.fsi_iterations),
-        }
-        if body is not None:
-            data["body_x"] = ("body_node", body.nodes[:, 0], {"units": "m"})
-            data["body_y"] = ("body_node", body.nodes[:, 1], {"units": "m"})
-        if wake is not None:
-            m = wake.n_nodes
-            data["wake_x"] = ("wake_node", wake.nodes[:m, 0], {"units": "m"})
-            data["wake_y"] = ("wake_node", wake.nodes[:m, 1], {"units": "m"})
-            data["wake_mu"] = ("wake_panel", wake.mu[: m - 1], {"units": "m^2/s"})
-        attrs = {"flexfin_version": __version__, "chord": self.case.foil.chord,
-                 "frequency": self.motion.frequency, "speed": self.speed,
-                 "density": self.density, "steps_per_cycle": self.steps_per_cycle,
-                 "n_elements": n_el, "case_toml": self.case.to_toml()}
-        return xr.Dataset(data, coords={"time": rec.time}, attrs=attrs)
+    def _dataset(self, rec: Record, body, wake) -> xr.Dataset:
+        return history_dataset(rec, body, wake, {
+            "chord": self.case.foil.chord, "frequency": self.motion.frequency,
+            "speed": self.speed, "density": self.density,
+            "steps_per_cycle": self.steps_per_cycle, "n_elements": self.geometry.n_elements,
+            "case_toml": self.case.to_toml()})
 
 
 def make_chain(case, geometry) -> Chain:

@@ -152,8 +152,9 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from flexfin import __version__
+from flexfin._version import __version__
 from flexfin.errors import CaseError, FlexfinError, SimulationError
+from flexfin.results import INFO_KEYS, METRIC_KEYS, read_summary
 
 # NOTE: numpy, xarray and the solver are imported inside functions. A local
 # worker process imports this module first, and must set its thread counts
@@ -185,9 +186,6 @@ LOCK = ".lock"
 MANIFEST_FORMAT = "flexfin-sweep-1"
 TEMP_SUFFIXES = (".tmp",)
 
-METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
-               "A", "A_star", "Ct_prime", "Cp_prime", "St")
-INFO_KEYS = ("cycles", "steps", "fsi_iterations_mean", "wall_time_s")
 RESERVED_NAMES = frozenset(METRIC_KEYS + INFO_KEYS + ("status", "error", "file", "case_id"))
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -877,38 +875,6 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _read_done(path: Path) -> dict[str, float] | None:
-    """Metrics and run facts of a finished case file, or None if it does not
-    exist or does not open (a finished case = its .nc exists and opens)."""
-    if not path.is_file():
-        return None
-    try:
-        import h5py
-
-        with h5py.File(path, "r") as f:
-            attrs = dict(f.attrs)
-    except Exception:
-        return None
-    if "metric_Ct" not in attrs:
-        return None
-    import numpy as np
-
-    out: dict[str, float] = {}
-    for key, value in attrs.items():
-        if key.startswith("metric_"):
-            out[key[len("metric_"):]] = float(np.asarray(value, dtype=float).ravel()[0])
-    info = attrs.get("info_json", "{}")
-    if isinstance(info, bytes):
-        info = info.decode("utf-8")
-    try:
-        for key, value in json.loads(str(info)).items():
-            if isinstance(value, (int, float)) and not isinstance(value, bool):
-                out[key] = float(value)
-    except ValueError:
-        pass
-    return out
-
-
 def _read_error(path: Path) -> dict[str, Any] | None:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
@@ -1023,7 +989,7 @@ def _run_case_task(task: _Task) -> dict[str, Any]:
     Never raises for a failure of the case itself: every Exception becomes
     an error record, so one case never stops the others.
     """
-    done = _read_done(task.nc_path)
+    done = read_summary(task.nc_path)
     if done is not None:  # already there (a rerun after a lost pool): keep it
         return {"id": task.id, "status": "done", "metrics": done, "reused": True}
     start = time.perf_counter()
@@ -1322,7 +1288,7 @@ def _to_run(plan: SweepPlan, folder: Path, retry_failed: bool) -> tuple[list[Swe
         if case.id in seen:
             continue
         seen.add(case.id)
-        if _read_done(folder / case.file) is not None:
+        if read_summary(folder / case.file) is not None:
             done += 1
             continue
         record = _read_error(folder / case.error_file)
@@ -1455,7 +1421,7 @@ def open_sweep(path: str | os.PathLike):
         cid = case["id"]
         files[index] = case["file"]
         if cid not in cache:
-            found = _read_done(folder / case["file"])
+            found = read_summary(folder / case["file"])
             if found is not None:
                 cache[cid] = ("done", found, "")
             else:

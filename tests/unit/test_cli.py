@@ -24,6 +24,7 @@ from typer.testing import CliRunner
 import flexfin
 from flexfin.cli import app, json_number, partial_path
 from flexfin.errors import SimulationError
+from flexfin.results import Result
 
 METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
                "A", "A_star", "Ct_prime", "Cp_prime", "St")
@@ -69,8 +70,8 @@ def fake_dataset(n_wake: int = 30, n_time: int = 40) -> xr.Dataset:
         coords={"time": time}, attrs={"chord": 0.1, "frequency": 2.87})
 
 
-class FakeResult:
-    """Just what the command uses of a Result."""
+class FakeResult(Result):
+    """A Result whose file writing is a stand-in."""
 
     def __init__(self, **metrics):
         self.metrics = {key: 0.1 * (i + 1) for i, key in enumerate(METRIC_KEYS)} | metrics

@@ -1,9 +1,9 @@
 """The case file: validated models, TOML in and out, Pi_k <-> stiffness.
 
 A case is a TOML file with the tables ``[fluid]``, ``[foil]``, ``[motion]``,
-``[[hinge]]`` (zero or more) and ``[solver]`` (SPEC Sec. 7), all in SI
+``[[hinge]]`` (zero or more) and ``[solver]`` (docs/cases.md), all in SI
 units. Every table and key is optional; what is left out takes the default
-of the paper's rigid baseline (SPEC Sec. 1).
+of the paper's rigid baseline (docs/theory.md Sec. 1).
 
 Anything flexfin refuses raises :class:`flexfin.errors.CaseError` naming the
 dotted key path (``"foil.chord"``, ``"hinge[1].position"``), the value and
@@ -148,7 +148,7 @@ class FoilConfig(_Config):
     panels: int = _field(150, ge=20, le=4000,
                          description="body panels, upper and lower sides together")
     density: float = _field(1000.0, gt=0, unit="kg/m^3", description="structure density rho_s")
-    pi_k_form: PiKForm = Field("corrected", description="flexion factor of Pi_k (SPEC Sec. 4)")
+    pi_k_form: PiKForm = Field("corrected", description="flexion factor of Pi_k (docs/theory.md Sec. 6)")
 
     @model_validator(mode="before")
     @classmethod
@@ -223,7 +223,7 @@ class MotionConfig(_Config):
 class HingeConfig(_Config):
     """One ``[[hinge]]``: a torsional spring and damper at x/c = position.
 
-    Give the spring either as ``pi_k`` (effective flexibility, SPEC Sec. 4)
+    Give the spring either as ``pi_k`` (effective flexibility, docs/theory.md Sec. 6)
     or as ``stiffness`` (N m/rad per unit span), not both.
     """
 
@@ -273,7 +273,7 @@ class SolverConfig(_Config):
 
 
 # --------------------------------------------------------------------------
-# Pi_k <-> stiffness (SPEC Sec. 4)
+# Pi_k <-> stiffness (docs/theory.md Sec. 6)
 # --------------------------------------------------------------------------
 
 def flexion_factor(position, form: str = "corrected"):
@@ -329,7 +329,7 @@ def pi_k_from_stiffness(stiffness, position, *, density: float, chord: float,
                         frequency: float, span: float = 1.0, form: str = "corrected"):
     """Effective flexibility Pi_k of a spring of stiffness k (N m/rad) at lambda.
 
-    Pi_k = F(lambda) sqrt(rho b c^4 f^2 / k) (SPEC Sec. 4, Eq. 1 corrected),
+    Pi_k = F(lambda) sqrt(rho b c^4 f^2 / k) (Eq. 1 corrected, docs/theory.md Sec. 6),
     same units as :func:`stiffness_from_pi_k`.
     """
     stiffness = np.asarray(stiffness, dtype=float)

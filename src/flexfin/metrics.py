@@ -1,4 +1,4 @@
-"""Cycle averages and the coefficients of SPEC Sec. 5 (the paper's Eqs. 2-3).
+"""Cycle averages and the coefficients of docs/theory.md Sec. 3 (the paper's Eqs. 2-3).
 
 All averages are taken over the last full cycle of the record (the samples
 t_n in (t_end - T, t_end], a rectangle rule that is spectrally accurate for a
@@ -36,7 +36,7 @@ def _ratio(a: float, b: float) -> float:
 def coefficients(*, thrust, power, power_fluid, power_actuator, power_damping, te_y,
                  steps_per_cycle, density, speed, chord, frequency,
                  rigid_amplitude) -> dict[str, float]:
-    """SPEC Sec. 5 metrics from time histories (last full cycle), plus
+    """The metrics of docs/theory.md Sec. 3 from time histories (last full cycle), plus
     ``Cp_damping``, the mean power the hinge dampers dissipate (so that
     Cp_actuator = Cp_fluid + Cp_damping in a periodic state)."""
     q = 0.5 * density * speed**2 * chord

@@ -1,6 +1,6 @@
 """The hinge chain: a planar chain of rigid elements whose first element is
 driven and whose others swing passively on torsional springs (the paper's
-Eqs. 4-10, with the K and C matrices of SPEC Sec. 3).
+Eqs. 4-10, with the corrected K and C matrices of docs/theory.md Sec. 4).
 
 Equations of motion (derived in docs/theory.md, "Structure")
 ------------------------------------------------------------
@@ -95,7 +95,7 @@ class Chain:
         return _mass_matrix(angles, self.lengths, self.mass, self.static, self.inertia)
 
     def stiffness_matrix(self) -> np.ndarray:
-        """K on the passive absolute angles (SPEC Sec. 3, corrected Eq. 5)."""
+        """K on the passive absolute angles (corrected Eq. 5, docs/theory.md Sec. 4)."""
         return _tridiagonal(self.stiffness)
 
     def damping_matrix(self) -> np.ndarray:

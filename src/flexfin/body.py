@@ -68,10 +68,6 @@ class BodyState:
         return self.nodes[0]
 
     @property
-    def te_vel(self) -> np.ndarray:
-        return self.node_vel[0]
-
-    @property
     def te_bisector(self) -> np.ndarray:
         """Unit vector bisecting the trailing-edge wedge, pointing downstream."""
         b = self.tangent[-1] - self.tangent[0]
@@ -90,11 +86,6 @@ def chain_points(le, le_vel, angles, rates, lengths):
         pts[e] = pts[e - 1] + lengths[e - 1] * np.array([c, s])
         vel[e] = vel[e - 1] + lengths[e - 1] * rates[e - 1] * np.array([-s, c])
     return pts, vel
-
-
-def trailing_edge(le, angles, lengths) -> np.ndarray:
-    """Trailing-edge position [m] of the chain (end of the last element)."""
-    return le + np.array([np.sum(lengths * np.cos(angles)), np.sum(lengths * np.sin(angles))])
 
 
 def body_state(layout: BodyLayout, le: np.ndarray, le_vel: np.ndarray,

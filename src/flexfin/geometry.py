@@ -106,10 +106,6 @@ class FoilGeometry:
         """Chord fractions of element boundaries: [0, lambda_1, ..., 1]."""
         return np.array([0.0, *self.hinges, 1.0])
 
-    def element_slices(self) -> list[np.ndarray]:
-        """Panel indices of each element."""
-        return [np.flatnonzero(self.panel_element == e) for e in range(self.n_elements)]
-
 
 def build_foil(chord: float, section: str, thickness: float, panels: int,
                hinges: tuple[float, ...] = ()) -> FoilGeometry:

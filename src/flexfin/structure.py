@@ -99,6 +99,8 @@ class Chain:
         return _tridiagonal(self.stiffness)
 
     def damping_matrix(self) -> np.ndarray:
+        """C on the passive absolute angles, the same form as K (used by the
+        linear model, flexfin.linear)."""
         return _tridiagonal(self.damping)
 
     def vacuum_frequencies(self) -> np.ndarray:

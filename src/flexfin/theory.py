@@ -249,14 +249,6 @@ class SmallAmplitudeLoads:
     def _signal(self, X, t):
         return np.real(X * np.exp(1j * self.omega * np.asarray(t, float)))
 
-    def lift_history(self, t):
-        """Instantaneous lift (N/m, up) at times ``t`` (s)."""
-        return self._signal(self.lift, t)
-
-    def moment_history(self, t):
-        """Instantaneous moment about the pivot (N m/m, counter-clockwise)."""
-        return self._signal(self.moment, t)
-
     def thrust_history(self, t):
         """Instantaneous thrust ``pi rho b S^2 + L theta`` (N/m, in -x); its
         mean is :attr:`thrust_mean`; it has a mean and a 2 omega part."""

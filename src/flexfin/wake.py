@@ -39,14 +39,6 @@ class Wake:
         return cls(nodes=nodes, mu=np.zeros(capacity - 1), n_nodes=2)
 
     # ---- views -----------------------------------------------------------
-    @property
-    def n_panels(self) -> int:
-        return self.n_nodes - 1
-
-    @property
-    def te_node(self) -> np.ndarray:
-        return self.nodes[self.n_nodes - 1]
-
     def free_panels(self):
         """End points (q1, q2) and strengths of the free (non-Kutta) panels."""
         m = self.n_nodes
@@ -56,10 +48,6 @@ class Wake:
         """End points (q1, q2) of the Kutta panel as (1, 2) arrays."""
         m = self.n_nodes
         return self.nodes[m - 1:m], self.nodes[m - 2:m - 1]
-
-    @property
-    def kutta_strength(self) -> float:
-        return float(self.mu[self.n_nodes - 2])
 
     def node_vortices(self) -> np.ndarray:
         """Circulation of the point vortex each node stands for [m^2/s]:

@@ -135,8 +135,9 @@ def period(ds: xr.Dataset) -> float | None:
 
 def last_cycles(ds: xr.Dataset, cycles: int = 1) -> slice:
     """Index window of the last ``cycles`` full cycles of the ``time``
-    dimension (the cycles the metrics average over, for ``cycles = 1``);
-    the whole record when it is shorter."""
+    dimension, each from t = k T to (k + 1) T (a run stops at a cycle's
+    end, so for ``cycles = 1`` this is the cycle its metrics average over);
+    the whole record when it is shorter than one cycle."""
     n = ds.sizes["time"]
     spc = int(ds.attrs.get("steps_per_cycle", n)) or n
     full = n // spc

@@ -1,0 +1,84 @@
+"""Cycle averages and coefficients (flexfin.metrics) on signals whose means
+and amplitudes are known in closed form."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexfin.kinematics import PitchHeave
+from flexfin.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+
+SPC = 64  # samples per cycle
+
+
+def _cycles(n_cycles: int, f: float = 2.0) -> np.ndarray:
+    return np.arange(n_cycles * SPC) / (SPC * f)
+
+
+def test_the_cycle_mean_of_a_harmonic_signal_is_exact():
+    t = _cycles(3)
+    w = 2 * math.pi * 2.0
+    signal = 0.7 + 2.0 * np.sin(w * t) + 0.5 * np.cos(3 * w * t)
+    assert cycle_mean(signal, SPC) == pytest.approx(0.7, abs=1e-13)
+    assert cycle_mean(signal, SPC, cycle=0) == pytest.approx(0.7, abs=1e-13)
+
+
+def test_coefficients_follow_their_definitions():
+    rho, U, c, f = 1000.0, 0.1, 0.1, 2.0
+    t = _cycles(2, f)
+    w = 2 * math.pi * f
+    te_amp = 0.01  # half of the peak-to-peak excursion
+    thrust = 0.3 + np.sin(2 * w * t)
+    power = 1.2 + np.cos(2 * w * t)
+    m = coefficients(thrust=thrust, power=power, power_fluid=power, power_actuator=1.5 * power,
+                     power_damping=0.2 * power, te_y=te_amp * np.cos(w * t),
+                     steps_per_cycle=SPC, density=rho, speed=U, chord=c, frequency=f,
+                     rigid_amplitude=0.04)
+    q = 0.5 * rho * U**2 * c
+    A = 2 * te_amp
+    assert m["Ct"] == pytest.approx(0.3 / q)
+    assert m["Cp"] == pytest.approx(1.2 / (q * U))
+    assert m["eta"] == pytest.approx(0.3 / (1.2 / U))
+    assert m["eta_actuator"] == pytest.approx(m["eta"] / 1.5)
+    assert m["Cp_damping"] == pytest.approx(0.2 * m["Cp"])
+    assert m["A"] == pytest.approx(A)
+    assert m["A_star"] == pytest.approx(A / 0.04)
+    assert m["St"] == pytest.approx(f * A / U)
+    assert m["Ct_prime"] == pytest.approx(0.3 / (0.5 * rho * A**2 * f**2 * c))
+    assert m["Cp_prime"] == pytest.approx(1.2 / (0.5 * rho * U * A**2 * f**2 * c))
+
+
+def test_a_vanishing_power_gives_nan_efficiency_not_an_error():
+    t = _cycles(1)
+    zero = np.zeros_like(t)
+    m = coefficients(thrust=zero + 1.0, power=zero, power_fluid=zero, power_actuator=zero,
+                     power_damping=zero, te_y=zero, steps_per_cycle=SPC, density=1.0,
+                     speed=1.0, chord=1.0, frequency=1.0, rigid_amplitude=1.0)
+    assert math.isnan(m["eta"]) and math.isnan(m["eta_actuator"])
+    assert math.isnan(m["Ct_prime"])  # A = 0
+
+
+@pytest.mark.parametrize("theta_deg", [1.0, 5.0, 20.0])
+def test_the_rigid_te_amplitude_of_pitch_about_the_le_is_2c_sin_theta0(theta_deg):
+    motion = PitchHeave(frequency=1.0, pitch_amplitude=math.radians(theta_deg))
+    assert rigid_te_amplitude(motion, 0.1) == pytest.approx(
+        2 * 0.1 * math.sin(math.radians(theta_deg)), rel=1e-5)
+
+
+def test_periodicity_needs_two_cycles_whose_means_agree():
+    t = _cycles(3)
+    steady = {"thrust": 1.0 + np.sin(2 * math.pi * 2.0 * t)}
+    assert periodic(steady, SPC, 0.005)
+    assert not periodic({"thrust": steady["thrust"][:SPC + 5]}, SPC, 0.005)
+    drifting = {"thrust": steady["thrust"] + 0.01 * np.arange(t.size) / SPC}
+    assert not periodic(drifting, SPC, 0.005)
+
+
+def test_a_thrust_through_zero_is_judged_against_the_power():
+    t = _cycles(2)
+    thrust = 1e-6 * np.arange(t.size) / SPC      # tiny drift of a vanishing mean
+    power = 1.0 + 0.0 * t
+    assert periodic({"thrust": thrust, "power": power}, SPC, 0.005)

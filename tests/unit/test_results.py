@@ -1,0 +1,74 @@
+"""The result layout (flexfin.results): NetCDF round trip, the summary a
+sweep reads from a file's attributes, and the last-cycle window."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from flexfin.results import (INFO_KEYS, METRIC_KEYS, Result, last_cycles, open_result, period,
+                             read_summary)
+
+
+def _result(n_time=50, spc=20) -> Result:
+    time = np.arange(n_time) / (2.0 * spc)
+    ds = xr.Dataset({"thrust": ("time", np.sin(time))}, coords={"time": time},
+                    attrs={"steps_per_cycle": spc, "frequency": 2.0})
+    metrics = {key: 0.1 * (i + 1) for i, key in enumerate(METRIC_KEYS)}
+    info = {"cycles": 2.5, "steps": n_time, "fsi_iterations_mean": 1.0, "wall_time_s": 0.25,
+            "fsi_fallback_steps": 0}
+    return Result(metrics=metrics, info=info, dataset=ds)
+
+
+def test_a_result_survives_its_netcdf_file(tmp_path):
+    result = _result()
+    path = result.to_netcdf(tmp_path / "sub" / "r.nc")
+    back = open_result(path)
+    assert back.metrics == pytest.approx(result.metrics)
+    assert back.info == result.info
+    np.testing.assert_array_equal(back.dataset["thrust"].values, result.dataset["thrust"].values)
+    assert not list(tmp_path.glob("sub/*.tmp"))
+
+
+def test_the_summary_from_attributes_is_what_the_file_holds(tmp_path):
+    result = _result()
+    path = result.to_netcdf(tmp_path / "r.nc")
+    summary = read_summary(path)
+    for key in METRIC_KEYS:
+        assert summary[key] == pytest.approx(result.metrics[key])
+    assert summary["steps"] == 50 and summary["fsi_fallback_steps"] == 0
+
+
+def test_no_summary_from_a_missing_corrupt_or_metricless_file(tmp_path):
+    assert read_summary(tmp_path / "none.nc") is None
+    (tmp_path / "bad.nc").write_bytes(b"not a netcdf file")
+    assert read_summary(tmp_path / "bad.nc") is None
+    xr.Dataset({"x": ("t", [1.0])}).to_netcdf(tmp_path / "plain.nc", engine="h5netcdf")
+    assert read_summary(tmp_path / "plain.nc") is None
+
+
+def test_the_printed_summary_is_every_metric_then_the_run_facts():
+    result = _result()
+    del result.info["wall_time_s"]
+    summary = result.summary()
+    assert list(summary) == list(METRIC_KEYS) + list(INFO_KEYS)
+    assert math.isnan(summary["wall_time_s"])
+
+
+@pytest.mark.parametrize("n_time, cycles, expected", [
+    (50, 1, slice(20, 40)),   # two full cycles and a half: the second one
+    (60, 1, slice(40, 60)),
+    (60, 2, slice(20, 60)),
+    (60, 9, slice(0, 60)),    # more cycles than there are: all full ones
+    (10, 1, slice(0, 10)),    # less than a cycle: everything
+])
+def test_the_last_cycles_are_full_cycles(n_time, cycles, expected):
+    assert last_cycles(_result(n_time).dataset, cycles) == expected
+
+
+def test_the_period_comes_from_the_frequency():
+    assert period(_result().dataset) == pytest.approx(0.5)
+    assert period(xr.Dataset()) is None

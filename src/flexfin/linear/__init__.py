@@ -1,0 +1,18 @@
+"""Linear frequency-domain model of flexfin (issue #9): the small-amplitude
+harmonic solution about the undeflected foil, maps over stiffness and
+frequency, and the coupled fluid-structure modes.  See docs/linear.md.
+
+Public API::
+
+    from flexfin.linear import solve_linear, linear_map, linear_metrics, modes
+    res = solve_linear(case)            # LinearResult: .metrics, .hinges, .to_netcdf()
+    ds = linear_map(case, pi_k=np.geomspace(0.05, 1, 200),
+                    reduced_frequency=np.linspace(0.5, 5, 200))
+    ms = modes(case)                    # ModeSet: .modes, .resonant_pi_k
+"""
+
+from .model import LinearModel, NotLinearizableError, build_model, check_linearizable
+from .response import LINEAR_METRIC_KEYS, HingeResponse, LinearResult, solve_linear
+
+__all__ = ["LinearModel", "NotLinearizableError", "build_model", "check_linearizable",
+           "LINEAR_METRIC_KEYS", "HingeResponse", "LinearResult", "solve_linear"]

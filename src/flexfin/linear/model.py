@@ -1,0 +1,451 @@
+r"""The frequency-independent part of the linear model: the straight foil at
+rest in the stream (the base flow), and how every discrete quantity of the
+time-domain solver changes, to first order, with each generalized coordinate.
+
+Generalized coordinates
+-----------------------
+g = (y_LE, theta_0, theta_1, ..., theta_n): the leading edge's heave and
+the absolute orientation of every element (0: driven).  The time-domain
+pose has the LE at (x_p (1 - cos theta_0), h - x_p sin theta_0); to first
+order its x is zero and y_LE = h - x_p theta_0, so the prescribed pitch and
+heave about any pivot fix (y_LE, theta_0) and theta_1..n are the unknowns.
+
+Base flow
+---------
+At g = 0 the symmetric foil sits at zero incidence: sigma_0 = n . (-U),
+mu_0 from the same Dirichlet system as the time-domain solver, zero Kutta
+strength (symmetry), hence no steady wake.  Its surface velocity
+u_0 = U + grad phi_0 and pressure p_0 = rho (U^2 - |u_0|^2) / 2 are not
+zero for a thick section, and every first-order term that multiplies them
+is kept (the change of the influence coefficients, of the surface
+derivative, of the normals and of the load arms as the hinges bend).
+
+Sensitivities
+-------------
+Each geometric derivative d(.)/dg_j is a central difference of the
+time-domain solver's own functions (``body.body_state``,
+``kernels.panel_potential_matrices``, ``fluid.surface_derivative``,
+``body.generalized_forces``) with a step of ``FD_STEP`` (1e-6 rad or
+1e-6 c): the truncation error is O(step^2) ~ 1e-12, the rounding error
+~ 1e-16 / step ~ 1e-10 relative.  This keeps the linear model the exact
+small-amplitude limit of the discretization the time-domain solver uses
+(including the blended, deforming panels near a hinge), without a second
+derivation that could drift from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from .. import kernels
+from ..body import BodyLayout, BodyState, body_state, generalized_forces, make_layout
+from ..errors import CaseError
+from ..fluid import surface_derivative
+from ..geometry import FoilGeometry, build_foil
+from ..simulation import make_chain
+from ..structure import Chain, chain_residual
+from .wake import ConvectedWake, convected_wake, planar_wake_potential
+
+__all__ = ["LinearModel", "build_model", "NotLinearizableError", "check_linearizable"]
+
+#: Step of the central differences that give the geometric sensitivities.
+FD_STEP = 1e-6
+
+
+class NotLinearizableError(CaseError):
+    """A case the linear model cannot represent (its message says why)."""
+
+
+def check_linearizable(case) -> None:
+    """Refuse, with a one-line reason, a case whose small-amplitude limit
+    about the undeflected foil at rest is not what it describes.
+
+    The case model has no mean pitch, camber or free swimming today; these
+    checks read such keys defensively so that a later case model cannot slip
+    them past the linear solver.  A free wake is accepted: the linear model
+    always uses the planar wake (docs/linear.md)."""
+    motion = case.motion
+    for key in ("mean_pitch_deg", "pitch_offset_deg", "mean_angle_deg", "mean_heave"):
+        value = getattr(motion, key, 0.0) or 0.0
+        if value != 0.0:
+            raise NotLinearizableError(
+                f"motion.{key}", value,
+                "the linear model linearizes about the undeflected foil at zero mean incidence; "
+                "a mean offset is not representable")
+    for key in ("free_swimming", "free"):
+        if getattr(motion, key, False):
+            raise NotLinearizableError(
+                f"motion.{key}", True,
+                "the linear model prescribes the leading edge's motion; free swimming is not "
+                "representable")
+    for i, hinge in enumerate(case.hinge):
+        rest = getattr(hinge, "rest_angle_deg", 0.0) or 0.0
+        if rest != 0.0:
+            raise NotLinearizableError(
+                f"hinge[{i}].rest_angle_deg", rest,
+                "a spring with a non-zero rest angle deflects the mean foil; the linear model "
+                "needs the straight foil as its mean position")
+    section = case.foil.section.lower()
+    if not (section == "teardrop" or section.startswith("naca00")):
+        raise NotLinearizableError("foil.section", case.foil.section,
+                                   "the linear model needs a symmetric section (zero mean lift)")
+
+
+@dataclass(frozen=True)
+class BaseFlow:
+    """Steady flow about the straight foil at rest (g = 0)."""
+
+    mu: np.ndarray  # (N,) [m^2/s]
+    sigma: np.ndarray  # (N,) [m/s]
+    dmu_ds: np.ndarray  # (N,) tangential perturbation velocity [m/s]
+    grad: np.ndarray  # (N, 2) grad phi_0 [m/s]
+    velocity: np.ndarray  # (N, 2) U + grad phi_0 [m/s]
+    pressure: np.ndarray  # (N,) p_0 - p_inf [Pa]
+    panel_force: np.ndarray  # (N, 2) [N/m]
+
+
+@dataclass(frozen=True)
+class Sensitivities:
+    """First-order change of each discrete quantity per unit generalized
+    coordinate (last axis: g = y_LE [m], theta_0..theta_n [rad])."""
+
+    mid: np.ndarray  # (N, 2, n_g) panel mid-points [m per unit g]
+    normal: np.ndarray  # (N, 2, n_g)
+    tangent: np.ndarray  # (N, 2, n_g)
+    length_normal: np.ndarray  # (N, 2, n_g) d(l n)/dg [m]
+    influence: np.ndarray  # (N, n_g) d/dg [A(g) mu_0 + S(g) sigma_0] [m^2/s]
+    dmu_ds: np.ndarray  # (N, n_g) d/dg of the surface derivative of mu_0 (lengths change)
+    loads: np.ndarray  # (n_loads, n_g) loads of the steady panel forces on the moving arms
+    te_y: np.ndarray  # (n_g,) trailing-edge heave per unit g [m]
+
+
+@dataclass(frozen=True)
+class LoadLayout:
+    """Rows of the load vector: generalized forces Q of the passive
+    elements, element forces F_e (x, y), element moments M_e (about P_e),
+    the total force (x, y) and the moment of all panels about the LE."""
+
+    n_passive: int
+    n_elements: int
+
+    @property
+    def q(self) -> slice:
+        return slice(0, self.n_passive)
+
+    @property
+    def element_forces(self) -> slice:
+        return slice(self.n_passive, self.n_passive + 2 * self.n_elements)
+
+    @property
+    def element_moments(self) -> slice:
+        start = self.n_passive + 2 * self.n_elements
+        return slice(start, start + self.n_elements)
+
+    @property
+    def force(self) -> slice:
+        start = self.n_passive + 3 * self.n_elements
+        return slice(start, start + 2)
+
+    @property
+    def moment_le(self) -> int:
+        return self.n_passive + 3 * self.n_elements + 2
+
+    @property
+    def size(self) -> int:
+        return self.n_passive + 3 * self.n_elements + 3
+
+
+@dataclass(frozen=True)
+class LinearStructure:
+    r"""Linearized Eq. (4') about the straight chain at rest: for each passive
+    element p,
+
+        sum_e [M_pe theta_e'' + C_pe theta_e' + K_pe theta_e] + B_p a_LE,y = Q_p,
+
+    e over every element (column 0 is the driven one).  K = sum_h k_h K_h."""
+
+    mass: np.ndarray  # (n_p, n_el) [kg m]
+    damping: np.ndarray  # (n_p, n_el) [N m s/rad]
+    stiffness_unit: np.ndarray  # (n_h, n_p, n_el): d K / d k_h [-]
+    le_acceleration: np.ndarray  # (n_p,) B [kg m / m]
+    stiffness: np.ndarray  # (n_h,) k_h of the case [N m/rad]
+    hinge_damping: np.ndarray  # (n_h,) c_h [N m s/rad]
+
+    def stiffness_matrix(self, k: np.ndarray | None = None) -> np.ndarray:
+        """K (n_p, n_el) for hinge stiffnesses k (..., n_h); default the case's."""
+        k = self.stiffness if k is None else np.asarray(k, dtype=float)
+        return np.einsum("...h,hpe->...pe", k, self.stiffness_unit)
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """Everything about a case that does not depend on the frequency.
+
+    The frequency-dependent part (the wake, the explicit i omega terms) is
+    :func:`flexfin.linear.fluid.fluid_transfer`."""
+
+    case: object
+    geometry: FoilGeometry
+    layout: BodyLayout
+    chain: Chain
+    density: float
+    speed: float
+    chord: float
+    body: BodyState
+    base: BaseFlow
+    sens: Sensitivities
+    structure: LinearStructure
+    load_layout: LoadLayout
+    load_matrix: np.ndarray  # (n_loads, N, 2): loads per unit panel force
+    source: np.ndarray  # (N, N) S_0
+    doublet_lu: tuple  # LU factors of D_0 (real)
+    surface_operator: sp.csr_matrix  # d/ds at g = 0 (sparse, 3 entries a row)
+    kutta: np.ndarray  # (N,) e = e_{N-1} - e_0
+    trailing_edge_x: float
+    wake: object  # FreestreamWake or wake.ConvectedWake: .potential(omega) -> (n_w, N)
+
+    @property
+    def n_panels(self) -> int:
+        return self.geometry.n_panels
+
+    @property
+    def n_elements(self) -> int:
+        return self.geometry.n_elements
+
+    @property
+    def n_passive(self) -> int:
+        return self.n_elements - 1
+
+    @property
+    def n_coordinates(self) -> int:
+        return self.n_elements + 1
+
+    @property
+    def passive(self) -> slice:
+        """Indices of the unknown (passive) angles in g."""
+        return slice(2, self.n_coordinates)
+
+    def te_row(self) -> np.ndarray:
+        """Trailing-edge heave per unit g (chain kinematics: y_LE + sum L_e theta_e)."""
+        return self.sens.te_y
+
+
+@dataclass(frozen=True)
+class FreestreamWake:
+    """The planar sheet convecting at U, in closed form from the trailing edge."""
+
+    points: np.ndarray
+    trailing_edge_x: float
+    speed: float
+
+    def potential(self, omega) -> np.ndarray:
+        kappa = np.atleast_1d(np.asarray(omega)) / self.speed
+        return planar_wake_potential(self.points, self.trailing_edge_x, kappa)
+
+
+def axis_speed(body: BodyState, base: BaseFlow, speed: float, x: np.ndarray) -> np.ndarray:
+    """Steady streamwise velocity u_0 [m/s] on the axis behind the trailing
+    edge: the stream, the body's sources and its doublet panels as end
+    vortices (the trailing-edge node's vortex cancels the Kutta panel's)."""
+    points = np.column_stack([x, np.zeros_like(x)])
+    vel = kernels.source_velocity_sum(points, body.nodes[:-1], body.nodes[1:], base.sigma)
+    gamma = np.empty(base.mu.size)
+    gamma[0] = 0.0
+    gamma[1:] = base.mu[:-1] - base.mu[1:]
+    vel += kernels.vortex_velocity_sum(points, body.nodes[:-1], gamma, 0.0)
+    return speed + vel[:, 0]
+
+
+#: Convected wake: discretized length [chords], panels per wavelength at the
+#: highest frequency, longest panel [chords], first panel at the TE [chords].
+WAKE_LENGTH = 4.0
+WAKE_PANELS_PER_WAVELENGTH = 64
+WAKE_MAX_PANEL = 0.02
+WAKE_FIRST_PANEL = 1e-5
+
+
+def make_wake(kind: str, body: BodyState, base: BaseFlow, speed: float, chord: float,
+              max_frequency: float, length: float = WAKE_LENGTH):
+    """The wake model: ``"convected"`` (strength carried at the steady flow's
+    speed along the axis, the small-amplitude limit of the free wake) or
+    ``"freestream"`` (carried at U: thin-aerofoil theory's wake)."""
+    te_x = float(body.te[0])
+    if kind == "freestream":
+        return FreestreamWake(points=body.colloc, trailing_edge_x=te_x, speed=speed)
+    if kind != "convected":
+        raise ValueError(f'wake must be "convected" or "freestream", got {kind!r}')
+    wavelength = speed / max_frequency
+    panel = min(WAKE_MAX_PANEL * chord, wavelength / WAKE_PANELS_PER_WAVELENGTH)
+    return convected_wake(body.colloc, te_x, speed,
+                          lambda x: axis_speed(body, base, speed, x), length * chord, panel,
+                          min(WAKE_FIRST_PANEL * chord, panel))
+
+
+def body_at(layout: BodyLayout, g: np.ndarray) -> BodyState:
+    """Panels of the chain at generalized coordinates g (at rest)."""
+    g = np.asarray(g, dtype=float)
+    n_el = g.size - 1
+    return body_state(layout, np.array([0.0, g[0]]), np.zeros(2), g[1:], np.zeros(n_el))
+
+
+def surface_derivative_matrix(length: np.ndarray) -> sp.csr_matrix:
+    """The linear operator of :func:`flexfin.fluid.surface_derivative` as a
+    sparse matrix (three entries a row: three-point differences, one-sided
+    at the two TE panels), built by applying it to unit vectors once."""
+    n = length.size
+    columns = np.array([surface_derivative(e, length) for e in np.eye(n)]).T
+    return sp.csr_matrix(columns)
+
+
+def _load_vector(body: BodyState, layout: BodyLayout, panel_force: np.ndarray) -> np.ndarray:
+    """[Q, F_e (x, y per element), M_e, F_total, M_LE] of panel forces on a body."""
+    q, forces, moments = generalized_forces(body, layout, panel_force)
+    r = body.mid - body.chain_points[0]
+    moment_le = np.sum(r[:, 0] * panel_force[:, 1] - r[:, 1] * panel_force[:, 0])
+    return np.concatenate([q, forces.ravel(), moments, panel_force.sum(axis=0), [moment_le]])
+
+
+def _load_matrix(body: BodyState, layout: BodyLayout, n_loads: int) -> np.ndarray:
+    """Loads per unit panel force (n_loads, N, 2): the load vector is linear
+    in the panel forces at a fixed body."""
+    n = body.mid.shape[0]
+    out = np.empty((n_loads, n, 2))
+    unit = np.zeros((n, 2))
+    for j in range(n):
+        for c in range(2):
+            unit[j, c] = 1.0
+            out[:, j, c] = _load_vector(body, layout, unit)
+            unit[j, c] = 0.0
+    return out
+
+
+def _steady_flow(body: BodyState, doublet, source, lu, kutta, te_x, density, speed) -> BaseFlow:
+    sigma = -speed * body.normal[:, 0]
+    wake = planar_wake_potential(body.colloc, te_x, 0.0)[0].real
+    rhs = -(source @ sigma)
+    y, z = sla.lu_solve(lu, np.column_stack([rhs, wake])).T
+    mu = y - z * (kutta @ y) / (1.0 + kutta @ z)
+    dmu_ds = surface_derivative(mu, body.length)
+    grad = dmu_ds[:, None] * body.tangent + sigma[:, None] * body.normal
+    velocity = np.array([speed, 0.0]) + grad
+    pressure = 0.5 * density * (speed**2 - np.einsum("ij,ij->i", velocity, velocity))
+    panel_force = -(pressure * body.length)[:, None] * body.normal
+    return BaseFlow(mu=mu, sigma=sigma, dmu_ds=dmu_ds, grad=grad, velocity=velocity,
+                    pressure=pressure, panel_force=panel_force)
+
+
+def _sensitivities(layout, base: BaseFlow, n_g: int) -> Sensitivities:
+    """Central differences of the time-domain functions in each coordinate."""
+    h = FD_STEP
+    samples = []
+    for j in range(n_g):
+        pair = []
+        for sign in (1.0, -1.0):
+            g = np.zeros(n_g)
+            g[j] = sign * h
+            body = body_at(layout, g)
+            doublet, source = kernels.panel_potential_matrices(body.colloc, body.nodes[:-1],
+                                                               body.nodes[1:])
+            pair.append({
+                "mid": body.mid, "normal": body.normal, "tangent": body.tangent,
+                "length_normal": body.length[:, None] * body.normal,
+                "influence": doublet @ base.mu + source @ base.sigma,
+                "dmu_ds": surface_derivative(base.mu, body.length),
+                "loads": _load_vector(body, layout, base.panel_force),
+                "te_y": body.te[1],
+            })
+        samples.append({k: (pair[0][k] - pair[1][k]) / (2.0 * h) for k in pair[0]})
+    stack = {k: np.stack([s[k] for s in samples], axis=-1) for k in samples[0]}
+    return Sensitivities(**stack)
+
+
+def _linear_structure(chain: Chain) -> LinearStructure:
+    """Jacobians of :func:`flexfin.structure.chain_residual` at the straight
+    chain at rest (central differences; the residual is linear there up to
+    the centripetal terms, which central differences cancel)."""
+    n_el = chain.lengths.size
+    n_p = n_el - 1
+    h = 1e-4
+    zero = np.zeros(n_el)
+    q0 = np.zeros(n_p)
+
+    def residual(th=zero, dth=zero, ddth=zero, a0=np.zeros(2), stiff=None, damp=None):
+        return chain_residual(th, dth, ddth, a0, q0, chain.lengths, chain.mass, chain.static,
+                              chain.inertia, chain.stiffness if stiff is None else stiff,
+                              chain.damping if damp is None else damp)
+
+    def jac(arg, **fixed):
+        cols = []
+        for e in range(n_el):
+            d = np.zeros(n_el)
+            d[e] = h
+            cols.append((residual(**{arg: d}, **fixed) - residual(**{arg: -d}, **fixed)) / (2 * h))
+        return np.array(cols).T.reshape(n_p, n_el)
+
+    mass = jac("ddth")
+    damping = jac("dth")
+    units = []
+    for hinge in range(n_p):
+        k = np.zeros(n_el)
+        k[hinge + 1] = 1.0
+        units.append(jac("th", stiff=k))
+    unit = np.array(units).reshape(n_p, n_p, n_el)
+    a = np.array([0.0, h])
+    b = (residual(a0=a) - residual(a0=-a)) / (2 * h)
+    return LinearStructure(mass=mass, damping=damping, stiffness_unit=unit, le_acceleration=b,
+                           stiffness=np.array(chain.stiffness[1:], dtype=float),
+                           hinge_damping=np.array(chain.damping[1:], dtype=float))
+
+
+def build_model(case, *, wake: str = "convected", max_frequency: float | None = None,
+                wake_length: float = WAKE_LENGTH) -> LinearModel:
+    """The frequency-independent part of the linear model of ``case``:
+    the same panels (``geometry.build_foil``, ``body.make_layout`` with the
+    case's collocation shift) and chain (``simulation.make_chain``) as the
+    time-domain solver.
+
+    ``wake``: "convected" (default) or "freestream" (:func:`make_wake`);
+    ``max_frequency`` [Hz]: the highest frequency the model will be asked
+    for (sets the convected wake's panel length; default the case's);
+    ``wake_length`` [chords]: its discretized length."""
+    check_linearizable(case)
+    foil = case.foil
+    hinges = tuple(h.position for h in case.hinges)
+    geometry = build_foil(foil.chord, foil.section, foil.thickness, foil.panels, hinges)
+    layout = make_layout(geometry, case.solver.collocation_shift)
+    chain = make_chain(case, geometry)
+    n_el = geometry.n_elements
+    n_g = n_el + 1
+    body = body_at(layout, np.zeros(n_g))
+    doublet, source = kernels.panel_potential_matrices(body.colloc, body.nodes[:-1], body.nodes[1:])
+    lu = sla.lu_factor(doublet)
+    kutta = np.zeros(geometry.n_panels)
+    kutta[-1], kutta[0] = 1.0, -1.0
+    te_x = float(body.te[0])
+    density, speed = case.fluid.density, case.fluid.speed
+    base = _steady_flow(body, doublet, source, lu, kutta, te_x, density, speed)
+    loads = LoadLayout(n_passive=n_el - 1, n_elements=n_el)
+    sens = _sensitivities(layout, base, n_g)
+    top = case.motion.frequency if max_frequency is None else max_frequency
+    wake_model = make_wake(wake, body, base, speed, foil.chord, top, wake_length)
+    return LinearModel(case=case, geometry=geometry, layout=layout, chain=chain,
+                       density=density, speed=speed, chord=foil.chord, body=body, base=base,
+                       sens=sens, structure=_linear_structure(chain), load_layout=loads,
+                       load_matrix=_load_matrix(body, layout, loads.size), source=source,
+                       doublet_lu=lu, surface_operator=surface_derivative_matrix(body.length),
+                       kutta=kutta, trailing_edge_x=te_x, wake=wake_model)
+
+
+def drive_amplitudes(case) -> tuple[complex, complex]:
+    """Complex amplitudes (y_LE [m], theta_0 [rad]) of the prescribed motion,
+    q(t) = Re(q_hat e^{i omega t}): theta_0 sin(wt) -> -i theta_0, heave
+    h_0 sin(wt + phi) -> -i h_0 e^{i phi}, y_LE = h - x_p theta_0."""
+    m = case.motion
+    theta = -1j * math.radians(m.pitch_amplitude_deg)
+    heave = -1j * m.heave_amplitude * np.exp(1j * math.radians(m.heave_phase_deg))
+    return complex(heave - m.pivot * case.foil.chord * theta), complex(theta)

@@ -1,0 +1,169 @@
+r"""Potential of the planar harmonic wake of the linear model.
+
+The wake of the linear model is the doublet sheet shed from the trailing
+edge a = (x_a, 0) and convected along the x-axis at the stream speed U.  A
+sheet element keeps the strength it had when it left the trailing edge, so a
+harmonic Kutta strength Delta_mu e^{i omega t} gives the sheet
+
+    mu_w(x, t) = Delta_mu exp(i omega t - i kappa (x - x_a)),   kappa = omega / U,
+
+(x >= x_a).  Its normal points up (+y), as for the free wake panels of the
+time-domain solver, so its potential at P = (p_x, p_y) is
+
+    phi(P) = (Delta_mu / 2 pi) int_{x_a}^inf e^{-i kappa (x - x_a)} p_y / ((x - p_x)^2 + p_y^2) dx.
+
+Closed form (the whole semi-infinite sheet; no truncation)
+----------------------------------------------------------
+With z = p_x + i p_y, p_y / |x - z|^2 = [1/(x - z) - 1/(x - conj z)] / (2 i) and
+
+    I(z) = int_{x_a}^inf e^{-i kappa (x - x_a)} / (x - z) dx
+         = e^{-i kappa (z - x_a)} E_1(i kappa (x_a - z)),
+
+E_1 the exponential integral (scipy.special.exp1, principal branch).  The
+substitution t = i kappa (x - z) maps the path to a vertical ray that ends at
++i infinity; Jordan's lemma closes it to +infinity, and for points upstream
+of the trailing edge (p_x < x_a, every collocation point) the ray stays
+above the branch cut of E_1 on the negative real axis.  So
+
+    phi(P) = Delta_mu [I(z) - I(conj z)] / (4 pi i).
+
+The same expression is the analytic continuation to complex omega (used for
+the coupled modes, :mod:`flexfin.linear.modes`) as long as the argument
+i kappa (x_a - z) keeps a positive imaginary part, i.e. for modes whose
+damping ratio is well below 1.  At omega = 0 it tends to the angle the sheet
+subtends, atan2(p_y, x_a - p_x) / (2 pi) (used as the steady limit).
+
+A discretized near wake (panel by panel, piecewise-linear strength, exact
+integrals of each linear piece) over ``near_length`` with the closed form
+for the tail beyond is offered as an independent check
+(:func:`planar_wake_potential_discretized`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import exp1
+
+__all__ = ["planar_wake_potential", "planar_wake_potential_discretized", "ConvectedWake",
+           "convected_wake"]
+
+
+def _tail_integral(points: np.ndarray, start: float, kappa: np.ndarray) -> np.ndarray:
+    """(1/2pi) int_start^inf e^{-i kappa (x - start)} p_y/|x - z|^2 dx,
+    shape (n_kappa, n_points); ``kappa`` complex or real, nonzero."""
+    z = points[:, 0] + 1j * points[:, 1]
+    k = np.asarray(kappa, dtype=complex)[:, None]
+    i_z = np.exp(-1j * k * (z - start)) * exp1(1j * k * (start - z))
+    zb = np.conj(z)
+    i_zb = np.exp(-1j * k * (zb - start)) * exp1(1j * k * (start - zb))
+    return (i_z - i_zb) / (4j * np.pi)
+
+
+def _steady(points: np.ndarray, start: float) -> np.ndarray:
+    """Potential of a unit-strength sheet from (start, 0) to +infinity."""
+    return np.arctan2(points[:, 1], start - points[:, 0]) / (2.0 * np.pi)
+
+
+def planar_wake_potential(points: np.ndarray, trailing_edge_x: float, omega) -> np.ndarray:
+    """Potential [per unit Delta_mu] at ``points`` (P, 2) [m] of the planar
+    harmonic sheet starting at (trailing_edge_x, 0), for each angular
+    frequency omega [rad/s] divided by U, i.e. ``omega`` here is
+    kappa = omega / U [1/m].  Returns (n_kappa, P) complex; kappa = 0 gives
+    the steady sheet."""
+    kappa = np.atleast_1d(np.asarray(omega, dtype=complex))
+    out = np.empty((kappa.size, points.shape[0]), dtype=complex)
+    zero = kappa == 0
+    if np.any(~zero):
+        out[~zero] = _tail_integral(points, trailing_edge_x, kappa[~zero])
+    if np.any(zero):
+        out[zero] = _steady(points, trailing_edge_x)
+    return out
+
+
+def _linear_panel_factors(points: np.ndarray, x: np.ndarray):
+    """Integrals of the sheet's kernel p_y / ((x - p_x)^2 + p_y^2) / (2 pi)
+    against the two hat functions of each piece [x_k, x_k+1] of a
+    piecewise-linear strength: returns (lower, upper), each (M, P), so that
+    the potential of nodal strengths s (M + 1,) is s[:-1] @ lower + s[1:] @ upper."""
+    px = points[:, 0][None, :]
+    py = points[:, 1][None, :]
+    r0 = x[:-1, None] - px
+    r1 = x[1:, None] - px
+    ang = np.arctan2(py * (r1 - r0), r0 * r1 + py * py)  # int py/(r^2+py^2) dr
+    logs = 0.5 * py * np.log((r1 * r1 + py * py) / (r0 * r0 + py * py))  # int r py/(r^2+py^2) dr
+    h = (x[1:] - x[:-1])[:, None]
+    upper = (logs - r0 * ang) / h  # int (x - x_k)/h kernel
+    return (ang - upper) / (2.0 * np.pi), upper / (2.0 * np.pi)
+
+
+@dataclass(frozen=True)
+class ConvectedWake:
+    r"""The planar sheet with its strength carried at the steady flow's own
+    speed u_0(x) along the axis (the small-amplitude limit of the free
+    wake, whose nodes move with the local velocity):
+
+        mu_w(x) = Delta_mu exp(-i omega tau(x)),  tau(x) = int_{x_a}^x dx' / u_0(x'),
+
+    discretized panel by panel (piecewise-linear strength, exact panel
+    integrals) over ``x[0] = x_a .. x[-1] = x_a + L``, and closed beyond
+    by the closed-form tail at the stream speed U with the phase
+    exp(-i omega tau(x[-1])) (u_0 -> U like 1/x^2 downstream)."""
+
+    x: np.ndarray  # (M + 1,) node stations [m]
+    tau: np.ndarray  # (M + 1,) transit time from the trailing edge [s]
+    lower: np.ndarray  # (M, P)
+    upper: np.ndarray  # (M, P)
+    points: np.ndarray  # (P, 2)
+    speed: float
+
+    def potential(self, omega) -> np.ndarray:
+        """(n_w, P) potential per unit Delta_mu for angular frequencies omega
+        [rad/s] (complex allowed)."""
+        omega = np.atleast_1d(np.asarray(omega, dtype=complex))
+        phase = np.exp(-1j * omega[:, None] * self.tau[None, :])
+        near = phase[:, :-1] @ self.lower + phase[:, 1:] @ self.upper
+        out = near.astype(complex)
+        moving = omega != 0
+        start = float(self.x[-1])
+        if np.any(moving):
+            out[moving] += phase[moving, -1:] * _tail_integral(self.points, start,
+                                                                 omega[moving] / self.speed)
+        if np.any(~moving):
+            out[~moving] += _steady(self.points, start)
+        return out
+
+
+def convected_wake(points: np.ndarray, trailing_edge_x: float, speed: float, axis_speed,
+                   length: float, panel_length: float, first_panel: float) -> ConvectedWake:
+    """Build a :class:`ConvectedWake` of ``length`` [m] with panels of at most
+    ``panel_length`` [m], graded geometrically from ``first_panel`` [m] at the
+    trailing edge (where u_0 varies fastest).  ``axis_speed(x)`` gives u_0 [m/s]
+    on the axis behind the trailing edge (x > x_a)."""
+    s = [0.0, first_panel]
+    while s[-1] < length:
+        s.append(min(s[-1] + min(1.5 * (s[-1] - s[-2]), panel_length), length))
+    x = trailing_edge_x + np.array(s)
+    mid = 0.5 * (x[1:] + x[:-1])
+    u = np.asarray(axis_speed(mid), dtype=float)
+    if np.any(u <= 0.0):
+        raise ValueError("the steady flow reverses behind the trailing edge: no convected wake")
+    tau = np.concatenate([[0.0], np.cumsum(np.diff(x) / u)])  # midpoint rule per panel
+    lower, upper = _linear_panel_factors(points, x)
+    return ConvectedWake(x=x, tau=tau, lower=lower, upper=upper, points=points, speed=speed)
+
+
+def planar_wake_potential_discretized(points: np.ndarray, trailing_edge_x: float, kappa,
+                                      near_length: float, panel_length: float) -> np.ndarray:
+    """The closed-form sheet at the stream speed recomputed with its first
+    ``near_length`` [m] cut into panels of at most ``panel_length`` [m]
+    (piecewise-linear strength) and the closed-form tail beyond: an
+    independent check of :func:`planar_wake_potential`; error
+    O((kappa panel_length)^2)."""
+    kappa = np.atleast_1d(np.asarray(kappa, dtype=complex))
+    if np.any(kappa == 0):
+        raise ValueError("the discretized wake needs kappa != 0")
+    wake = convected_wake(points, trailing_edge_x, 1.0, lambda x: np.ones_like(x),
+                          near_length, panel_length, panel_length)
+    return wake.potential(kappa)

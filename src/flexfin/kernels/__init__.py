@@ -1,0 +1,98 @@
+"""Compiled kernels of the panel method: potentials and velocities of
+constant-strength source and doublet line panels, and of desingularized point
+vortices.  Nothing else lives here: no state, no physics decisions.
+
+Conventions (shared by every kernel)
+------------------------------------
+A panel runs from its first end point ``Q1`` to its second ``Q2``; its unit
+tangent is ``t = (Q2 - Q1)/l`` and its unit normal is ``t`` turned by +90 deg,
+``n = (-t_y, t_x)``.  For a body whose nodes run clockwise (lower surface from
+the trailing edge to the leading edge, then the upper surface back) this
+normal points out of the body.
+
+Doublet panel of unit strength (potential jump ``phi(+n side) - phi(-n side)
+= 1``, Katz & Plotkin 2001, Eq. 10.28 in a frame-free form)::
+
+    phi_D(P) = theta / (2 pi),   theta = atan2(r1 x r2, r1 . r2),
+    r1 = Q1 - P,  r2 = Q2 - P,
+
+the signed angle the panel subtends at P (tends to +pi just on the +n side,
+-pi just on the -n side).  Its velocity equals that of a point vortex of
+circulation +1 at Q2 and -1 at Q1 (Katz & Plotkin Sec. 10.4.2).
+
+Source panel of unit strength (per unit length; Katz & Plotkin Eq. 10.18),
+with ``u_k = t . (Q_k - P)`` and ``y = n . (P - Q1)``::
+
+    phi_S(P) = [u2 ln|r2| - u1 ln|r1| - (u2 - u1) + y theta] / (2 pi)
+    v_S(P)   = [ln(|r1|/|r2|) t + theta n] / (2 pi).
+
+Point vortex of circulation Gamma (counterclockwise) at X with a Rankine core
+of radius eps (solid-body rotation inside, Krasny-style desingularization)::
+
+    v(P) = Gamma / (2 pi) * (-(P - X)_y, (P - X)_x) / max(|P - X|, eps)^2.
+
+Far field of panel sums (``source_velocity_sum``, ``doublet_potential_sum``)
+--------------------------------------------------------------------------
+In complex notation (z = x + i y) both panel kinds are logarithms:
+
+    source, unit strength:  u - i v = conj(t) ln((z - Q1)/(z - Q2)) / (2 pi),
+    doublet, unit strength: phi = Im ln((z - Q2)/(z - Q1)) / (2 pi)
+
+(the same formulas as above: the imaginary part of the logarithm is theta).
+For a cluster of panels inside the disc |zeta - z0| <= R and a target with
+w = z - z0, |w| > R, with c_j = sigma_j conj(t_j) / (2 pi) (sources) or
+c_j = -mu_j / (2 pi) (doublets),
+
+    sum_j c_j ln((z - Q1_j)/(z - Q2_j)) = sum_{k>=1} B_k / w^k,
+    B_k = (1/k) sum_j c_j [(Q2_j - z0)^k - (Q1_j - z0)^k],
+
+and the tail after p terms is at most rho^p / (1 - rho) times
+sum_j |c_j| l_j / |w|, rho = R / |w|.  The panels are grouped in a binary
+tree of index ranges (consecutive panels of a body or a wake are neighbours);
+a cluster is taken as its series only where rho < 1/2, with as many terms as
+bring that bound, times (1 + rho), under 1e-16 (55 at rho = 1/2), so the
+series equals the panel-by-panel sum to rounding (a few 1e-16 of
+sum_j |strength_j| |influence_j|, better than the direct sum of far
+panels).  Nearer targets see a cluster's panels one by one, with the exact
+formulas above, so signs and jumps on and near the panels are untouched.
+
+Modules
+-------
+``panels``: single panels and the influence matrices of the body;
+``tree``: the far-field series and the tree walks of panel sums;
+``vortices``: sums of desingularized point vortices (direct, and by a
+tree of clusters for long wakes).
+
+Implementation notes
+--------------------
+* ``panel_potential_matrices`` computes the logarithm at a node shared by
+  consecutive panels once; ``vortex_velocity_sum`` loops over blocks of
+  targets so that the compiler vectorizes the inner loop.  Both give the
+  same bits as the plain loops.
+* Every kernel runs in parallel (prange over targets) only when the work is
+  large enough to pay for waking the threads; small calls (the Kutta panel's
+  column, short wakes) run serially.  Importing this module sets
+  ``OMP_WAIT_POLICY=PASSIVE`` unless it is set already (reasons at the
+  top of the code).
+* Division by zero (a target on a vortex without core, a panel of zero
+  length) gives inf or nan, as in numpy, rather than raising.
+"""
+
+import os
+
+# Threads that wait for the next parallel loop sleep instead of spinning
+# (read by the OpenMP runtime when numba first starts it).  On a machine
+# that other work also keeps busy (several runs at once, a parameter sweep)
+# spinning threads take the cores the working threads need, and a parallel
+# loop of 1 ms can take 10 ms or more; asleep, they cost some microseconds
+# to wake.  A value set by the user is kept.  (Before numba is imported.)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
+                     update_panel_potentials)
+from .tree import _LEAF, _panel_tree, doublet_potential_sum, source_velocity_sum  # noqa: E402
+from .vortices import vortex_velocity_sum  # noqa: E402
+
+__all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
+           "update_panel_potentials", "doublet_potential_sum", "source_velocity_sum",
+           "vortex_velocity_sum"]

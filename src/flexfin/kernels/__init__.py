@@ -91,8 +91,8 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
                      update_panel_potentials)
 from .tree import _LEAF, _panel_tree, doublet_potential_sum, source_velocity_sum  # noqa: E402
-from .vortices import vortex_velocity_sum  # noqa: E402
+from .vortices import vortex_velocity_direct, vortex_velocity_sum, vortex_velocity_tree  # noqa: E402
 
 __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "update_panel_potentials", "doublet_potential_sum", "source_velocity_sum",
-           "vortex_velocity_sum"]
+           "vortex_velocity_sum", "vortex_velocity_direct", "vortex_velocity_tree"]

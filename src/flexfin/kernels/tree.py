@@ -167,6 +167,19 @@ def _add_panel_series(q1, q2, coef, a, b, cx, cy, n_terms, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _add_point_series(points, coef, a, b, cx, cy, n_terms, out):
+    """Add A_k = sum_j coef_j (z_j - z0)^k, k = 0..n_terms-1, of points
+    a <= j < b about z0 = (cx, cy) to out: sum_j coef_j / (z - z_j) =
+    sum_k A_k / w^(k+1), w = z - z0."""
+    for j in range(a, b):
+        d = complex(points[j, 0] - cx, points[j, 1] - cy)
+        term = coef[j]
+        for k in range(n_terms):
+            out[k] += term
+            term = term * d
+
+
+@njit(cache=True, error_model="numpy")
 def _add_shifted_series(child, delta, binom, n_terms, out):
     """Add to out the first n_terms of the series ``child`` (about z1)
     re-expanded about z0, delta = z1 - z0:
@@ -184,9 +197,14 @@ def _add_shifted_series(child, delta, binom, n_terms, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _tree_series(q1, q2, coef, start, stop, skip, centre, need):
+def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points=False):
     """(n_clusters, _N_TERMS) series coefficients B_k (k <= need[c]) of the
-    clusters, children before parents; the rest of the table stays zero."""
+    clusters, children before parents; the rest of the table stays zero.
+
+    ``points``: the elements are points q1 (q2 unused) with the series
+    A_k = sum_j coef_j (z_j - z0)^k of sum_j coef_j / (z - z_j), k >= 0
+    (point vortices); else panels, with :func:`_add_panel_series`.  Both
+    re-expand about a parent's centre the same way."""
     n_c = start.shape[0]
     series = np.zeros((n_c, _N_TERMS), dtype=np.complex128)
     binom = np.zeros((_N_TERMS, _N_TERMS))
@@ -202,7 +220,9 @@ def _tree_series(q1, q2, coef, start, stop, skip, centre, need):
         cy = centre[c, 1]
         left = c + 1
         for child in (left, skip[left]):
-            if stop[child] - start[child] <= _LEAF:
+            if stop[child] - start[child] <= _LEAF and points:
+                _add_point_series(q1, coef, start[child], stop[child], cx, cy, p, series[c])
+            elif stop[child] - start[child] <= _LEAF:
                 _add_panel_series(q1, q2, coef, start[child], stop[child], cx, cy, p, series[c])
             else:
                 delta = complex(centre[child, 0] - cx, centre[child, 1] - cy)

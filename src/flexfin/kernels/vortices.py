@@ -6,6 +6,7 @@ from numba import njit, prange
 import numpy as np
 
 from .panels import _PARALLEL_VORTEX_PAIRS, TWO_PI
+from .tree import _LEAF, _cluster_far, _needed_terms, _panel_tree, _tree_series
 
 # Targets per block in vortex_velocity_sum (the vectorized inner loop).
 _BLOCK = 64
@@ -40,11 +41,25 @@ def _vortex_block(targets, positions, gamma, eps2, i0, i1, out):
         out[i0 + k, 1] = vy[k] / TWO_PI
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
 def vortex_velocity_sum(targets, positions, gamma, core_radius):
     """(P, 2) velocity [m/s] induced at each target by point vortices of
     circulation ``gamma`` [m^2/s] at ``positions``, each with a Rankine core of
-    radius ``core_radius`` [m] (solid-body rotation inside the core)."""
+    radius ``core_radius`` [m] (solid-body rotation inside the core).
+
+    Direct summation (:func:`vortex_velocity_direct`) up to ``_TREE_PAIRS``
+    (target, vortex) pairs, the tree (:func:`vortex_velocity_tree`, equal to
+    rounding) beyond: a long wake's roll-up then costs O(M log M), not
+    O(M^2). Dispatched here, in Python, so that runs with short wakes never
+    compile the tree."""
+    if targets.shape[0] * positions.shape[0] >= _TREE_PAIRS and positions.shape[0] > 4 * _LEAF:
+        return vortex_velocity_tree(targets, positions, gamma, core_radius)
+    return vortex_velocity_direct(targets, positions, gamma, core_radius)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def vortex_velocity_direct(targets, positions, gamma, core_radius):
+    """:func:`vortex_velocity_sum` by the plain double sum, blocked so that
+    the inner loop over targets vectorizes."""
     n_t = targets.shape[0]
     n_v = positions.shape[0]
     eps2 = core_radius * core_radius
@@ -58,4 +73,75 @@ def vortex_velocity_sum(targets, positions, gamma, core_radius):
         for b in prange(n_blocks):
             _vortex_block(targets, positions, gamma, eps2, b * _BLOCK,
                           min((b + 1) * _BLOCK, n_t), out)
+    return out
+
+
+# ---- long wakes: a tree of clusters ----------------------------------------
+# From this many (target, vortex) pairs on, vortex_velocity_sum walks a tree
+# of clusters (benchmarks/bench_wake.py measured the crossover, docs/performance.md).
+_TREE_PAIRS = 16_000_000
+
+
+@njit(cache=True, error_model="numpy")
+def _vortex_velocity_at(px, py, positions, gamma, eps2, eps, tree, need, series):
+    """Velocity (u, v) at (px, py) of the vortices by a tree walk: a cluster
+    far enough (rho < 1/2) and with the target outside every core in it
+    (|w| >= R + eps, where the Rankine core is exactly a point vortex) is
+    taken by its series; the others are opened down to leaves, which are
+    summed vortex by vortex with the core."""
+    start, stop, skip, centre, radius = tree
+    vx = 0.0  # vortex by vortex, times 2 pi
+    vy = 0.0
+    far = complex(0.0, 0.0)  # series part, u - i v
+    c = 0
+    while c < start.shape[0]:
+        wx = px - centre[c, 0]
+        wy = py - centre[c, 1]
+        clear = wx * wx + wy * wy >= (radius[c] + eps) ** 2
+        used = False
+        if clear:
+            used, value = _cluster_far(px, py, c, centre, radius, need, series)
+        if used:
+            far += value
+            c = skip[c]
+        elif stop[c] - start[c] <= _LEAF:
+            for j in range(start[c], stop[c]):
+                dx = px - positions[j, 0]
+                dy = py - positions[j, 1]
+                w = gamma[j] / max(dx * dx + dy * dy, eps2)
+                vx -= w * dy
+                vy += w * dx
+            c = skip[c]
+        else:
+            c += 1
+    return vx / TWO_PI + far.real, vy / TWO_PI - far.imag
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def vortex_velocity_tree(targets, positions, gamma, core_radius):
+    """:func:`vortex_velocity_sum` in O(P log M) for M vortices: clusters of
+    consecutive vortices (a wake's nodes are neighbours along the sheet) far
+    from a target enter through their series of sum_j Gamma_j / (z - z_j),
+
+        u - i v = (-i / 2 pi) sum_k A_k / w^(k+1),  A_k = sum_j Gamma_j (z_j - z0)^k,
+
+    truncated where the tail bound rho^p / (1 - rho) sum_j |Gamma_j| / (2 pi |w|)
+    falls below 1e-16 of the terms' size (the panel sums' rule): the result
+    equals the direct sum to rounding."""
+    n_t = targets.shape[0]
+    n_v = positions.shape[0]
+    out = np.zeros((n_t, 2))
+    if n_v == 0 or n_t == 0:
+        return out
+    tree = _panel_tree(positions, positions)
+    need = _needed_terms(targets, *tree)
+    coef = np.empty(n_v, dtype=np.complex128)
+    for j in range(n_v):
+        coef[j] = complex(0.0, -gamma[j] / TWO_PI)
+    series = _tree_series(positions, positions, coef, tree[0], tree[1], tree[2], tree[3],
+                          need, True)
+    eps = core_radius
+    for i in prange(n_t):
+        out[i, 0], out[i, 1] = _vortex_velocity_at(targets[i, 0], targets[i, 1], positions,
+                                                   gamma, eps * eps, eps, tree, need, series)
     return out

@@ -1,0 +1,69 @@
+"""The tree sum of point vortices (kernels.vortex_velocity_tree) equals the
+direct sum to rounding: stated bound 1e-12 of the largest induced speed, on
+random clouds, on wavy sheets with targets inside the cores, and on a real
+rolled-up wake of the paper's 5-degree pitching foil."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flexfin.case import case_from_dict
+from flexfin.kernels import vortex_velocity_direct, vortex_velocity_sum, vortex_velocity_tree
+from flexfin.simulation import simulate
+from flexfin.wake import Wake
+
+BOUND = 1e-12
+
+
+def _check(targets, positions, gamma, core):
+    direct = vortex_velocity_direct(targets, positions, gamma, core)
+    tree = vortex_velocity_tree(targets, positions, gamma, core)
+    error = np.max(np.abs(tree - direct)) / np.max(np.abs(direct))
+    assert error < BOUND, error
+    return error
+
+
+@pytest.mark.parametrize("n", [100, 1000, 3000])
+def test_a_random_cloud(n):
+    rng = np.random.default_rng(n)
+    positions = rng.normal(size=(n, 2))
+    gamma = rng.normal(size=n)
+    targets = rng.normal(size=(500, 2)) * 2.0
+    _check(targets, positions, gamma, 0.05)
+
+
+@pytest.mark.parametrize("core", [0.0, 1e-3, 0.05, 0.5])
+def test_a_wavy_sheet_at_its_own_nodes_and_inside_the_cores(core):
+    rng = np.random.default_rng(7)
+    x = np.linspace(0.0, 10.0, 4000)
+    positions = np.column_stack([x, 0.3 * np.sin(3 * x)])
+    gamma = 0.01 * rng.normal(size=x.size)
+    near = positions[::7] + 0.5 * core * rng.normal(size=positions[::7].shape)
+    targets = np.concatenate([positions, near])
+    if core == 0.0:
+        targets = near + 1e-3  # off the vortices: a coreless vortex is singular there
+    _check(targets, positions, gamma, core)
+
+
+def test_a_rolled_up_wake_of_the_paper_kinematics():
+    case = case_from_dict({"foil": {"panels": 60},
+                           "solver": {"steps_per_cycle": 60, "max_cycles": 4, "min_cycles": 4}})
+    ds = simulate(case, progress=False).dataset
+    nodes = np.column_stack([ds["wake_x"].values, ds["wake_y"].values])
+    wake = Wake(nodes=nodes, mu=np.append(ds["wake_mu"].values, 0.0), n_nodes=nodes.shape[0])
+    gamma = wake.node_vortices()
+    core = 0.05 * case.foil.chord
+    _check(nodes, nodes, gamma, core)
+
+
+def test_the_sum_switches_to_the_tree_only_for_long_wakes():
+    rng = np.random.default_rng(3)
+    small = rng.normal(size=(200, 2))
+    g = rng.normal(size=200)
+    assert np.array_equal(vortex_velocity_sum(small, small, g, 0.05),
+                          vortex_velocity_direct(small, small, g, 0.05))
+    big = rng.normal(size=(4100, 2))
+    gb = rng.normal(size=4100)
+    assert np.array_equal(vortex_velocity_sum(big, big, gb, 0.05),
+                          vortex_velocity_tree(big, big, gb, 0.05))

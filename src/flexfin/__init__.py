@@ -17,6 +17,11 @@ __all__ = ["__version__", "load_case", "simulate", "Result", "open_result",
            "run_sweep", "open_sweep"]
 
 
+def __dir__():
+    # The lazy names below are part of the public API: list them.
+    return sorted(set(globals()) | set(__all__))
+
+
 def __getattr__(name):
     # Lazy imports keep `import flexfin` (and the CLI's --help) fast: numba
     # kernels compile or load from cache only when a simulation needs them.

@@ -23,10 +23,12 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
 from flexfin.errors import CaseError
+from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, file_errors,
+                               first_error, join_path, model_in, pydantic_message, unknown_key)
 
 __all__ = [
     "FluidConfig",
@@ -95,17 +97,13 @@ def _refuse(field: str, value: Any, reason: str) -> PydanticCustomError:
                                {"field": field, "value": value, "reason": reason})
 
 
-class _Config(BaseModel):
-    """Common settings: unknown keys refused, no silent type coercion.
-
-    ``strict`` stops pydantic from turning the string "0.1" or the boolean
-    true into a number, or 150.0 into an integer; a TOML file that writes
-    them is almost always a mistake. Models are frozen: change a case with
-    :meth:`Case.with_updates`, which validates the result.
+class _Config(StrictModel):
+    """A table of a case: :class:`~flexfin.tomlmodel.StrictModel` (unknown
+    keys refused, no silent type coercion, frozen: change a case with
+    :meth:`Case.with_updates`, which validates the result) whose refusals
+    are CaseErrors with the table's key path.
     """
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True,
-                              allow_inf_nan=False)
     toml_key: ClassVar[str] = ""
 
     def __init__(self, **data: Any) -> None:
@@ -512,7 +510,7 @@ def _check_path(key: str, parts: list[str | int], value: Any) -> None:
         if part not in model.model_fields:
             allowed = ", ".join(model.model_fields)
             raise CaseError(key, value, f"unknown key {part!r} (allowed: {allowed})")
-        model, listed = _model_of(model.model_fields[part].annotation)
+        model, listed = model_in(model.model_fields[part].annotation)
 
 
 def _apply_update(data: dict[str, Any], key: str, value: Any) -> None:
@@ -619,42 +617,6 @@ def _plain(value: Any) -> Any:
 # pydantic errors -> CaseError
 # --------------------------------------------------------------------------
 
-def _model_of(annotation: Any) -> tuple[type[BaseModel] | None, bool]:
-    """The model class inside a field annotation, and whether it is a list."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation, False
-    origin = typing.get_origin(annotation)
-    if origin is list:
-        inner, _ = _model_of(typing.get_args(annotation)[0])
-        return inner, True
-    return None, False
-
-
-def _lookup(root: type[BaseModel], loc: tuple) -> tuple[type[BaseModel] | None, Any]:
-    """Walk an error location: (model owning the last key, its FieldInfo)."""
-    model: type[BaseModel] | None = root
-    owner, info = root, None
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        if model is None or part not in model.model_fields:
-            return model, None
-        owner, info = model, model.model_fields[part]
-        model, _ = _model_of(info.annotation)
-    return owner, info
-
-
-def _join(loc: tuple, prefix: str = "") -> str:
-    """('hinge', 1, 'position') -> 'hinge[1].position'."""
-    text = prefix
-    for part in loc:
-        if isinstance(part, int):
-            text += f"[{part}]"
-        elif part:
-            text += f".{part}" if text else str(part)
-    return text
-
-
 def _field_unit_range(info: Any) -> tuple[str, str]:
     extra = (info.json_schema_extra or {}) if info is not None else {}
     return extra.get("allowed", ""), extra.get("unit", "")
@@ -663,22 +625,19 @@ def _field_unit_range(info: Any) -> tuple[str, str]:
 def _reason(err: Mapping[str, Any], root: type[BaseModel]) -> str:
     """Say, in case-file terms, what the key allows."""
     loc, kind = tuple(err["loc"]), err["type"]
-    owner, info = _lookup(root, loc)
+    owner, info = field_at(root, loc)
     allowed, unit = _field_unit_range(info)
     unit = f" ({unit})" if unit else ""
     if kind == "extra_forbidden":
-        keys = ", ".join(owner.model_fields) if owner is not None else ""
-        return f"unknown key (allowed: {keys})"
+        return unknown_key(owner)
     if kind == "missing":
         return f"required key, must be {allowed}{unit}" if allowed else "required key"
-    if kind in ("float_type", "int_type", "string_type", "bool_type"):
-        what = {"float_type": "a number", "int_type": "an integer",
-                "string_type": "a string", "bool_type": "true or false"}[kind]
+    if kind in TYPE_NAMES:
+        what = TYPE_NAMES[kind]
         return f"must be {what} {allowed}{unit}".rstrip() if allowed else f"must be {what}{unit}"
-    if kind in ("greater_than", "greater_than_equal", "less_than",
-                "less_than_equal", "finite_number"):
-        if kind == "finite_number":
-            return f"must be a finite number {allowed}{unit}".rstrip()
+    if kind == "finite_number":
+        return f"must be a finite number {allowed}{unit}".rstrip()
+    if kind in BOUNDS:
         return f"must be {allowed}{unit}"
     if kind == "literal_error":
         choices = typing.get_args(info.annotation) if info is not None else ()
@@ -686,28 +645,27 @@ def _reason(err: Mapping[str, Any], root: type[BaseModel]) -> str:
             return "must be " + " or ".join(f'"{c}"' for c in choices)
         return f"must be {err.get('ctx', {}).get('expected', '')}"
     if kind in ("model_type", "dict_type"):
-        name = _join(loc)
+        name = join_path(loc)
         table = f"[[{loc[0]}]]" if loc and isinstance(loc[-1], int) else f"[{name}]"
         return f"must be a table ({table} in TOML)"
     if kind == "list_type":
-        return f"must be an array of tables ([[{_join(loc)}]] in TOML)"
-    msg = str(err.get("msg", "invalid value"))
-    return msg[:1].lower() + msg[1:]
+        return f"must be an array of tables ([[{join_path(loc)}]] in TOML)"
+    return pydantic_message(err, "invalid value")
 
 
 def _case_error(exc: ValidationError, root: type[BaseModel], *, prefix: str = "",
                 file: str | None = None) -> CaseError:
     """The first pydantic error as a CaseError with a dotted key path."""
-    err = exc.errors(include_url=False)[0]
+    err = first_error(exc)
     loc = tuple(err["loc"])
     if err["type"] == _REFUSAL:
         ctx = err["ctx"]
-        base = _join(loc, prefix)
+        base = join_path(loc, prefix)
         field = ctx["field"]
         path = f"{base}.{field}" if base and field else (base or field)
         return CaseError(path, ctx["value"], ctx["reason"], file=file)
     value = CaseError.MISSING if err["type"] == "missing" else err.get("input")
-    return CaseError(_join(loc, prefix), value, _reason(err, root), file=file)
+    return CaseError(join_path(loc, prefix), value, _reason(err, root), file=file)
 
 
 # --------------------------------------------------------------------------
@@ -735,17 +693,10 @@ def load_case(path: str | Path) -> Case:
     type or an out-of-range value raises CaseError.
     """
     name = str(path)
-    try:
-        with open(path, "rb") as stream:
-            data = tomllib.load(stream)
-    except FileNotFoundError:
-        raise CaseError("", name, "no such file", file=name) from None
-    except IsADirectoryError:
-        raise CaseError("", name, "is a directory, not a case file", file=name) from None
-    except OSError as exc:
-        raise CaseError("", name, f"cannot read: {exc.strerror or exc}", file=name) from None
-    except UnicodeDecodeError:
-        raise CaseError("", name, "not UTF-8 text", file=name) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError("", name, f"invalid TOML: {exc}", file=name) from None
+
+    def fail(reason: str) -> CaseError:
+        return CaseError("", name, reason, file=name)
+
+    with file_errors("case", fail), open(path, "rb") as stream:
+        data = tomllib.load(stream)
     return case_from_dict(data, file=name)

@@ -1,0 +1,136 @@
+"""Sweeps: a grid of cases, run in local processes or on a Dask cluster,
+resumable, with one NetCDF file per case and a combined xarray Dataset.
+
+The sweep file, the output folder and the combined Dataset are described in
+docs/sweeps.md; running on local cores or a cluster in docs/cluster.md.
+
+One module per concept:
+
+* :mod:`~flexfin.sweep.spec`: the sweep file (pydantic models, reading, refusals);
+* :mod:`~flexfin.sweep.plan`: every grid point as a validated case, case ids;
+* :mod:`~flexfin.sweep.store`: the output folder (manifest, lock, temporary
+  files) and provenance;
+* :mod:`~flexfin.sweep.task`: one case as a worker runs it;
+* :mod:`~flexfin.sweep.executors`: in-process, local process pool, Dask;
+* :mod:`~flexfin.sweep.progress`: the progress bar;
+* :mod:`~flexfin.sweep.dataset`: :func:`open_sweep`;
+* here: :func:`run_sweep`, which ties them together.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from flexfin.results import INFO_KEYS, METRIC_KEYS, read_summary  # noqa: F401 (as before)
+from flexfin.sweep.dataset import open_sweep
+from flexfin.sweep.errors import SchedulerError, SweepError, SweepFolderError
+from flexfin.sweep.executors import connect, run_tasks
+from flexfin.sweep.plan import SweepAxis, SweepCase, SweepPlan, case_id, plan_sweep
+from flexfin.sweep.progress import Progress
+from flexfin.sweep.spec import (RESERVED_NAMES, Axis, AxisKey, Range, SweepSpec,  # noqa: F401
+                                default_name, load_sweep)
+from flexfin.sweep.store import (BASE_COPY, LOCK, MANIFEST, MANIFEST_FORMAT,  # noqa: F401
+                                 SWEEP_COPY, TEMP_SUFFIXES, cases_to_run, folder_lock,
+                                 git_commit, make_folder, remove_temp_files, write_manifest)
+from flexfin.sweep.task import Task
+
+# NOTE: numpy, xarray and the solver are imported inside functions, in every
+# module of this package. A local worker process imports the package first,
+# and must set its thread counts (NUMBA_NUM_THREADS, OMP_NUM_THREADS, ...)
+# before numpy or numba load.
+#
+# Besides __all__, the names that flexfin.sweep.py offered before it became
+# a package stay importable from here (the "noqa" imports): the output
+# folder's file names, RESERVED_NAMES, default_name, and the results' key
+# lists METRIC_KEYS and INFO_KEYS.
+
+__all__ = [
+    "SweepError",
+    "SweepFolderError",
+    "SchedulerError",
+    "Range",
+    "AxisKey",
+    "Axis",
+    "SweepSpec",
+    "SweepAxis",
+    "SweepCase",
+    "SweepPlan",
+    "load_sweep",
+    "plan_sweep",
+    "run_sweep",
+    "open_sweep",
+    "case_id",
+    "git_commit",
+]
+
+def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
+              out_dir: str | os.PathLike, workers: int | None = None,
+              scheduler: str | None = None, progress: bool | None = None, *,
+              retry_failed: bool = False, connect_timeout: float = 5.0,
+              base_dir: str | os.PathLike | None = None,
+              runner: Callable[[Any], Any] | None = None):
+    """Run every case of a sweep not yet done in ``out_dir``; return
+    :func:`open_sweep` of it.
+
+    Parameters
+    ----------
+    sweep : a sweep file, a dict as read from one, or a :class:`SweepSpec`.
+    out_dir : the sweep's folder (created); rerunning into it resumes.
+    workers : local worker processes; default one per core (at most one per
+        case); 0 runs the cases in this process. Ignored with ``scheduler``.
+    scheduler : a Dask scheduler address (``tcp://HOST:PORT``) or scheduler
+        file; the cases then run on that cluster, one task each.
+    progress : a tqdm bar on stderr; None shows it only on a terminal.
+    retry_failed : also rerun cases that failed with a simulation error.
+    connect_timeout : seconds to reach the scheduler before SchedulerError.
+    base_dir : where a relative ``base`` is, for a dict or spec.
+    runner : what runs a case (default :func:`flexfin.simulation.simulate`):
+        a picklable module-level function of a Case that returns a Result.
+
+    The whole grid is validated before anything runs (:class:`SweepError`);
+    a failing case is recorded and does not stop the others. The returned
+    Dataset's attrs ``cases_run``, ``cases_reused`` and ``cases_kept_failed``
+    say what this call did.
+    """
+    plan = plan_sweep(sweep, base_dir=base_dir)
+    if workers is not None and workers < 0:
+        raise SweepError(f"sweep error: workers = {workers}: must be >= 0")
+    client = connect(scheduler, connect_timeout) if scheduler else None
+    folder = Path(out_dir)
+    try:
+        make_folder(folder)
+        with folder_lock(folder):
+            remove_temp_files(folder)
+            write_manifest(folder, plan)
+            todo, reused, kept = cases_to_run(plan, folder, retry_failed)
+            tasks = _tasks(plan, todo, folder, runner)
+            bar = Progress(len(tasks), reused + kept, progress, desc=plan.name)
+            try:
+                run_tasks(tasks, bar, client=client, workers=workers)
+            finally:
+                bar.close()
+    finally:
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=5)
+    result = open_sweep(folder)
+    result.attrs.update({"cases_run": len(tasks), "cases_reused": reused,
+                         "cases_kept_failed": kept})
+    return result
+
+
+def _tasks(plan: SweepPlan, todo: Sequence[SweepCase], folder: Path,
+           runner: Callable[[Any], Any] | None) -> list[Task]:
+    """What the workers get: each case's TOML, the folder, the attributes its file gets."""
+    absolute = str(folder.resolve())
+    return [Task(id=c.id, case_toml=c.case_toml, folder=absolute, runner=runner,
+                 attrs={"sweep_name": plan.name, "sweep_case_id": c.id,
+                        "sweep_index_json": json.dumps(list(c.index)),
+                        "sweep_values_json": json.dumps(c.values),
+                        "sweep_updates_json": json.dumps(c.updates)})
+            for c in todo]

@@ -1,0 +1,228 @@
+"""Where the cases of a sweep run: in this process, in a pool of spawned
+local processes (with their thread counts, exiting with their parent), or
+on a Dask cluster, one task per case. How to run them is docs/cluster.md.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+from flexfin.sweep.errors import SchedulerError
+from flexfin.sweep.progress import Progress
+from flexfin.sweep.task import Task, crash_outcome, run_case_task
+
+__all__ = ["cpu_count", "connect", "run_tasks"]
+
+
+def cpu_count() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+_THREAD_VARS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                "MKL_NUM_THREADS")
+
+
+def _watch_parent(parent: int) -> None:
+    while True:
+        if os.getppid() != parent:
+            os._exit(70)  # the sweep was killed: do not go on alone
+        time.sleep(0.25)
+
+
+def _worker_init(parent: int, threads: int) -> None:
+    """Local worker set-up: thread counts, no SIGINT, exit with the parent."""
+    import signal
+    import threading
+
+    for var in _THREAD_VARS:
+        os.environ.setdefault(var, str(threads))
+    # Ctrl-C is the parent's to handle: it stops the pool.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                     name="flexfin-parent-watch").start()
+
+
+def _run_inline(tasks: Sequence[Task], progress: Progress) -> None:
+    for task in tasks:
+        progress.tick(1)
+        progress.finished(run_case_task(task))
+
+
+def _terminate(pool) -> None:
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_pool(tasks: Sequence[Task], workers: int, progress: Progress) -> None:
+    """Run the tasks in ``workers`` spawned processes, at most one queued per
+    worker (so 'running' is true). A pool that breaks (a worker died) is
+    replaced; the cases it was running are rerun one at a time, and the one
+    that kills its worker alone is recorded as failed."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    threads = max(1, cpu_count() // workers)
+
+    def new_pool():
+        return cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                      initializer=_worker_init,
+                                      initargs=(os.getpid(), threads))
+
+    queue = deque(tasks)
+    suspects: deque[Task] = deque()
+    inflight: dict[cf.Future, tuple[Task, bool]] = {}
+    pool = new_pool()
+    try:
+        while queue or suspects or inflight:
+            _submit(pool, queue, suspects, inflight, workers)
+            progress.tick(len(inflight))
+            done, _ = cf.wait(list(inflight), timeout=0.5, return_when=cf.FIRST_COMPLETED)
+            if _collect(done, inflight, suspects, progress):  # the pool broke
+                suspects.extend(task for task, _alone in inflight.values())
+                inflight.clear()
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = new_pool()
+    except BaseException:
+        _terminate(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _submit(pool, queue: deque[Task], suspects: deque[Task],
+            inflight: dict[Any, tuple[Task, bool]], workers: int) -> None:
+    """Fill the pool: one queued case per free worker, or a suspect alone."""
+    if suspects:
+        if not inflight:  # a suspect runs alone
+            task = suspects.popleft()
+            inflight[pool.submit(run_case_task, task)] = (task, True)
+    else:
+        while queue and len(inflight) < workers:
+            task = queue.popleft()
+            inflight[pool.submit(run_case_task, task)] = (task, False)
+
+
+def _collect(done, inflight: dict[Any, tuple[Task, bool]], suspects: deque[Task],
+             progress: Progress) -> bool:
+    """Record the finished futures; True if the pool broke (a worker died).
+
+    A case that was running beside others when its pool broke becomes a
+    suspect; one that was running alone killed its worker: it failed.
+    """
+    from concurrent.futures.process import BrokenProcessPool
+
+    broken = False
+    for future in done:
+        task, alone = inflight.pop(future)
+        try:
+            outcome = future.result()
+        except BrokenProcessPool as err:
+            broken = True
+            if not alone:
+                suspects.append(task)
+                continue
+            outcome = crash_outcome(
+                task, err, "the worker process running this case died (killed, out of "
+                "memory, or a crash in compiled code)")
+        except Exception as err:  # e.g. a result that cannot be sent back
+            outcome = crash_outcome(task, err, f"{type(err).__name__}: {err}")
+        progress.finished(outcome)
+    return broken
+
+
+def connect(address: str, timeout: float):
+    """A dask.distributed Client of the scheduler at ``address`` (or file)."""
+    try:
+        import logging
+
+        from dask.distributed import Client
+    except ImportError:
+        raise SchedulerError("scheduler error: a Dask scheduler needs dask.distributed "
+                             "(pip install 'dask[distributed]')") from None
+    use_file = address.endswith(".json") or (os.path.sep in address and "://" not in address)
+    kwargs = {"scheduler_file": address} if use_file else {"address": address}
+    quiet = [logging.getLogger(n) for n in ("distributed.client", "distributed.comm",
+                                            "distributed.core")]
+    levels = [log.level for log in quiet]
+    for log in quiet:  # the error below says it once, clearly
+        log.setLevel(logging.CRITICAL)
+    try:
+        return Client(**kwargs, timeout=timeout, set_as_default=False)
+    except Exception as err:
+        what = "scheduler file" if use_file else "scheduler"
+        raise SchedulerError(f"scheduler error: cannot reach the Dask {what} {address} within "
+                             f"{timeout:g} s: {type(err).__name__}: {err}") from None
+    finally:
+        for log, level in zip(quiet, levels):
+            log.setLevel(level)
+
+
+def _run_dask(client, tasks: Sequence[Task], progress: Progress) -> None:
+    """One Dask task per case; the workers write the files."""
+    import uuid
+
+    token = uuid.uuid4().hex[:8]
+    futures = {client.submit(run_case_task, task, key=f"flexfin-{task.id}-{token}",
+                             pure=False): task for task in tasks}
+    pending = set(futures)
+    lost = 0
+    threads, asked = 0, -math.inf
+    try:
+        while pending:
+            if client.status not in ("running", "connecting", "newly-created"):
+                raise SchedulerError(f"scheduler error: lost the Dask scheduler "
+                                     f"({client.status}); {len(pending)} cases did not run: "
+                                     "run the sweep again to resume")
+            if time.monotonic() - asked > 2.0:
+                with contextlib.suppress(Exception):
+                    threads = sum(client.nthreads().values())
+                asked = time.monotonic()
+            progress.tick(min(len(pending), threads))
+            done = [f for f in pending if f.done()]
+            if not done:
+                time.sleep(0.2)
+                continue
+            for future in done:
+                pending.discard(future)
+                task = futures[future]
+                if future.status == "cancelled":
+                    lost += 1
+                    continue
+                try:
+                    outcome = future.result()
+                except Exception as err:  # KilledWorker, an import error on the worker, ...
+                    outcome = crash_outcome(task, err, f"{type(err).__name__}: {err}")
+                progress.finished(outcome)
+    finally:
+        if pending:
+            with contextlib.suppress(Exception):
+                client.cancel(list(pending))
+    if lost:
+        raise SchedulerError(f"scheduler error: the scheduler cancelled {lost} cases; "
+                             "run the sweep again to resume")
+
+
+def run_tasks(tasks: Sequence[Task], progress: Progress, *, client=None,
+              workers: int | None = None) -> None:
+    """Run the tasks on the Dask ``client``, else in this process
+    (``workers == 0``), else in a pool of local processes (default: one per
+    core, at most one per task)."""
+    if not tasks:
+        return
+    if client is not None:
+        _run_dask(client, tasks, progress)
+    elif workers == 0:
+        _run_inline(tasks, progress)
+    else:
+        _run_pool(tasks, min(workers or cpu_count(), len(tasks)), progress)

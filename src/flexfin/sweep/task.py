@@ -1,0 +1,113 @@
+"""One case as a worker runs it: a :class:`Task` (plain data, cheap to send
+to a spawned process or a Dask worker), :func:`run_case_task` (the workers'
+entry point, found by its name when unpickled), and the ``.error.json``
+record of a case that failed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from flexfin._version import __version__
+from flexfin.errors import SimulationError
+from flexfin.results import read_summary
+from flexfin.sweep.plan import case_from_toml
+from flexfin.sweep.store import git_state, write_atomic
+
+__all__ = ["Task", "run_case_task", "error_record", "record_failure", "crash_outcome"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """What a worker needs for one case: plain data, cheap to send anywhere."""
+
+    id: str
+    case_toml: str
+    folder: str
+    attrs: dict[str, str]
+    runner: Callable[[Any], Any] | None = None
+
+    @property
+    def nc_path(self) -> Path:
+        return Path(self.folder) / f"{self.id}.nc"
+
+    @property
+    def error_path(self) -> Path:
+        return Path(self.folder) / f"{self.id}.error.json"
+
+
+def error_record(task: Task, kind: str, err: BaseException | None, message: str,
+                 tb: str = "", wall_time: float = math.nan) -> dict[str, Any]:
+    """The ``.error.json`` record of a failed case (``kind``: "simulation",
+    "error" or "crash"; see docs/sweeps.md)."""
+    commit, _ = git_state()
+    return {"id": task.id, "status": "failed", "kind": kind,
+            "error_type": type(err).__name__ if err is not None else "",
+            "message": message, "traceback": tb,
+            "values": json.loads(task.attrs.get("sweep_values_json", "{}")),
+            "host": socket.gethostname(), "pid": os.getpid(),
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "wall_time_s": wall_time if math.isfinite(wall_time) else None,
+            "flexfin_version": __version__, "git_commit": commit}
+
+
+def record_failure(task: Task, record: dict[str, Any]) -> dict[str, Any]:
+    """Write the record next to the case's result (best effort); return it."""
+    with contextlib.suppress(OSError):
+        write_atomic(task.error_path, json.dumps(record, indent=1))
+    return record
+
+
+def run_case_task(task: Task) -> dict[str, Any]:
+    """Run one case and write its .nc (or its .error.json); return a summary.
+
+    Never raises for a failure of the case itself: every Exception becomes
+    an error record, so one case never stops the others.
+    """
+    done = read_summary(task.nc_path)
+    if done is not None:  # already there (a rerun after a lost pool): keep it
+        return {"id": task.id, "status": "done", "metrics": done, "reused": True}
+    start = time.perf_counter()
+    try:
+        case = case_from_toml(task.case_toml)
+        if task.runner is not None:
+            runner = task.runner
+        else:
+            from flexfin.simulation import simulate as runner
+        result = runner(case)
+    except Exception as err:
+        kind = "simulation" if isinstance(err, SimulationError) else "error"
+        return record_failure(task, error_record(
+            task, kind, err, f"{type(err).__name__}: {err}", traceback.format_exc(limit=20),
+            time.perf_counter() - start))
+    try:
+        commit, dirty = git_state()
+        result.dataset.attrs.update(task.attrs)
+        result.dataset.attrs.update({"case_toml": task.case_toml, "flexfin_version": __version__,
+                                     "git_commit": commit, "git_dirty": dirty,
+                                     "sweep_host": socket.gethostname()})
+        result.to_netcdf(task.nc_path)
+    except Exception as err:  # cannot write: retried on the next run
+        return record_failure(task, error_record(
+            task, "crash", err, f"cannot write {task.nc_path}: {type(err).__name__}: {err}",
+            traceback.format_exc(limit=20), time.perf_counter() - start))
+    with contextlib.suppress(OSError):
+        task.error_path.unlink()
+    metrics = {k: float(v) for k, v in result.metrics.items()}
+    info = {k: v for k, v in result.info.items() if isinstance(v, (int, float))}
+    return {"id": task.id, "status": "done", "metrics": metrics | info}
+
+
+def crash_outcome(task: Task, err: BaseException | None, message: str) -> dict[str, Any]:
+    """Record a case whose worker died or could not answer (retried next run)."""
+    return record_failure(task, error_record(task, "crash", err, message))

@@ -116,7 +116,8 @@ def fluid_transfer(model: LinearModel, omega) -> FluidTransfer:
     body, rho = model.body, model.density
     iw = 1j * omega.astype(complex)
     w = model.wake.potential(omega)  # (n_w, N)
-    z = (sla.lu_solve(model.doublet_lu, w.real.T) + 1j * sla.lu_solve(model.doublet_lu, w.imag.T)).T
+    both = sla.lu_solve(model.doublet_lu, np.hstack([w.real.T, w.imag.T]), check_finite=False)
+    z = (both[:, :omega.size] + 1j * both[:, omega.size:]).T
     e = model.kutta
     y = fixed.y0[None] + iw[:, None, None] * fixed.y1[None]  # (n_w, N, n_g)
     ey = np.einsum("n,wng->wg", e, y)

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
+from threadpoolctl import threadpool_limits
 
 from .. import __version__
 from ..structure import actuator_load
@@ -281,6 +282,11 @@ def solve_linear(case, model: LinearModel | None = None, *, wake: str = "convect
     means scale with the amplitude squared; A_star, eta, Ct_prime, Cp_prime
     do not depend on it).  ``model``: a prebuilt :func:`build_model` of the
     same case, to reuse."""
+    with threadpool_limits(limits=1, user_api="blas"):  # small solves: threads only cost
+        return _solve_linear(case, model, wake)
+
+
+def _solve_linear(case, model, wake) -> LinearResult:
     model = build_model(case, wake=wake) if model is None else model
     omega = 2.0 * math.pi * case.motion.frequency
     transfer = fluid_transfer(model, np.array([omega]))

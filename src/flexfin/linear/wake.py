@@ -123,8 +123,11 @@ class ConvectedWake:
         [rad/s] (complex allowed)."""
         omega = np.atleast_1d(np.asarray(omega, dtype=complex))
         phase = np.exp(-1j * omega[:, None] * self.tau[None, :])
-        near = phase[:, :-1] @ self.lower + phase[:, 1:] @ self.upper
-        out = near.astype(complex)
+        # Real products: a complex @ real product would copy the (M, P)
+        # factors to complex on every call.
+        lo, up = phase[:, :-1], phase[:, 1:]
+        out = (lo.real @ self.lower + up.real @ self.upper) \
+            + 1j * (lo.imag @ self.lower + up.imag @ self.upper)
         moving = omega != 0
         start = float(self.x[-1])
         if np.any(moving):

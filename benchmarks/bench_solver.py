@@ -25,8 +25,7 @@ the path the trailing edge traced, one node per step at the stream speed
 (a wake without roll-up; the kernels' cost depends only on the sizes and,
 through their far-field grouping, on distances).  Whole steps are timed
 inside real runs (``Simulation.run``), one step being the time between two
-progress-bar updates of the time loop; the wake then has n + 2 nodes at
-step n.
+calls of its per-step observer; the wake then has n + 2 nodes at step n.
 """
 
 from __future__ import annotations
@@ -290,40 +289,26 @@ def bench_kernels(sizes, repeats):
     return rows
 
 
-class _StepClock:
-    """Stands in for the progress bar of Simulation.run: update() is called
-    once per finished step."""
-
-    def __init__(self):
-        self.stamps = [time.perf_counter()]
-
-    def update(self, n):
-        self.stamps.append(time.perf_counter())
-
-    def close(self):
-        pass
-
-
 def timed_run(case_dict):
-    """Run a case; return (per-step times, steps done, total wall time, error)."""
-    import flexfin.simulation as simmod
+    """Run a case; return (per-step times, steps done, total wall time, error).
+
+    A step's time runs from the end of the last step's flow solve (the
+    observer's call) to the end of its own: the last step's wake roll-up
+    and this step's solve; the first also holds the set-up."""
     from flexfin.case import case_from_dict
     from flexfin.errors import SimulationError
+    from flexfin.simulation import Simulation
 
-    clock = _StepClock()
-    saved = getattr(simmod, "_progress_bar", None)
-    simmod._progress_bar = lambda total, show: clock
+    stamps = [time.perf_counter()]
     error = None
     t0 = time.perf_counter()
     try:
-        simmod.Simulation(case_from_dict(case_dict)).run(progress=False)
+        Simulation(case_from_dict(case_dict)).run(
+            progress=False, observer=lambda step: stamps.append(time.perf_counter()))
     except SimulationError as err:
         error = str(err)
-    finally:
-        total = time.perf_counter() - t0
-        if saved is not None:
-            simmod._progress_bar = saved
-    steps = [b - a for a, b in zip(clock.stamps[:-1], clock.stamps[1:])]
+    total = time.perf_counter() - t0
+    steps = [b - a for a, b in zip(stamps[:-1], stamps[1:])]
     return steps, len(steps), total, error
 
 

@@ -1,12 +1,14 @@
 """Animations of the foil and its wake over the last cycle(s) of a run.
 
-:class:`RecordingSimulation` is a :class:`flexfin.simulation.Simulation`
-that also keeps, for the last ``cycles`` cycles, snapshots of the body
-outline, the wake nodes and their point-vortex strengths (a rolling buffer:
-the run may stop at any cycle once it is periodic). :func:`render` draws the
-snapshots with matplotlib (Agg, no pyplot) and pipes raw RGB frames to the
-ffmpeg binary that imageio-ffmpeg ships (H.264 MP4); when that fails, or the
-output ends in ``.gif``, it writes a GIF with Pillow instead.
+:func:`record` runs a case with a :class:`FrameRecorder` as the
+simulation's per-step observer: it keeps, for the last ``cycles`` cycles,
+snapshots of the body outline, the wake nodes and their point-vortex
+strengths (a rolling buffer: the run may stop at any cycle once it is
+periodic), and :func:`last_cycles_frames` then keeps the frames of the
+run's last whole cycles. :func:`render` draws the snapshots with matplotlib
+(Agg, no pyplot) and pipes raw RGB frames to the ffmpeg binary that
+imageio-ffmpeg ships (H.264 MP4); when that fails, or the output ends in
+``.gif``, it writes a GIF with Pillow instead.
 
 Snapshots can be saved with the result (:func:`save_with_frames`): the
 variables ``frame_time`` (frame), ``frame_body_x/y`` (frame, frame_body_node),
@@ -26,10 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfin.results import last_cycles, period
 from flexfin.simulation import Simulation
 
-__all__ = ["Frame", "RecordingSimulation", "record", "render", "save_with_frames",
-           "frames_from_dataset", "has_frames", "ffmpeg_exe"]
+__all__ = ["Frame", "FrameRecorder", "record", "last_cycles_frames", "saved_frames", "render",
+           "render_run", "save_with_frames", "frames_from_dataset", "has_frames", "ffmpeg_exe"]
 
 
 @dataclass
@@ -44,40 +47,53 @@ class Frame:
     gamma: np.ndarray
 
 
-class RecordingSimulation(Simulation):
-    """A Simulation that keeps snapshots of the last ``cycles`` cycles,
-    about ``frames_per_cycle`` per cycle (every ``stride``-th step)."""
+class FrameRecorder:
+    """An observer for :meth:`flexfin.simulation.Simulation.run` that keeps
+    snapshots of the last ``cycles`` cycles, about ``frames_per_cycle`` per
+    cycle (every ``stride``-th step)."""
 
-    def __init__(self, case, cycles: int = 1, frames_per_cycle: int | None = 60):
-        super().__init__(case)
-        spc = self.steps_per_cycle
+    def __init__(self, steps_per_cycle: int, cycles: int = 1, frames_per_cycle: int | None = 60):
+        spc = steps_per_cycle
         per_cycle = spc if not frames_per_cycle else max(1, min(int(frames_per_cycle), spc))
         self.stride = max(1, spc // per_cycle)
         self.cycles = max(1, int(cycles))
         keep = self.cycles * int(math.ceil(spc / self.stride))
         self.frames: deque[Frame] = deque(maxlen=keep)
 
-    def _record(self, rec, n, t, body, pose, sol, wake, state, iterations) -> None:
-        super()._record(rec, n, t, body, pose, sol, wake, state, iterations)
-        if n % self.stride:
+    def __call__(self, step) -> None:
+        if step.n % self.stride:
             return
+        wake = step.wake
         m = wake.n_nodes
-        self.frames.append(Frame(time=float(t), body=np.array(body.nodes, dtype=float),
+        self.frames.append(Frame(time=float(step.t), body=np.array(step.body.nodes, dtype=float),
                                  wake=np.array(wake.nodes[:m], dtype=float),
                                  gamma=np.array(wake.node_vortices(), dtype=float)))
 
 
 def record(case, cycles: int = 1, frames_per_cycle: int | None = 60, progress=None):
     """Run ``case``; return (Result, frames of its last ``cycles`` cycles)."""
-    sim = RecordingSimulation(case, cycles=cycles, frames_per_cycle=frames_per_cycle)
-    result = sim.run(progress)
-    frames = list(sim.frames)
-    # Keep whole cycles counted back from the end of the run.
-    spc = sim.steps_per_cycle
-    t_end = float(result.dataset["time"].values[-1]) + sim.dt if result.dataset.sizes["time"] else 0.0
-    start = t_end - cycles * spc * sim.dt - 0.5 * sim.dt
-    frames = [f for f in frames if f.time >= start] or frames
-    return result, frames
+    sim = Simulation(case)
+    recorder = FrameRecorder(sim.steps_per_cycle, cycles=cycles, frames_per_cycle=frames_per_cycle)
+    result = sim.run(progress, observer=recorder)
+    return result, last_cycles_frames(list(recorder.frames), result.dataset, cycles)
+
+
+def last_cycles_frames(frames: list[Frame], ds, cycles: int = 1) -> list[Frame]:
+    """The frames within the last ``cycles`` whole cycles of the run ``ds``
+    (:func:`flexfin.results.last_cycles`; half a step of slack); all of
+    them if that would leave none."""
+    times = ds["time"].values
+    if not frames or times.size == 0:
+        return frames
+    half_step = 0.5 * (times[1] - times[0]) if times.size > 1 else 0.0
+    start = times[last_cycles(ds, cycles)][0] - half_step
+    return [f for f in frames if f.time >= start] or frames
+
+
+def saved_frames(ds, cycles: int = 1) -> list[Frame]:
+    """The frames saved in ``ds`` (:func:`save_with_frames`) within its
+    run's last ``cycles`` cycles."""
+    return last_cycles_frames(frames_from_dataset(ds), ds, cycles)
 
 
 # --------------------------------------------------------------------------
@@ -257,3 +273,15 @@ def render(frames: list[Frame], path, *, chord: float, period: float | None = No
         path.unlink(missing_ok=True)
         _write_gif(renderer, n, gif, fps)
         return gif
+
+
+def render_run(result, frames: list[Frame], path, *, name: str, fps: float = 30.0,
+               log=None) -> Path:
+    """:func:`render` the frames of ``result``'s run, titled with ``name``
+    and, when known, its Ct and eta; return the file written."""
+    ds, metrics = result.dataset, result.metrics
+    title = name
+    if metrics.get("Ct") is not None and math.isfinite(metrics.get("Ct", math.nan)):
+        title = f"{name}: Ct = {metrics['Ct']:.3g}, eta = {metrics.get('eta', math.nan):.3g}"
+    return render(frames, path, chord=float(ds.attrs.get("chord", 1.0)), period=period(ds),
+                  fps=fps, title=title, log=log)

@@ -297,15 +297,29 @@ def _with_coupling(config, coupling: str):
     return dataclasses.replace(config, coupling=coupling)
 
 
-def _run_study(what: str, func, out_dir: Path, config, workers, scheduler, quiet,
-               retry_failed: bool = False, sweeps: Optional[Path] = None) -> dict:
-    """Run make_figures or run_validation with the sweep command's exit codes."""
+def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: str,
+           retry_failed: bool, sweeps: Optional[Path], quiet: bool) -> None:
+    """``flexfin figures`` and ``flexfin validate``: run the study ``what``
+    with the sweep command's exit codes; exit 3 when some cases failed."""
+    from flexfin import paper_figures, studies, validation
+
+    if what == "figures":
+        config = studies.quick_config() if quick else studies.full_config()
+        run_all, see = paper_figures.make_figures, (f"figures_data.json (failed_cases) and "
+                                                     f"{output}/sweeps")
+    else:
+        config = studies.quick_validation_config() if quick else studies.full_validation_config()
+        run_all, see = validation.run_validation, "the report"
+    config = _with_coupling(config, coupling)
     _no_workers_with_scheduler(workers, scheduler)
     log = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
-    with _sweep_exit_codes(out_dir, what, sweeps if sweeps is not None else out_dir / "sweeps"):
-        return func(out_dir, config, workers=workers, scheduler=scheduler,
-                    progress=False if quiet else None, log=log, retry_failed=retry_failed,
-                    sweeps_dir=sweeps)
+    with _sweep_exit_codes(output, what, sweeps if sweeps is not None else output / "sweeps"):
+        data = run_all(output, config, workers=workers, scheduler=scheduler,
+                       progress=False if quiet else None, log=log, retry_failed=retry_failed,
+                       sweeps_dir=sweeps)
+    if data["failed_cases"]:
+        typer.echo(f"{len(data['failed_cases'])} cases not done; see {see}", err=True)
+        raise typer.Exit(EXIT_SIMULATION)
 
 
 @app.command()
@@ -334,16 +348,7 @@ def figures(
     resolution (about 10 minutes on 2 cores). Exit codes as for sweep; 3 when some cases failed
     (the figures are drawn with gaps).
     """
-    from flexfin import figures as studies
-
-    config = studies.quick_config() if quick else studies.full_config()
-    config = _with_coupling(config, coupling)
-    data = _run_study("figures", studies.make_figures, output, config, workers, scheduler, quiet,
-                      retry_failed, sweeps)
-    if data["failed_cases"]:
-        typer.echo(f"{len(data['failed_cases'])} cases not done; see figures_data.json "
-                   f"(failed_cases) and {output}/sweeps", err=True)
-        raise typer.Exit(EXIT_SIMULATION)
+    _study("figures", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
 
 
 @app.command()
@@ -370,15 +375,33 @@ def validate(
     the reference with relative errors, validation_garrick.png,
     validation_energy.png and validation_data.json.
     """
-    from flexfin import figures as studies
+    _study("validation", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
 
-    config = studies.quick_validation_config() if quick else studies.full_validation_config()
-    config = _with_coupling(config, coupling)
-    data = _run_study("validation", studies.run_validation, output, config, workers,
-                      scheduler, quiet, retry_failed, sweeps)
-    if data["failed_cases"]:
-        typer.echo(f"{len(data['failed_cases'])} cases not done; see the report", err=True)
-        raise typer.Exit(EXIT_SIMULATION)
+
+def _saved_animation(from_nc: Path, cycles: int, say):
+    """What ``animate --from`` shows: (the result, its saved frames of the
+    last CYCLES cycles, None), or (None, None, its case) to run again."""
+    from flexfin.animate import has_frames, saved_frames
+    from flexfin.results import open_result
+
+    try:
+        result = open_result(from_nc)
+    except (OSError, ValueError) as err:
+        fail(f"error: cannot read {from_nc}: {err}", EXIT_OUTPUT)
+    if has_frames(result.dataset):
+        return result, saved_frames(result.dataset, cycles), None
+    if "case_toml" not in result.dataset.attrs:
+        fail(f"error: {from_nc} has neither frames nor a case to rerun", EXIT_CASE)
+    import tomllib
+
+    from flexfin.case import case_from_dict
+
+    try:
+        the_case = case_from_dict(tomllib.loads(result.dataset.attrs["case_toml"]))
+    except CaseError as err:
+        fail(f"{from_nc}: {err}", EXIT_CASE)
+    say(f"{from_nc} has no saved frames: running its case again")
+    return None, None, the_case
 
 
 @app.command()
@@ -405,69 +428,28 @@ def animate(
     if (case is None) == (from_nc is None):
         fail("error: give either a CASE file or --from OUT.nc", EXIT_CASE)
     say = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
-    result = frames = None
-    the_case = None
     if from_nc is not None:
-        from flexfin.animate import frames_from_dataset, has_frames
-        from flexfin.results import open_result
-
-        try:
-            result = open_result(from_nc)
-        except (OSError, ValueError) as err:
-            fail(f"error: cannot read {from_nc}: {err}", EXIT_OUTPUT)
-        if has_frames(result.dataset):
-            frames = frames_from_dataset(result.dataset)
-        elif "case_toml" in result.dataset.attrs:
-            from flexfin.case import case_from_dict
-            import tomllib
-
-            try:
-                the_case = case_from_dict(tomllib.loads(result.dataset.attrs["case_toml"]))
-            except CaseError as err:
-                fail(f"{from_nc}: {err}", EXIT_CASE)
-            say(f"{from_nc} has no saved frames: running its case again")
-        else:
-            fail(f"error: {from_nc} has neither frames nor a case to rerun", EXIT_CASE)
+        result, frames, the_case = _saved_animation(from_nc, cycles, say)
     else:
-        the_case = load_case_or_exit(case)
-    if the_case is not None:
-        from flexfin.animate import record
+        result, frames, the_case = None, None, load_case_or_exit(case)
+    from flexfin import animate as movie
 
+    if the_case is not None:
         try:
-            result, frames = record(the_case, cycles=cycles, frames_per_cycle=frames_per_cycle,
-                                    progress=False if quiet else None)
+            result, frames = movie.record(the_case, cycles=cycles, frames_per_cycle=frames_per_cycle,
+                                          progress=False if quiet else None)
         except SimulationError as err:
             _report_failure(err, None, quiet)
         if save is not None:
-            from flexfin.animate import save_with_frames
-
             try:
-                save_with_frames(result, frames, save)
+                movie.save_with_frames(result, frames, save)
             except OSError as err:
                 fail(f"error: cannot write {save}: {err}", EXIT_OUTPUT)
             say(f"result and frames written to {save}")
-    else:
-        # Saved frames: keep the last CYCLES cycles of them.
-        ds = result.dataset
-        spc = int(ds.attrs.get("steps_per_cycle", 0))
-        freq = float(ds.attrs.get("frequency", 0.0))
-        if spc and freq and frames:
-            dt = 1.0 / (freq * spc)
-            start = frames[-1].time - cycles / freq + 0.5 * dt
-            frames = [f for f in frames if f.time >= start] or frames
-    from flexfin.animate import render
-
     stem = (case or from_nc).stem
     target = output if output is not None else Path("out") / f"{stem}.mp4"
-    ds = result.dataset
-    freq = float(ds.attrs.get("frequency", 0.0))
-    metrics = result.metrics
-    title = stem
-    if metrics.get("Ct") is not None and math.isfinite(metrics.get("Ct", math.nan)):
-        title = f"{stem}: Ct = {metrics['Ct']:.3g}, eta = {metrics.get('eta', math.nan):.3g}"
     try:
-        written = render(frames, target, chord=float(ds.attrs.get("chord", 1.0)),
-                         period=1.0 / freq if freq else None, fps=fps, title=title, log=say)
+        written = movie.render_run(result, frames, target, name=stem, fps=fps, log=say)
     except OSError as err:
         fail(f"error: cannot write {target}: {err}", EXIT_OUTPUT)
     say(f"animation ({len(frames)} frames) written to {written}")

@@ -74,6 +74,20 @@ class FluidSolution:
         return float(np.sum(self.pressure * length * np.einsum("ij,ij->i", normal, panel_vel)))
 
 
+@dataclass(frozen=True)
+class FrozenWake:
+    """The free wake's potential and its gradient at points ``colloc``
+    (from :meth:`PanelMethod.frozen_wake`)."""
+
+    colloc: np.ndarray  # (N, 2) the points c0 [m]
+    potential: np.ndarray  # (N,) phi_w(c0) [m^2/s]
+    gradient: np.ndarray  # (N, 2) grad phi_w(c0) [m/s]
+
+    def potential_at(self, colloc: np.ndarray) -> np.ndarray:
+        """phi_w at nearby points, to first order (see :meth:`PanelMethod.frozen_wake`)."""
+        return self.potential + np.einsum("ij,ij->i", self.gradient, colloc - self.colloc)
+
+
 def rigid_groups(geometry):
     """Panels grouped by the rigid element that carries them, and the panels
     that touch a node off the chord line whose offset follows two elements
@@ -221,6 +235,20 @@ class PanelMethod:
         if gamma.size == 0:
             return np.zeros_like(colloc)
         return kernels.vortex_velocity_sum(colloc, positions, gamma, 0.0)
+
+    def frozen_wake(self, colloc: np.ndarray, wake) -> "FrozenWake":
+        """The free wake's potential near the points ``colloc``, frozen for a
+        time step: its value and gradient there, for the Taylor expansion
+
+            phi_w(c) = phi_w(c0) + grad phi_w(c0) . (c - c0) + O(|c - c0|^2)
+
+        at points c near c0 = ``colloc``.  Within a coupled step the free
+        wake does not move, and the collocation points of the coupling
+        iterations differ from those of the predicted pose by O(dt^3) (the
+        predictor's error): the neglected term is of second order in that
+        difference, and no iteration needs a wake sum of its own."""
+        return FrozenWake(colloc=colloc, potential=self.wake_potential(colloc, wake),
+                          gradient=self.wake_gradient(colloc, wake))
 
     # ---- solve -----------------------------------------------------------
     def solve(self, body: BodyState, wake, wake_phi: np.ndarray,

@@ -3,7 +3,8 @@ paper's study figures (Figs. 2-7) and validation plots drawn from plain
 numbers.
 
 The study plots (``plot_convergence`` ... ``plot_energy_balance``) take dicts
-of numbers and NumPy arrays, built by :mod:`flexfin.figures`; they know
+of numbers and NumPy arrays, built by :mod:`flexfin.paper_figures` and
+:mod:`flexfin.validation`; they know
 nothing about sweeps or the solver. NaN (a failed or missing case) leaves a
 gap in a curve.
 
@@ -21,6 +22,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+
+from flexfin.results import period as results_period
 
 __all__ = [
     "plot_snapshot",
@@ -58,15 +61,6 @@ def _metric_title(metrics: dict) -> str:
     return ",  ".join(parts)
 
 
-def _period(ds) -> float | None:
-    """The flapping period (s) from the dataset's attributes, if known."""
-    if "period" in ds.attrs:
-        return float(ds.attrs["period"])
-    if "frequency" in ds.attrs and float(ds.attrs["frequency"]) > 0:
-        return 1.0 / float(ds.attrs["frequency"])
-    return None
-
-
 def _draw_body_and_wake(ax, ds, chord: float) -> None:
     """Filled foil outline and the wake, nodes coloured by vortex strength."""
     if "body_x" in ds and "body_y" in ds:
@@ -96,7 +90,7 @@ def _draw_body_and_wake(ax, ds, chord: float) -> None:
 
 def _draw_histories(ax, ds, chord: float) -> None:
     """Thrust (left axis) and TE excursion (right axis) against t/T."""
-    period = _period(ds)
+    period = results_period(ds)
     time = ds["time"].values
     t = time / period if period else time
     ax.set_xlabel("$t/T$" if period else "$t$ (s)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import sys
 import time as wallclock
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,11 +19,11 @@ from threadpoolctl import threadpool_limits
 from .body import BodyState, body_state, generalized_forces, make_layout
 from .errors import SimulationError
 from .coupling import Coupler
-from .fluid import PanelMethod, PotentialHistory, trailing_edge_slip
+from .fluid import FluidSolution, FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
 from .geometry import build_foil, section_area_properties
 from .structure import (Chain, ChainState, actuator_load, advance_chain, damping_power,
                         initial_chain_state)
-from .kinematics import PitchHeave
+from .kinematics import PitchHeave, Pose
 from .metrics import coefficients, periodic, rigid_te_amplitude
 from .results import Result, history_dataset
 from .wake import Wake
@@ -70,6 +71,32 @@ class Record:
         return Record(**{k: v[:n] for k, v in self.__dict__.items()})
 
 
+@dataclass(frozen=True)
+class Step:
+    """One finished fluid step, as :meth:`Simulation.run` hands it to an
+    observer.
+
+    n, t : step index and time t = n dt [s].
+    body : the body at t (:class:`flexfin.body.BodyState`).
+    pose : the driven element's pose at t (:class:`flexfin.kinematics.Pose`).
+    solution : the flow at t (:class:`flexfin.fluid.FluidSolution`).
+    wake : the run's wake, with the Kutta panel of this step (strength set);
+        the same object every step, rolled up after the call: copy what
+        you keep.
+    chain : the hinge chain's state at t (:class:`flexfin.structure.ChainState`).
+    iterations : coupling evaluations of the step (1 for a rigid foil).
+    """
+
+    n: int
+    t: float
+    body: BodyState
+    pose: Pose
+    solution: FluidSolution
+    wake: Wake
+    chain: ChainState
+    iterations: int
+
+
 class Simulation:
     """Everything fixed for one run, and the loop that advances it."""
 
@@ -95,7 +122,7 @@ class Simulation:
                                relaxation=solver.relaxation)
 
     # ---- one step --------------------------------------------------------
-    def body_at(self, t: float, passive=None, pose=None) -> tuple[BodyState, object]:
+    def body_at(self, t: float, passive=None, pose=None) -> tuple[BodyState, Pose]:
         """Body at time t; passive = (angles, rates) of elements 1.. or None
         for a chain moving rigidly with the driven element; ``pose``: the
         driven element's pose at t, if already known."""
@@ -108,10 +135,26 @@ class Simulation:
             rates = np.concatenate([[pose.rate], passive[1]])
         return body_state(self.layout, pose.le, pose.le_vel, angles, rates), pose
 
-    def _solve_rigid(self, t, wake, history, chain_state):
-        body, pose = self.body_at(t)
+    def _place(self, t: float, wake: Wake, passive=None, pose=None) -> tuple[BodyState, Pose]:
+        """:meth:`body_at`, with the wake's trailing-edge node (and Kutta
+        panel) attached to the body's trailing edge."""
+        body, pose = self.body_at(t, passive, pose)
         wake.attach(body.te, body.te_bisector)
-        sol = self.fluid.solve(body, wake, self.fluid.wake_potential(body.colloc, wake), history)
+        return body, pose
+
+    def _flow_at(self, t: float, wake: Wake, history: PotentialHistory, passive=None,
+                 pose=None, frozen: FrozenWake | None = None):
+        """Place the body at t (as :meth:`body_at`), attach the wake and
+        solve the flow; the free wake's potential on the body is summed
+        afresh, or taken from ``frozen`` (:meth:`PanelMethod.frozen_wake`).
+        Returns (body, pose, solution)."""
+        body, pose = self._place(t, wake, passive, pose)
+        wake_phi = (self.fluid.wake_potential(body.colloc, wake) if frozen is None
+                    else frozen.potential_at(body.colloc))
+        return body, pose, self.fluid.solve(body, wake, wake_phi, history)
+
+    def _solve_rigid(self, t, wake, history, chain_state):
+        body, pose, sol = self._flow_at(t, wake, history)
         return body, pose, sol, chain_state, 1
 
     def _solve_coupled(self, n, t, wake, history, chain_state):
@@ -121,24 +164,16 @@ class Simulation:
         dt = self.dt
         np_ = self.n_passive
         x0 = self._predict(prev)
-        th_pred, dth_pred = x0[:np_], x0[np_:] / dt
-        body0, pose = self.body_at(t, (th_pred, dth_pred))
-        wake.attach(body0.te, body0.te_bisector)
-        # The free wake is frozen for the step: its potential and gradient at
-        # the predicted collocation points, then a first-order Taylor update
-        # as the body moves (by O(dt^3)) during the iterations.
-        phi0 = self.fluid.wake_potential(body0.colloc, wake)
-        grad0 = self.fluid.wake_gradient(body0.colloc, wake)
-        times = t - dt + dt * np.arange(self.case.solver.structural_substeps + 1) \
-            / self.case.solver.structural_substeps
-        driven = self.motion.driven_arrays(times)
+        body0, pose = self._place(t, wake, (x0[:np_], x0[np_:] / dt))
+        # The free wake is frozen for the step, Taylor-updated as the body
+        # moves during the iterations.
+        frozen = self.fluid.frozen_wake(body0.colloc, wake)
+        substeps = self.case.solver.structural_substeps
+        driven = self.motion.driven_arrays(t - dt + dt * np.arange(substeps + 1) / substeps)
 
         def evaluate(x):
             th, dth = x[:np_], x[np_:] / dt
-            body, _ = self.body_at(t, (th, dth), pose)
-            wake.attach(body.te, body.te_bisector)
-            phi = phi0 + np.einsum("ij,ij->i", grad0, body.colloc - body0.colloc)
-            sol = self.fluid.solve(body, wake, phi, history)
+            body, _, sol = self._flow_at(t, wake, history, (th, dth), pose, frozen)
             q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
             new = advance_chain(self.chain, prev, driven, q, dt)
             r = np.concatenate([new.th[1:] - th, dt * (new.dth[1:] - dth)])
@@ -164,20 +199,26 @@ class Simulation:
     def _initial_chain(self, wake, history):
         """Straight chain moving with the driven element at t = 0; the first
         flow solve gives the loads that set the initial accelerations."""
-        body, pose = self.body_at(0.0)
-        wake.attach(body.te, body.te_bisector)
-        sol = self.fluid.solve(body, wake, self.fluid.wake_potential(body.colloc, wake), history)
+        body, pose, sol = self._flow_at(0.0, wake, history)
         q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
         return initial_chain_state(self.chain, pose, q), body, pose, sol
 
     # ---- the loop --------------------------------------------------------
-    def run(self, progress: bool | None = None) -> Result:
+    def run(self, progress: bool | None = None,
+            observer: Callable[[Step], None] | None = None) -> Result:
+        """Run to periodicity or the cycle limit; return the Result.
+
+        ``progress``: a progress bar on stderr (None: only on a terminal).
+        ``observer``: called once per fluid step with its :class:`Step`,
+        after the step is recorded and before the wake is rolled up.
+        Raises :class:`SimulationError` (with the record so far as
+        ``partial``) when a step does not converge or the run diverges."""
         # The dense solves are small (N ~ 150): BLAS threads only fight the
         # compiled kernels' threads for the cores, and lose badly.
         with threadpool_limits(limits=1, user_api="blas"):
-            return self._run(progress)
+            return self._run(progress, observer)
 
-    def _run(self, progress: bool | None) -> Result:
+    def _run(self, progress: bool | None, observer) -> Result:
         start = wallclock.perf_counter()
         rec = Record.allocate(self.max_steps, self.geometry.n_elements)
         history = PotentialHistory(self.dt)
@@ -189,32 +230,46 @@ class Simulation:
         show = sys.stderr.isatty() if progress is None else progress
         bar = _progress_bar(self.max_steps, show)
         n_done = 0
+        step = None
         try:
             for n in range(self.max_steps):
-                t = n * self.dt
-                if n == 0:
-                    state, body, pose, sol = self._initial_chain(wake, history)
-                    iterations = 1
-                elif self.n_passive == 0:
-                    body, pose, sol, state, iterations = self._solve_rigid(t, wake, history, state)
-                else:
-                    try:
-                        body, pose, sol, state, iterations = self._solve_coupled(n, t, wake, history, state)
-                    except SimulationError as err:
-                        err.partial = self._result(rec.trimmed(n_done), None, None, math.nan)
-                        raise
-                wake.set_kutta_strength(sol.mu_kutta)
-                self._check(n, t, sol, rec, n_done)
-                self._record(rec, n, t, body, pose, sol, wake, state, iterations)
+                step = self._step(n, wake, history, rec, n_done, step)
+                wake.set_kutta_strength(step.solution.mu_kutta)
+                self._check(n, step.t, step.solution, rec, n_done)
+                self._record(rec, step)
                 n_done = n + 1
-                history.push(sol.mu)
-                self._convect(body, sol, wake)
+                if observer is not None:
+                    observer(step)
+                history.push(step.solution.mu)
+                self._convect(step.body, step.solution, wake)
                 bar.update(1)
                 if self._finished(rec, n_done):
                     break
         finally:
             bar.close()
+        body = step.body if step is not None else body
         return self._result(rec.trimmed(n_done), body, wake, wallclock.perf_counter() - start)
+
+    def _step(self, n: int, wake: Wake, history: PotentialHistory, rec: Record, n_done: int,
+              last: Step | None) -> Step:
+        """The body, flow and chain at step n (t = n dt), from the ``last``
+        step: the initial state when there is none, a rigid solve without
+        passive elements, else a coupled one."""
+        t = n * self.dt
+        if last is None:
+            state, body, pose, sol = self._initial_chain(wake, history)
+            iterations = 1
+        elif self.n_passive == 0:
+            body, pose, sol, state, iterations = self._solve_rigid(t, wake, history, last.chain)
+        else:
+            try:
+                body, pose, sol, state, iterations = self._solve_coupled(
+                    n, t, wake, history, last.chain)
+            except SimulationError as err:
+                err.partial = self._result(rec.trimmed(n_done), None, None, math.nan)
+                raise
+        return Step(n=n, t=t, body=body, pose=pose, solution=sol, wake=wake, chain=state,
+                    iterations=iterations)
 
     def _convect(self, body, sol, wake) -> None:
         """Roll the wake up: free nodes move with the local fluid velocity
@@ -250,13 +305,14 @@ class Simulation:
                                   message=f"{problem[0]} {problem[1]}; the run diverged",
                                   partial=partial)
 
-    def _record(self, rec, n, t, body, pose, sol, wake, state, iterations) -> None:
+    def _record(self, rec: Record, step: Step) -> None:
+        n, body, pose, sol, state = step.n, step.body, step.pose, step.solution, step.chain
         force = sol.force
         moment = sol.moment_about(body.mid, body.chain_points[0])
         _, el_forces, el_moments = generalized_forces(body, self.layout, sol.panel_force)
         f_act, tau_act = actuator_load(self.chain, state.th, state.dth, state.ddth,
                                        pose.le_acc, el_forces, el_moments)
-        rec.time[n] = t
+        rec.time[n] = step.t
         rec.theta[n] = body.angles
         rec.force[n] = force
         rec.moment_le[n] = moment
@@ -267,8 +323,8 @@ class Simulation:
         rec.power_damping[n] = damping_power(self.chain, state.dth)
         rec.te[n] = body.te
         rec.bound_circulation[n] = -sol.mu_kutta
-        rec.wake_circulation[n] = wake.free_circulation()
-        rec.fsi_iterations[n] = iterations
+        rec.wake_circulation[n] = step.wake.free_circulation()
+        rec.fsi_iterations[n] = step.iterations
 
     # ---- output ----------------------------------------------------------
     def _result(self, rec: Record, body, wake, wall_time) -> Result:
@@ -328,6 +384,8 @@ class _NoBar:
         pass
 
 
-def simulate(case, progress: bool | None = None) -> Result:
-    """Run one case (a :class:`flexfin.case.Case`) and return its Result."""
-    return Simulation(case).run(progress)
+def simulate(case, progress: bool | None = None,
+             observer: Callable[[Step], None] | None = None) -> Result:
+    """Run one case (a :class:`flexfin.case.Case`) and return its Result
+    (``progress`` and ``observer`` as for :meth:`Simulation.run`)."""
+    return Simulation(case).run(progress, observer)

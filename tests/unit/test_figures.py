@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from flexfin import figures
+from flexfin import paper_figures, studies
 from flexfin.cli import app
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -24,16 +24,16 @@ TINY = {"foil.panels": 40, "solver.steps_per_cycle": 20, "solver.max_cycles": 1,
         "solver.min_cycles": 1, "solver.structural_substeps": 10,
         "solver.fsi_tolerance": 1e-6}
 
-def tiny_study() -> figures.StudyConfig:
-    return figures.StudyConfig(
+def tiny_study() -> studies.StudyConfig:
+    return studies.StudyConfig(
         tag="tiny", resolution=TINY, lambdas=(0.2, 0.6), pi_ks=(0.2, 0.4),
         two_hinge_pi_ks=(0.2, 0.4), deflection_pi_ks=(0.2, 0.35, 0.5),
         convergence_steps=(20, 24), convergence_panels=(40, 44),
         moore_S=(1.0, 5.0), moore_k=(0.5, 1.0), moore_resolution=TINY)
 
 
-def tiny_validation() -> figures.ValidationConfig:
-    return figures.ValidationConfig(tag="tiny", garrick_k=(1.0, 2.87), garrick_resolution=TINY,
+def tiny_validation() -> studies.ValidationConfig:
+    return studies.ValidationConfig(tag="tiny", garrick_k=(1.0, 2.87), garrick_resolution=TINY,
                                     flexible_resolution=TINY, energy_resolution={})
 
 
@@ -52,12 +52,12 @@ def assert_png(path: Path) -> None:
 
 
 def test_figures_quick_writes_every_figure_and_reuses_cases(tmp_path, monkeypatch):
-    monkeypatch.setattr(figures, "quick_config", tiny_study)
+    monkeypatch.setattr(studies, "quick_config", tiny_study)
     out = tmp_path / "figs"
     result = invoke("figures", "--quick", "-o", out, "--workers", "0", "-q")
     # 3 = some tiny cases did not converge; the figures are drawn anyway.
     assert result.exit_code in (0, 3), result.output
-    for name in figures.FIGURE_FILES:
+    for name in paper_figures.FIGURE_FILES:
         assert_png(out / name)
     data = json.loads((out / "figures_data.json").read_text())
     assert data["mode"] == "tiny"
@@ -69,8 +69,8 @@ def test_figures_quick_writes_every_figure_and_reuses_cases(tmp_path, monkeypatc
     assert len(data["moore"]["bem"]["Ct"]) == 2
     assert (out / "sweeps" / "one_hinge_tiny" / "cases.json").is_file()
     # A rerun into the same folder runs nothing that is done.
-    again = figures.make_figures(out, tiny_study(), workers=0, progress=False,
-                                 log=lambda message: None)
+    again = paper_figures.make_figures(out, tiny_study(), workers=0, progress=False,
+                                       log=lambda message: None)
     assert again["cases_run"] == len(again["failed_cases"]) or again["cases_run"] == 0
     assert again["cases_reused"] > 0
 
@@ -108,7 +108,7 @@ def test_animate_needs_a_case_or_a_netcdf():
 
 
 def test_validate_quick_writes_the_report(tmp_path, monkeypatch):
-    monkeypatch.setattr(figures, "quick_validation_config", tiny_validation)
+    monkeypatch.setattr(studies, "quick_validation_config", tiny_validation)
     out = tmp_path / "val"
     result = invoke("validate", "--quick", "-o", out, "--workers", "0", "-q")
     assert result.exit_code in (0, 3), result.output
@@ -126,15 +126,15 @@ def test_validate_quick_writes_the_report(tmp_path, monkeypatch):
 def test_resonance_estimate():
     pi_k = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
     a_star = 2.0 - (pi_k - 0.32) ** 2
-    res = figures._resonance(pi_k, a_star)
+    res = paper_figures._resonance(pi_k, a_star)
     assert res["grid"] == pytest.approx(0.3)
     assert res["parabolic"] == pytest.approx(0.32)
-    assert figures._resonance(pi_k, np.full(5, np.nan))["grid"] is None
+    assert paper_figures._resonance(pi_k, np.full(5, np.nan))["grid"] is None
 
 
 def test_json_ready_is_strict_json():
     obj = {"a": np.array([1.0, np.nan]), "b": np.float64(np.inf), "c": (np.int64(2), Path("x"))}
-    text = json.dumps(figures._json_ready(obj), allow_nan=False)
+    text = json.dumps(studies.json_ready(obj), allow_nan=False)
     assert json.loads(text) == {"a": [1.0, None], "b": None, "c": [2, "x"]}
 
 

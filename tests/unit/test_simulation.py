@@ -27,10 +27,13 @@ def small_case(**sections):
 class Probe(Simulation):
     """Keeps the body, solution and wake of every step for inspection."""
 
-    def _record(self, rec, n, t, body, pose, sol, wake, state, iterations):
-        super()._record(rec, n, t, body, pose, sol, wake, state, iterations)
-        self.snapshots = getattr(self, "snapshots", [])
-        self.snapshots.append((body, sol, wake.nodes[: wake.n_nodes].copy(),
+    def run(self, progress=None, observer=None):
+        self.snapshots = []
+        return super().run(progress, observer=self._keep)
+
+    def _keep(self, step):
+        wake = step.wake
+        self.snapshots.append((step.body, step.solution, wake.nodes[: wake.n_nodes].copy(),
                                wake.node_vortices().copy()))
 
 

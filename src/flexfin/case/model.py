@@ -1,0 +1,178 @@
+"""The whole case: :class:`Case` (the tables, hinge spacing rules, derived
+quantities, TOML out, updates) and reading one from a dict or a file."""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+from pydantic import Field, ValidationError, model_validator
+
+from flexfin.errors import CaseError
+from flexfin.tomlmodel import file_errors
+
+from .fields import _case_error, _Config, _refuse
+from .flexibility import pi_k_from_stiffness, stiffness_from_pi_k
+from .tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
+from .updates import apply_updates, plain
+
+
+class Case(_Config):
+    """A whole case. ``hinge`` keeps the file's order; ``hinges`` is sorted.
+
+    Hinge positions must be distinct and at least two panel lengths
+    (about 4/panels in x/c) apart, from each other, from the trailing edge
+    and (unless the hinge is at the leading edge itself) from the leading
+    edge, so that every element carries panels.
+    """
+
+    fluid: FluidConfig = Field(default_factory=FluidConfig)
+    foil: FoilConfig = Field(default_factory=FoilConfig)
+    motion: MotionConfig = Field(default_factory=MotionConfig)
+    hinge: list[HingeConfig] = Field(default_factory=list)
+    solver: SolverConfig = Field(default_factory=SolverConfig)
+
+    @model_validator(mode="after")
+    def _hinges_fit_the_panels(self) -> Case:
+        gap = self.min_hinge_gap
+        order = sorted(range(len(self.hinge)), key=lambda i: self.hinge[i].position)
+        previous = None
+        for i in order:
+            pos = self.hinge[i].position
+            key = f"hinge[{i}].position"
+            if previous is None and 0 < pos < gap:
+                raise _refuse(key, pos, f"must be 0 (a spring at the leading edge) or at least "
+                              f"2 panel lengths ({gap:.4g} x/c with {self.foil.panels} panels) "
+                              "behind the leading edge")
+            if previous is not None and pos - self.hinge[previous].position < gap:
+                other = self.hinge[previous].position
+                what = "duplicates" if pos == other else \
+                    f"must be at least 2 panel lengths ({gap:.4g} x/c with " \
+                    f"{self.foil.panels} panels) from"
+                raise _refuse(key, pos, f"{what} hinge[{previous}].position = {other:g}")
+            previous = i
+        if previous is not None and 1.0 - self.hinge[previous].position < gap:
+            pos = self.hinge[previous].position
+            raise _refuse(f"hinge[{previous}].position", pos,
+                          f"must be at least 2 panel lengths ({gap:.4g} x/c with "
+                          f"{self.foil.panels} panels) ahead of the trailing edge")
+        if order and self.motion.pivot > self.hinge[order[0]].position:
+            # The pivot must lie on the driven element: a pitch axis on a
+            # passive element is not a prescribed motion of the chain.
+            first = self.hinge[order[0]].position
+            raise _refuse("motion.pivot", self.motion.pivot,
+                          f"must lie on the driven element, in [0, {first:g}] "
+                          f"(the first hinge, hinge[{order[0]}].position = {first:g})")
+        return self
+
+    # -- derived quantities ------------------------------------------------
+
+    @property
+    def hinges(self) -> list[HingeConfig]:
+        """The hinges sorted by position, LE to TE (a new list)."""
+        return sorted(self.hinge, key=lambda h: h.position)
+
+    @property
+    def min_hinge_gap(self) -> float:
+        """Two panel lengths in x/c, about 2 / (panels / 2)."""
+        return 4.0 / self.foil.panels
+
+    @property
+    def period(self) -> float:
+        """Flapping period 1/f (s)."""
+        return 1.0 / self.motion.frequency
+
+    @property
+    def dt(self) -> float:
+        """Fluid time step 1 / (f steps_per_cycle) (s)."""
+        return 1.0 / (self.motion.frequency * self.solver.steps_per_cycle)
+
+    @property
+    def reduced_frequency(self) -> float:
+        """The paper's reduced frequency k = f c / U (not Theodorsen's pi f c / U)."""
+        return self.motion.frequency * self.foil.chord / self.fluid.speed
+
+    def _pi_k_args(self) -> dict[str, Any]:
+        return {"density": self.fluid.density, "chord": self.foil.chord,
+                "frequency": self.motion.frequency, "form": self.foil.pi_k_form}
+
+    def hinge_stiffnesses(self) -> list[float]:
+        """Spring stiffness of each hinge of :attr:`hinges` (N m/rad per unit span)."""
+        return [h.stiffness if h.stiffness is not None
+                else stiffness_from_pi_k(h.pi_k, h.position, **self._pi_k_args())
+                for h in self.hinges]
+
+    def hinge_pi_k(self) -> list[float]:
+        """Effective flexibility Pi_k of each hinge of :attr:`hinges` (-)."""
+        return [h.pi_k if h.pi_k is not None
+                else pi_k_from_stiffness(h.stiffness, h.position, **self._pi_k_args())
+                for h in self.hinges]
+
+    # -- conversions -------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict, as in a case file (unset optional keys left out)."""
+        data = self.model_dump(mode="python", exclude_none=True)
+        if not data["hinge"]:
+            del data["hinge"]
+        return data
+
+    def to_toml(self) -> str:
+        """The case as TOML text; ``load_case`` of it gives an equal case.
+
+        Hinges are written as ``[[hinge]]`` tables (tomli_w alone would
+        inline short ones), in the order of the ``hinge`` list.
+        """
+        parts = ["# flexfin case file (SI units)\n"]
+        for name, table in self.to_dict().items():
+            tables = table if name == "hinge" else [table]
+            header = f"[[{name}]]" if name == "hinge" else f"[{name}]"
+            parts += [f"\n{header}\n{tomli_w.dumps(t)}" for t in tables]
+        return "".join(parts)
+
+    def with_updates(self, updates: Mapping[str, Any]) -> Case:
+        """A new, validated case with some keys changed.
+
+        Keys are dotted paths as in error messages: ``"motion.frequency"``,
+        ``"hinge[0].pi_k"``; ``"hinge[*].pi_k"`` sets every hinge, ``"hinge"``
+        replaces the whole list. Setting a hinge's ``pi_k`` drops its
+        ``stiffness`` and vice versa; setting ``foil.section`` to a NACA
+        name without ``foil.thickness`` takes the section's thickness. A
+        value of None removes an optional key. Unknown paths raise CaseError.
+        """
+        data = self.to_dict()
+        apply_updates(data, dict(updates), Case)
+        return case_from_dict(data)
+
+
+def case_from_dict(data: Mapping[str, Any], *, file: str | None = None) -> Case:
+    """Validate a nested dict (as read from TOML) into a :class:`Case`.
+
+    Raises CaseError for an unknown key, a wrong type or a value out of
+    range, naming the key path, value and allowed range.
+    """
+    if not isinstance(data, Mapping):
+        raise CaseError("", data, "a case must be a table of tables", file=file)
+    try:
+        return Case.model_validate(plain(data))
+    except ValidationError as exc:
+        raise _case_error(exc, Case, file=file) from None
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate a TOML case file.
+
+    A missing or unreadable file, bad TOML syntax, an unknown key, a wrong
+    type or an out-of-range value raises CaseError.
+    """
+    name = str(path)
+
+    def fail(reason: str) -> CaseError:
+        return CaseError("", name, reason, file=name)
+
+    with file_errors("case", fail), open(path, "rb") as stream:
+        data = tomllib.load(stream)
+    return case_from_dict(data, file=name)

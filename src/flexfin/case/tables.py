@@ -1,0 +1,162 @@
+"""The tables of a case file: ``[fluid]``, ``[foil]``, ``[motion]``,
+``[[hinge]]`` and ``[solver]`` (every key documented in docs/cases.md)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from flexfin.errors import CaseError
+
+from .fields import _NACA, PiKForm, _Config, _field, _refuse
+
+
+class FluidConfig(_Config):
+    """``[fluid]``: the incompressible, inviscid stream."""
+
+    toml_key: ClassVar[str] = "fluid"
+    density: float = _field(1000.0, gt=0, unit="kg/m^3", description="fluid density rho")
+    speed: float = _field(0.1, gt=0, unit="m/s", description="free-stream speed U")
+
+
+class FoilConfig(_Config):
+    """``[foil]``: section, chord, discretization and structure density.
+
+    ``section`` is ``"teardrop"`` (semicircular nose, straight taper to a
+    sharp TE) or a symmetric NACA 4-digit ``"naca00XX"``; for a NACA
+    section the thickness defaults to XX/100 and, if given, must agree.
+    """
+
+    toml_key: ClassVar[str] = "foil"
+    chord: float = _field(0.1, gt=0, unit="m", description="chord c")
+    section: str = Field("teardrop", description='"teardrop" or "naca00XX"')
+    thickness: float = _field(0.1, gt=0, le=0.5, unit="t/c",
+                              description="maximum thickness over chord")
+    panels: int = _field(150, ge=20, le=4000,
+                         description="body panels, upper and lower sides together")
+    density: float = _field(1000.0, gt=0, unit="kg/m^3", description="structure density rho_s")
+    pi_k_form: PiKForm = Field("corrected", description="flexion factor of Pi_k (docs/theory.md Sec. 6)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _thickness_from_section(cls, data: Any) -> Any:
+        """Normalize the section name; a NACA name gives the default t/c."""
+        if not isinstance(data, Mapping) or not isinstance(data.get("section"), str):
+            return data
+        data = dict(data)
+        data["section"] = data["section"].strip().lower().replace(" ", "")
+        match = _NACA.fullmatch(data["section"])
+        if match and "thickness" not in data:
+            data["thickness"] = int(match.group(3)) / 100.0
+        return data
+
+    @field_validator("section")
+    @classmethod
+    def _known_section(cls, section: str) -> str:
+        if section == "teardrop":
+            return section
+        match = _NACA.fullmatch(section)
+        if match is None:
+            raise _refuse("", section, 'must be "teardrop" or "naca00XX" (e.g. "naca0012")')
+        if match.group(1) != "0" or match.group(2) != "0":
+            raise _refuse("", section, 'only symmetric NACA sections "naca00XX" are offered')
+        return section
+
+    @field_validator("panels")
+    @classmethod
+    def _even_panels(cls, panels: int) -> int:
+        # The layout puts panels/2 on each side, TE to LE and back.
+        if panels % 2:
+            raise _refuse("", panels, "must be even (half on each side), in [20, 4000]")
+        return panels
+
+    @model_validator(mode="after")
+    def _thickness_matches_section(self) -> FoilConfig:
+        match = _NACA.fullmatch(self.section)
+        if match:
+            expected = int(match.group(3)) / 100.0
+            if not math.isclose(self.thickness, expected, rel_tol=0, abs_tol=1e-9):
+                raise _refuse("thickness", self.thickness,
+                              f'must be {expected:g} for section "{self.section}" '
+                              "(or leave thickness out)")
+        return self
+
+
+class MotionConfig(_Config):
+    """``[motion]``: prescribed pitch and heave of the driven element.
+
+    theta(t) = theta_0 sin(2 pi f t) about the pivot;
+    h(t) = h_0 sin(2 pi f t + phi). At least one amplitude must be > 0.
+    """
+
+    toml_key: ClassVar[str] = "motion"
+    frequency: float = _field(2.87, gt=0, unit="Hz", description="flapping frequency f")
+    pitch_amplitude_deg: float = _field(5.0, ge=0, lt=60, unit="deg",
+                                        description="pitch amplitude theta_0")
+    pivot: float = _field(0.0, ge=0, le=1, unit="x/c", description="pitch axis")
+    heave_amplitude: float = _field(0.0, ge=0, unit="m", description="heave amplitude h_0")
+    heave_phase_deg: float = _field(90.0, ge=-360, le=360, unit="deg",
+                                    description="phase phi by which heave leads pitch")
+
+    @model_validator(mode="after")
+    def _something_moves(self) -> MotionConfig:
+        if self.pitch_amplitude_deg == 0 and self.heave_amplitude == 0:
+            raise _refuse("pitch_amplitude_deg", self.pitch_amplitude_deg,
+                          "pitch and heave amplitudes are both 0: nothing drives the foil; "
+                          "make pitch_amplitude_deg or heave_amplitude > 0")
+        return self
+
+
+class HingeConfig(_Config):
+    """One ``[[hinge]]``: a torsional spring and damper at x/c = position.
+
+    Give the spring either as ``pi_k`` (effective flexibility, docs/theory.md Sec. 6)
+    or as ``stiffness`` (N m/rad per unit span), not both.
+    """
+
+    toml_key: ClassVar[str] = "hinge"
+    position: float = _field(..., ge=0, lt=1, unit="x/c", description="hinge position lambda")
+    pi_k: float | None = _field(None, gt=0, description="effective flexibility Pi_k")
+    stiffness: float | None = _field(None, gt=0, unit="N m/rad per unit span",
+                                     description="spring stiffness k")
+    damping: float = _field(0.0, ge=0, unit="N m s/rad per unit span",
+                            description="damper coefficient")
+
+    @model_validator(mode="after")
+    def _one_spring(self) -> HingeConfig:
+        if self.pi_k is not None and self.stiffness is not None:
+            raise _refuse("stiffness", self.stiffness, "give either pi_k or stiffness, not both")
+        if self.pi_k is None and self.stiffness is None:
+            raise _refuse("pi_k", CaseError.MISSING,
+                          "give pi_k (> 0) or stiffness (> 0, N m/rad per unit span)")
+        return self
+
+
+class SolverConfig(_Config):
+    """``[solver]``: discretization, periodicity and coupling settings."""
+
+    toml_key: ClassVar[str] = "solver"
+    steps_per_cycle: int = _field(150, ge=8, description="fluid time steps per cycle")
+    max_cycles: int = _field(10, ge=1, description="cycle limit")
+    min_cycles: int = _field(3, ge=1, description="cycles run before periodicity is tested")
+    periodic_tolerance: float = _field(0.005, gt=0, unit="relative change of Ct and Cp",
+                                       description="periodicity test between cycles")
+    structural_substeps: int = _field(100, ge=1, description="structure sub-steps N_s per fluid step")
+    fsi_tolerance: float = _field(1e-8, gt=0, unit="rad", description="coupling residual tolerance")
+    fsi_max_iterations: int = _field(200, ge=1, description="coupling iterations per step")
+    coupling: Literal["aitken", "fixed_point", "iqn"] = Field("aitken", description="coupling scheme")
+    relaxation: float = _field(1e-2, gt=0, le=1, description="initial relaxation omega_0")
+    core_radius: float = _field(0.05, gt=0, lt=1, unit="/chord",
+                                description="Rankine core radius of wake vortices")
+    collocation_shift: float = _field(0.01, ge=0, lt=0.5, unit="of local thickness",
+                                      description="inward shift of collocation points")
+
+    @model_validator(mode="after")
+    def _cycle_limits(self) -> SolverConfig:
+        if self.min_cycles > self.max_cycles:
+            raise _refuse("min_cycles", self.min_cycles,
+                          f"must be <= max_cycles = {self.max_cycles}")
+        return self

@@ -1,0 +1,158 @@
+"""Changing a case by dotted key paths (``"motion.frequency"``,
+``"hinge[0].pi_k"``, ``"hinge[*].pi_k"``, ``"hinge"``), and telling when
+two such keys reach a common value (a sweep must not set one value twice)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel
+
+from flexfin.errors import CaseError
+from flexfin.tomlmodel import model_in
+
+from .fields import _NACA
+
+_SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\d+|\*)\])*)")
+_PAIRED_KEYS = {"pi_k": "stiffness", "stiffness": "pi_k"}
+
+
+def _parse_path(key: str, value: Any) -> list[str | int]:
+    """'hinge[0].pi_k' -> ['hinge', 0, 'pi_k'] ('*' kept as a string)."""
+    parts: list[str | int] = []
+    for segment in key.split("."):
+        match = _SEGMENT.fullmatch(segment)
+        if match is None:
+            raise CaseError(key, value, "not a key path (use e.g. motion.frequency or hinge[0].pi_k)")
+        parts.append(match.group(1))
+        for index in re.findall(r"\[(\d+|\*)\]", match.group(2)):
+            parts.append("*" if index == "*" else int(index))
+    return parts
+
+
+def _check_path(key: str, parts: list[str | int], value: Any,
+                root: type[BaseModel]) -> None:
+    """Refuse a path that names no key of the case schema ``root``."""
+    model: type[BaseModel] | None = root
+    listed = False
+    for part in parts:
+        is_index = isinstance(part, int) or part == "*"
+        if listed and not is_index:
+            raise CaseError(key, value, "hinge needs an index: hinge[i] or hinge[*]")
+        if is_index and not listed:
+            raise CaseError(key, value, "an index [i] only follows hinge")
+        if is_index:
+            listed = False
+            continue
+        if model is None:
+            raise CaseError(key, value, f"unknown key {part!r}: what precedes it is a value, "
+                            "not a table")
+        if part not in model.model_fields:
+            allowed = ", ".join(model.model_fields)
+            raise CaseError(key, value, f"unknown key {part!r} (allowed: {allowed})")
+        model, listed = model_in(model.model_fields[part].annotation)
+
+
+def _apply_update(data: dict[str, Any], key: str, value: Any, root: type[BaseModel]) -> None:
+    """Set one dotted path in the plain case dict, in place."""
+    parts = _parse_path(key, value)
+    _check_path(key, parts, value, root)
+    for node, leaf in _targets(data, parts, key, value):
+        if value is None:
+            node.pop(leaf, None)
+            continue
+        node[leaf] = value
+        if parts[0] == "hinge" and leaf in _PAIRED_KEYS:
+            # A hinge takes pi_k or stiffness: the new one replaces the old.
+            node.pop(_PAIRED_KEYS[leaf], None)
+    if parts == ["foil", "section"] and isinstance(value, str) and _NACA.fullmatch(
+            value.strip().lower().replace(" ", "")):
+        # A new NACA section brings its own thickness unless one is set too;
+        # apply_updates puts an explicit foil.thickness back afterwards.
+        data["foil"].pop("thickness", None)
+
+
+def _targets(data: dict[str, Any], parts: list[str | int], key: str, value: Any):
+    """The (container, leaf key) pairs a parsed, checked path points to."""
+    if len(parts) == 1:
+        return [(data, parts[0])]
+    head, index = parts[0], parts[1]
+    if isinstance(index, str) and index != "*":
+        return [(data.setdefault(head, {}), index)]
+    items = data.get(head, [])
+    if index == "*":
+        if not items:
+            raise CaseError(key, value, "the case has no hinges")
+        selected = range(len(items))
+    elif index >= len(items):
+        raise CaseError(key, value, f"no such hinge: the case has {len(items)}")
+    else:
+        selected = [index]
+    if len(parts) == 2:
+        if value is None:
+            raise CaseError(key, value, "change the number of hinges with the key 'hinge'")
+        return [(items, i) for i in selected]
+    return [(items[i], parts[2]) for i in selected]
+
+
+def _normalized_path(key: str) -> list[str | int]:
+    """A key path as compared for overlaps: a hinge's ``pi_k`` and
+    ``stiffness`` are one quantity (setting one drops the other)."""
+    parts = _parse_path(key, None)
+    if len(parts) == 3 and parts[0] == "hinge" and parts[2] in _PAIRED_KEYS:
+        parts[2] = "pi_k|stiffness"
+    return parts
+
+
+def _sets_naca(values: Any) -> bool:
+    values = values if isinstance(values, (list, tuple)) else [values]
+    return any(isinstance(v, str) and _NACA.fullmatch(v.strip().lower().replace(" ", ""))
+               for v in values)
+
+
+def updates_overlap(key: str, other: str, values: Any = None, other_values: Any = None) -> bool:
+    """Do two update keys reach a common value of the case, so that the one
+    applied last would silently win?
+
+    True for the same key; a table or list and a key inside it (``hinge``
+    or ``hinge[0]`` and ``hinge[0].pi_k``); a wildcard and an index
+    (``hinge[*].pi_k`` and ``hinge[1].pi_k``); a hinge's ``pi_k`` and its
+    ``stiffness`` (setting one drops the other); ``foil.section`` set to a
+    NACA name (``values``, which brings its own thickness) and
+    ``foil.thickness``. Keys that are not paths raise CaseError.
+    """
+    a, b = _normalized_path(key), _normalized_path(other)
+    if {tuple(a), tuple(b)} == {("foil", "section"), ("foil", "thickness")}:
+        return _sets_naca(values if a == ["foil", "section"] else other_values)
+    return all(_same_slot(x, y) for x, y in zip(a, b))
+
+
+def _same_slot(x: str | int, y: str | int) -> bool:
+    """One step of two key paths names the same slot ('*' meets any index)."""
+    return x == y or (x == "*" and isinstance(y, int)) or (y == "*" and isinstance(x, int))
+
+
+def apply_updates(data: dict[str, Any], updates: Mapping[str, Any],
+                  root: type[BaseModel]) -> None:
+    """Apply all updates to the plain dict of a case of schema ``root``, in
+    place; an explicit thickness wins over a section's default."""
+    for key, value in updates.items():
+        _apply_update(data, key, plain(value), root)
+    if "foil.thickness" in updates and updates["foil.thickness"] is not None:
+        data.setdefault("foil", {})["thickness"] = plain(updates["foil.thickness"])
+
+
+def plain(value: Any) -> Any:
+    """numpy scalars and arrays, tuples -> plain Python (strict models refuse numpy)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return value

@@ -36,7 +36,6 @@ import json
 import math
 import os
 import platform
-import re
 import statistics
 import subprocess
 import sys
@@ -44,13 +43,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from perf_report import (fmt_time, preserved_sections, render_markdown, sweep_tables,
+                         warmup_table)
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "performance.md"
-PRESERVED_SECTIONS = ("## Flexible foils", "## Optimization history", "## Sweeps: the paper's study")
-FLEXIBLE_PLACEHOLDER = ("## Flexible foils\n\n"
-                        "_Coupled (hinged) runs: run `python benchmarks/bench_flexible.py`, "
-                        "which writes its table here._\n")
-
 BASELINE_CASE = {"foil": {"panels": 150},
                  "solver": {"steps_per_cycle": 150, "max_cycles": 6, "min_cycles": 6}}
 TINY_CASE = {"foil": {"panels": 20},
@@ -63,20 +60,6 @@ TINY_CASE = {"foil": {"panels": 20},
 
 def median(xs):
     return statistics.median(xs) if xs else math.nan
-
-
-def fmt_time(s):
-    if s is None or not math.isfinite(s):
-        return "-"
-    if s < 1e-3:
-        return f"{s * 1e6:.1f} us"
-    if s < 1.0:
-        return f"{s * 1e3:.3g} ms"
-    return f"{s:.3g} s"
-
-
-def fmt_ratio(r):
-    return "-" if r is None or not math.isfinite(r) else f"{r:.2f}"
 
 
 def time_call(fn, args, repeats, min_time=0.02):
@@ -358,164 +341,26 @@ def bench_baseline(repeats):
             "per_step_s": median(totals) / max(median(steps_done), 1)}
 
 
-# --------------------------------------------------------------------------
-# Report
-# --------------------------------------------------------------------------
-
-def growth(rows, key, value="time_s"):
-    """Ratios of consecutive medians along ``key`` and the fitted exponent."""
-    out = []
-    for a, b in zip(rows[:-1], rows[1:]):
-        if a[value] and b[value] and math.isfinite(a[value]) and math.isfinite(b[value]):
-            r = b[value] / a[value]
-            out.append((r, math.log(r) / math.log(b[key] / a[key])))
-        else:
-            out.append((math.nan, math.nan))
-    return out
-
-
-def table(header, rows):
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
-    line = "| " + " | ".join(str(h).ljust(w) for h, w in zip(header, widths)) + " |"
-    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
-    body = ["| " + " | ".join(str(c).ljust(w) for c, w in zip(r, widths)) + " |" for r in rows]
-    return "\n".join([line, sep, *body])
-
-
-def sweep_tables(kernel_rows, step_rows, wake_lengths, panel_counts, fixed_wake):
-    out = []
-    names = list(dict.fromkeys(r["kernel"] for r in kernel_rows))
-    # against wake length, 150 panels
-    header = ["kernel"] + [f"M = {m}" for m in wake_lengths] + ["ratios (exponent)"]
-    rows = []
-    series = {n: [r for r in kernel_rows if r["kernel"] == n and r["panels"] == 150
-                  and r["wake"] in wake_lengths] for n in names}
-    series["whole fluid step"] = [r for r in step_rows if r["panels"] == 150 and r["wake"] in wake_lengths]
-    for n, rs in series.items():
-        rs = sorted(rs, key=lambda r: r["wake"])
-        g = growth(rs, "wake")
-        rows.append([n] + [fmt_time(r["time_s"]) for r in rs]
-                    + [", ".join(f"{fmt_ratio(a)} ({fmt_ratio(b)})" for a, b in g)])
-    out.append(f"Time per call against the wake length M (nodes), N = 150 panels:\n\n"
-               + table(header, rows))
-    header = ["kernel"] + [f"N = {n}" for n in panel_counts] + ["ratios (exponent)"]
-    rows = []
-    series = {n: [r for r in kernel_rows if r["kernel"] == n and r["wake"] == fixed_wake
-                  and r["panels"] in panel_counts] for n in names}
-    series["whole fluid step"] = [r for r in step_rows if r["wake"] == fixed_wake
-                                  and r["panels"] in panel_counts]
-    for n, rs in series.items():
-        rs = sorted(rs, key=lambda r: r["panels"])
-        g = growth(rs, "panels")
-        rows.append([n] + [fmt_time(r["time_s"]) for r in rs]
-                    + [", ".join(f"{fmt_ratio(a)} ({fmt_ratio(b)})" for a, b in g)])
-    out.append(f"Time per call against the panel count N, wake of M = {fixed_wake} nodes:\n\n"
-               + table(header, rows))
-    return out
-
-
-def warmup_table(w):
-    rows = []
-    for k, label in [("process_wall_s", "fresh interpreter, whole script"),
-                     ("import_kernels_s", "import flexfin.kernels"),
-                     ("jit_s", "compile / load of the kernels (first calls + first tiny run - second)"),
-                     ("import_simulation_s", "import flexfin.simulation, flexfin.case"),
-                     ("first_tiny_run_s", "first tiny run (20 panels, 8 steps)"),
-                     ("second_tiny_run_s", "second tiny run")]:
-        rows.append([label, fmt_time(w["cold"][k]), fmt_time(w["warm"][k])])
-    for k in w["cold"]["first_call_s"]:
-        rows.append([f"first call of {k}", fmt_time(w["cold"]["first_call_s"][k]),
-                     fmt_time(w["warm"]["first_call_s"][k])])
-    return table(["", f"empty cache (median of {w['cold']['samples']})",
-                  f"warm cache (median of {w['warm']['samples']})"], rows)
-
-
-COST_MODEL = """\
-## Cost model
-
-N body panels, M wake nodes (one more per time step), rigid foil:
-
-* **Body on body, O(N^2), once.** The doublet and source influence matrices
-  (`panel_potential_matrices`) and the LU factorization of the doublet matrix
-  do not change under rigid motion: built once per run.  Each step only adds
-  the Kutta panel's column (O(N)) through a rank-one (Sherman-Morrison) update.
-  A flexible foil rebuilds and refactorizes them at every coupling iteration.
-* **Wake on body and body on wake, O(N M) per step.** The wake doublets'
-  potential at the collocation points (`doublet_potential_sum`), and, for the
-  wake roll-up, the body sources (`source_velocity_sum`) and body doublets
-  (their end vortices, `vortex_velocity_sum`) at every free wake node.  The
-  two panel kernels group far panels into clusters and take each cluster's
-  multipole series (summed to rounding, see `flexfin/kernels.py`): their cost
-  grows more slowly than N M once the wake reaches beyond about a chord.
-* **Wake on wake, O(M^2) per step.** The roll-up velocity of every free wake
-  node from every wake vortex (`vortex_velocity_sum` with the Rankine core).
-  This term dominates long runs: over a run of S steps the wake costs
-  O(S^3) in all, against O(N S^2) for the body-wake terms.
-* Python overhead per step (body placement, loads, recording) is O(N) and
-  about constant.
-"""
-
-
-def render_markdown(res, preserved):
-    info = res["machine"]
-    lines = ["# Performance", "",
-             f"Generated by `python benchmarks/bench_solver.py{' --quick' if res['quick'] else ''}` "
-             f"on {info['date']}; the sections "
-             + ", ".join(f"'{t[3:]}'" for t in PRESERVED_SECTIONS)
-             + " are written by hand and kept when it rewrites this file.", "",
-             f"* Machine: {info['nproc']} CPUs (`nproc`), {info['cpu']}",
-             f"* Python {info['python']}, NumPy {info['numpy']}, numba {info['numba']} "
-             f"({info['numba_threads']} threads, {info['threading_layer']} layer, "
-             f"OMP_WAIT_POLICY={info.get('omp_wait_policy', 'unset')})",
-             f"* Load average before / after: {res['load_before']} / {res['load_after']}",
-             f"* Every time is the median of at least {res['repeats']} runs; growth ratios are "
-             "ratios of medians, with the fitted exponent (log ratio / log size ratio) in brackets.",
-             ""]
-    if res.get("warnings"):
-        lines += ["**Warnings:**", ""] + [f"* {w}" for w in res["warnings"]] + [""]
-    lines += [COST_MODEL, "## JIT warm-up", "",
-              "A fresh interpreter with `NUMBA_CACHE_DIR` set to a new, empty directory, "
-              "against one whose cache a previous run filled:", "",
-              warmup_table(res["warmup"]), "",
-              "## Time per step", "",
-              "Kernels: one call with the shapes of one rigid fluid step.  Whole fluid step: "
-              "one step of `Simulation.run` (rigid foil, 150 steps per cycle), the median over "
-              "steps within +-5 of the step where the wake has M nodes, then over runs.", ""]
-    for t in res["sweep_tables"]:
-        lines += [t, ""]
-    b = res["baseline"]
-    lines += ["## Baseline case", "",
-              "Rigid baseline (150 panels, 150 steps per cycle, 6 cycles, min_cycles = "
-              "max_cycles = 6), after warm-up:", "",
-              table(["", "value"], [["total wall time, median", fmt_time(b["median_s"])],
-                                    ["min / max", f"{fmt_time(b['min_s'])} / {fmt_time(b['max_s'])}"],
-                                    ["runs", b["samples"]], ["steps", b["steps"]],
-                                    ["mean time per step", fmt_time(b["per_step_s"])]]), ""]
-    if b["errors"]:
-        lines += ["Errors: " + "; ".join(b["errors"]), ""]
-    for title in PRESERVED_SECTIONS:
-        text = preserved.get(title)
-        if text is None and title == "## Flexible foils":
-            text = FLEXIBLE_PLACEHOLDER
-        if text:
-            lines += [text.rstrip(), ""]
-    return "\n".join(lines)
-
-
-def preserved_sections(path):
-    """Hand-written sections of an existing report, by heading."""
-    out = {}
-    if not path.exists():
-        return out
-    text = path.read_text()
-    for title in PRESERVED_SECTIONS:
-        m = re.search(rf"^{re.escape(title)}\s*$.*?(?=^## |\Z)", text, flags=re.M | re.S)
-        if m:
-            out[title] = m.group(0)
-    return out
-
-
 def main(argv=None):
+    args = parse_args(argv)
+    res = measure(args.quick, args.repeats)
+    if not args.no_docs:
+        path = Path(args.docs)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(render_markdown(res, preserved_sections(path)))
+        print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        text = json.dumps(res, indent=2, default=str)
+        if args.json == "-":
+            print(text)
+        else:
+            Path(args.json).write_text(text)
+    return 0
+
+
+def parse_args(argv):
+    """The command line; sets NUMBA_NUM_THREADS and finds flexfin (installed
+    or in this checkout's src/)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes (wake <= 900, N <= 300)")
     ap.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH ('-': stdout)")
@@ -532,25 +377,29 @@ def main(argv=None):
         import flexfin  # noqa: F401
     except ImportError:  # run from a checkout without installing
         sys.path.insert(0, str(ROOT / "src"))
+    return args
 
-    if args.quick:
+
+def measure(quick, repeats):
+    """Run (a), (b) and (c), printing the tables; return every result."""
+    if quick:
         wake_lengths, panel_counts, fixed_wake = [100, 300, 900], [100, 150, 300], 300
     else:
         wake_lengths, panel_counts, fixed_wake = [100, 300, 900, 2700], [100, 150, 300, 600], 900
     load_before = load_average()
-    res = {"quick": args.quick, "repeats": args.repeats, "load_before": load_before,
+    res = {"quick": quick, "repeats": repeats, "load_before": load_before,
            "machine": machine_info(), "warnings": []}
     t_start = time.perf_counter()
 
     print("(a) JIT warm-up ...", file=sys.stderr)
-    res["warmup"] = bench_warmup(args.repeats)
+    res["warmup"] = bench_warmup(repeats)
     print(warmup_table(res["warmup"]))
 
     print("(b) kernels ...", file=sys.stderr)
     sizes = [(150, m) for m in wake_lengths] + [(n, fixed_wake) for n in panel_counts if n != 150]
-    res["kernels"] = bench_kernels(sizes, args.repeats)
+    res["kernels"] = bench_kernels(sizes, repeats)
     print("(b) whole steps ...", file=sys.stderr)
-    res["steps"], step_errors = bench_steps(panel_counts, wake_lengths, fixed_wake, args.repeats)
+    res["steps"], step_errors = bench_steps(panel_counts, wake_lengths, fixed_wake, repeats)
     res["warnings"] += [f"a timed run stopped early: {e}" for e in step_errors]
     res["sweep_tables"] = sweep_tables(res["kernels"], res["steps"], wake_lengths, panel_counts,
                                        fixed_wake)
@@ -558,13 +407,18 @@ def main(argv=None):
         print("\n" + t)
 
     print("(c) baseline ...", file=sys.stderr)
-    res["baseline"] = bench_baseline(args.repeats)
+    res["baseline"] = bench_baseline(repeats)
     b = res["baseline"]
     print(f"\nBaseline total: median {fmt_time(b['median_s'])} of {b['samples']} runs "
           f"({fmt_time(b['min_s'])} .. {fmt_time(b['max_s'])}), {b['steps']} steps")
 
     res["load_after"] = load_average()
     res["bench_wall_s"] = time.perf_counter() - t_start
+    _warn_if_busy(res, load_before)
+    return res
+
+
+def _warn_if_busy(res, load_before):
     ncpu = os.cpu_count() or 1
     if max((load_before or [0])[0], (res["load_after"] or [0])[0]) > 0.5 * ncpu + 0.5:
         res["warnings"].append(
@@ -573,19 +427,6 @@ def main(argv=None):
             "kernels wait for descheduled threads; compare only numbers taken together")
     for w in res["warnings"]:
         print("warning:", w, file=sys.stderr)
-
-    if not args.no_docs:
-        path = Path(args.docs)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(render_markdown(res, preserved_sections(path)))
-        print(f"wrote {path}", file=sys.stderr)
-    if args.json:
-        text = json.dumps(res, indent=2, default=str)
-        if args.json == "-":
-            print(text)
-        else:
-            Path(args.json).write_text(text)
-    return 0
 
 
 if __name__ == "__main__":

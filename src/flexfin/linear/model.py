@@ -295,11 +295,25 @@ def body_at(layout: BodyLayout, g: np.ndarray) -> BodyState:
 
 def surface_derivative_matrix(length: np.ndarray) -> sp.csr_matrix:
     """The linear operator of :func:`flexfin.fluid.surface_derivative` as a
-    sparse matrix (three entries a row: three-point differences, one-sided
-    at the two TE panels), built by applying it to unit vectors once."""
+    sparse matrix, from three applications of the function itself.
+
+    Row i's stencil is three consecutive columns ({i-1, i, i+1}; {0, 1, 2}
+    and {N-3, N-2, N-1} at the two one-sided TE rows), which fall in the
+    three residue classes mod 3: applied to the comb of class r, the
+    operator returns in row i exactly the entry of the stencil column of
+    that class."""
     n = length.size
-    columns = np.array([surface_derivative(e, length) for e in np.eye(n)]).T
-    return sp.csr_matrix(columns)
+    rows = np.arange(n)
+    lo = np.clip(rows - 1, 0, n - 3)
+    data, cols = [], []
+    for r in range(3):
+        comb = (np.arange(n) % 3 == r).astype(float)
+        applied = surface_derivative(comb, length)
+        col = lo + (r - lo) % 3
+        data.append(applied)
+        cols.append(col)
+    return sp.csr_matrix((np.concatenate(data), (np.tile(rows, 3), np.concatenate(cols))),
+                         shape=(n, n))
 
 
 def _load_vector(body: BodyState, layout: BodyLayout, panel_force: np.ndarray) -> np.ndarray:
@@ -311,16 +325,44 @@ def _load_vector(body: BodyState, layout: BodyLayout, panel_force: np.ndarray) -
 
 
 def _load_matrix(body: BodyState, layout: BodyLayout, n_loads: int) -> np.ndarray:
-    """Loads per unit panel force (n_loads, N, 2): the load vector is linear
-    in the panel forces at a fixed body."""
+    """Loads per unit panel force (n_loads, N, 2) at a fixed body: the
+    formulas of :func:`flexfin.body.generalized_forces` (and the moment
+    about the LE) written as matrices, since they are linear in the panel
+    forces (a unit test checks them against the function itself)."""
     n = body.mid.shape[0]
-    out = np.empty((n_loads, n, 2))
-    unit = np.zeros((n, 2))
-    for j in range(n):
-        for c in range(2):
-            unit[j, c] = 1.0
-            out[:, j, c] = _load_vector(body, layout, unit)
-            unit[j, c] = 0.0
+    n_el = body.angles.size
+    nodes = np.zeros((n + 1, n))
+    nodes[np.arange(n), np.arange(n)] += 0.5  # a panel's force acts half on each end node
+    nodes[np.arange(1, n + 1), np.arange(n)] += 0.5
+    ref = layout.ref_point
+    own = np.zeros((n_el, n + 1))
+    own[ref, np.arange(n + 1)] = 1.0
+    u = np.column_stack([np.cos(body.angles), np.sin(body.angles)])
+    a = layout.rel[:, 0][:, None] * u[ref]
+    b = body.nodes - body.chain_points[ref] - a
+    w = layout.angle_weights.T
+    # (n_el, N) maps of f_x and f_y to element forces and moments.
+    fx_x = own @ nodes
+    fy_y = fx_x
+    m_y = (own * a[:, 0] + w * b[:, 0]) @ nodes
+    m_x = -(own * a[:, 1] + w * b[:, 1]) @ nodes
+    behind = np.triu(np.ones((n_el, n_el)), k=1)  # behind[e, j] = 1 for j > e
+    lengths = layout.element_lengths
+    q_x = m_x + (lengths * -u[:, 1])[:, None] * (behind @ fx_x)
+    q_y = m_y + (lengths * u[:, 0])[:, None] * (behind @ fy_y)
+    r = body.mid - body.chain_points[0]
+    out = np.zeros((n_loads, n, 2))
+    n_p = n_el - 1
+    out[:n_p, :, 0], out[:n_p, :, 1] = q_x[1:], q_y[1:]
+    forces = out[n_p:n_p + 2 * n_el].reshape(n_el, 2, n, 2)
+    forces[:, 0, :, 0] = fx_x
+    forces[:, 1, :, 1] = fy_y
+    start = n_p + 2 * n_el
+    out[start:start + n_el, :, 0], out[start:start + n_el, :, 1] = m_x, m_y
+    out[start + n_el, :, 0] = 1.0
+    out[start + n_el + 1, :, 1] = 1.0
+    out[start + n_el + 2, :, 0] = -r[:, 1]
+    out[start + n_el + 2, :, 1] = r[:, 0]
     return out
 
 
@@ -349,12 +391,17 @@ def _sensitivities(layout, base: BaseFlow, n_g: int) -> Sensitivities:
             g = np.zeros(n_g)
             g[j] = sign * h
             body = body_at(layout, g)
-            doublet, source = kernels.panel_potential_matrices(body.colloc, body.nodes[:-1],
-                                                               body.nodes[1:])
+            if j == 0:
+                # A translation (the LE heave) leaves every influence unchanged.
+                influence = np.zeros(base.mu.size)
+            else:
+                doublet, source = kernels.panel_potential_matrices(body.colloc, body.nodes[:-1],
+                                                                   body.nodes[1:])
+                influence = doublet @ base.mu + source @ base.sigma
             pair.append({
                 "mid": body.mid, "normal": body.normal, "tangent": body.tangent,
                 "length_normal": body.length[:, None] * body.normal,
-                "influence": doublet @ base.mu + source @ base.sigma,
+                "influence": influence,
                 "dmu_ds": surface_derivative(base.mu, body.length),
                 "loads": _load_vector(body, layout, base.panel_force),
                 "te_y": body.te[1],

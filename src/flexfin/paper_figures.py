@@ -338,26 +338,14 @@ def _moore_theory(case, stiff, freqs, k_fine, h0, mass) -> dict[str, np.ndarray]
 def _paper_sweep(sweep_file: Path) -> _Grid:
     """Base, [set] (dotted keys) and axes of an example sweep file, read by
     :func:`flexfin.sweep.load_sweep`; a base file's path made absolute."""
-    from flexfin.sweep import load_sweep
+    from flexfin.sweep import flatten_set, load_sweep
 
     spec = load_sweep(sweep_file)
     base = spec.base
     if isinstance(base, str):
         base = str((sweep_file.parent / base).resolve())
     axes = [axis.model_dump(mode="python", exclude_none=True) for axis in spec.axis]
-    return _Grid(base, _dotted(spec.set), axes)
-
-
-def _dotted(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested tables to dotted keys ({"foil": {"panels": 40}} -> foil.panels)."""
-    out: dict[str, Any] = {}
-    for key, value in table.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            out.update(_dotted(value, name + "."))
-        else:
-            out[name] = value
-    return out
+    return _Grid(base, flatten_set(spec.set), axes)
 
 
 def _base_case(base):

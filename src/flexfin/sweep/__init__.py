@@ -30,7 +30,7 @@ from flexfin.results import INFO_KEYS, METRIC_KEYS, read_summary  # noqa: F401 (
 from flexfin.sweep.dataset import open_sweep
 from flexfin.sweep.errors import SchedulerError, SweepError, SweepFolderError
 from flexfin.sweep.executors import connect, run_tasks
-from flexfin.sweep.plan import SweepAxis, SweepCase, SweepPlan, case_id, plan_sweep
+from flexfin.sweep.plan import SweepAxis, SweepCase, SweepPlan, case_id, flatten_set, plan_sweep
 from flexfin.sweep.progress import Progress
 from flexfin.sweep.spec import (RESERVED_NAMES, Axis, AxisKey, Range, SweepSpec,  # noqa: F401
                                 default_name, load_sweep)
@@ -65,8 +65,10 @@ __all__ = [
     "run_sweep",
     "open_sweep",
     "case_id",
+    "flatten_set",
     "git_commit",
 ]
+
 
 def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
               out_dir: str | os.PathLike, workers: int | None = None,

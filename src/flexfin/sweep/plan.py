@@ -127,7 +127,7 @@ def case_from_toml(text: str):
     return case_from_dict(tomllib.loads(text))
 
 
-def _flatten_set(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten_set(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """{'foil': {'panels': 40}, 'hinge[0]': {...}} -> {'foil.panels': 40, 'hinge[0]': {...}}.
 
     Plain table names are walked into; a key with an index or a dot is a
@@ -139,7 +139,7 @@ def _flatten_set(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     for key, value in table.items():
         path = f"{prefix}.{key}" if prefix else key
         if isinstance(value, Mapping) and NAME.fullmatch(key) and key != "hinge":
-            items = _flatten_set(value, path).items()
+            items = flatten_set(value, path).items()
         else:
             items = [(path, value)]
         for flat_key, flat_value in items:
@@ -216,7 +216,7 @@ def _resolve_base(spec: SweepSpec, source: str, base_dir: Path):
         except CaseError as err:
             raise SweepError(f"sweep error: {source}: [base]: {err}") from None
     try:
-        updates = _flatten_set(spec.set)
+        updates = flatten_set(spec.set)
     except ValueError as err:
         raise SweepError(f"sweep error: {source}: [set]: {err}") from None
     _refuse_overlaps(spec, updates, source)

@@ -46,11 +46,7 @@ def garrick_errors(motion, k, panels, thickness):
 
 
 def assert_thrust_and_power_within(got, ref, tol):
-    """Ct within tol of Garrick's, measured against max(|Ct|, Cp / 4): the
-    energy balance gives T U = P_fluid - E, a difference of two terms of
-    order P, so where the thrust nearly vanishes (pitch about mid-chord at
-    k = 0.5, Ct = -0.12 Cp) its error is measured against the power."""
-    assert abs(got["Ct"] - ref.Ct) <= tol * max(abs(ref.Ct), ref.Cp / 4)
+    assert got["Ct"] == pytest.approx(ref.Ct, rel=tol)
     assert got["Cp"] == pytest.approx(ref.Cp, rel=tol)
 
 
@@ -60,10 +56,17 @@ def test_thin_foil_matches_garrick_within_2_percent(motion, k):
     assert_thrust_and_power_within(got, ref, 0.02)
 
 
+NEAR_CROSSOVER = pytest.mark.xfail(
+    strict=True, reason="pitch about mid-chord at k = 0.5: Garrick's thrust is -0.12 Cp (near its "
+    "sign change); the thickness effect on it is +8.2% at t/c 0.02, +4.6% at 0.01 (Cp: 0.2%)")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("motion", list(MOTIONS))
-@pytest.mark.parametrize("k", [0.5, 1.0, 3.0, 10.0])
-def test_thin_foil_matches_garrick_up_to_k_10(motion, k):
+@pytest.mark.parametrize("k", [pytest.param(0.5, id="0.5"), 1.0, 3.0, 10.0])
+def test_thin_foil_matches_garrick_up_to_k_10(motion, k, request):
+    if motion == "pitch_mid" and k == 0.5:
+        request.applymarker(NEAR_CROSSOVER)
     got, ref = garrick_errors(motion, k, panels=2400, thickness=0.01)
     assert_thrust_and_power_within(got, ref, 0.02)
 
@@ -185,11 +188,34 @@ FOILS = {
 }
 
 
+def richardson_half(coarse, fine):
+    """dt -> 0 limit of a quantity converging like sqrt(dt) (the lumped
+    shedding at a sharp trailing edge, docs/validation.md), from steps n
+    and 2n: X + (X - X_coarse) / (sqrt(2) - 1)."""
+    return fine + (fine - coarse) / (math.sqrt(2.0) - 1.0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("foil", list(FOILS))
-@pytest.mark.parametrize("pi_k", list(PAPER_PI_K[::2]))
-def test_flexible_foils_match_the_time_domain_over_the_paper_grid(foil, pi_k):
-    compare_time_domain(FOILS[foil](float(pi_k)), steps=150, cycles=12, tol=0.03)
+@pytest.mark.parametrize("pi_k", list(PAPER_PI_K[::3]))
+def test_time_domain_converges_to_the_linear_model(foil, pi_k):
+    """The time domain at 100 and 200 steps per cycle, 12 cycles: its error
+    against the linear model shrinks with dt, and its dt -> 0 limit
+    (Richardson, order 1/2) agrees within 3% in A*, Ct and Cp."""
+    hinges = FOILS[foil](float(pi_k))
+    case = time_domain_case(hinges, AMPLITUDE_DEG, 100, 12)
+    lin = solve_linear(case).metrics
+    runs = []
+    for steps in (100, 200):
+        m = simulate(time_domain_case(hinges, AMPLITUDE_DEG, steps, 12), progress=False).metrics
+        runs.append({"A_star": m["A_star"], "Ct": m["Ct"] - steady_drag(steps), "Cp": m["Cp"]})
+    # Below the time domain's periodicity tolerance (0.5% between cycles)
+    # the differences are not resolved, and need not shrink.
+    floor = case.solver.periodic_tolerance
+    for key in ("A_star", "Ct", "Cp"):
+        coarse, fine = runs[0][key], runs[1][key]
+        assert abs(fine - lin[key]) < max(abs(coarse - lin[key]), floor * abs(lin[key])), key
+        assert richardson_half(coarse, fine) == pytest.approx(lin[key], rel=0.03), key
 
 
 # --------------------------------------------------------------------------

@@ -81,7 +81,9 @@ class _FixedParts:
     force_geometric: np.ndarray  # (N, 2, n_g) -p_0 d(l n)
 
 
-def _fixed_parts(model: LinearModel) -> _FixedParts:
+def fixed_parts(model: LinearModel) -> _FixedParts:
+    """The frequency-independent pieces (cached on the model as
+    :attr:`LinearModel.fixed_parts`)."""
     body, base, sens = model.body, model.base, model.sens
     rho, speed = model.density, model.speed
     # sigma_1 = s0 + i omega s1 per unit g_j
@@ -109,10 +111,10 @@ def fluid_transfer(model: LinearModel, omega) -> FluidTransfer:
     transfer to decaying or growing motions e^{i omega t}).
 
     Cost: one back-substitution with the LU factors of D_0 per frequency
-    plus O(N n_g) work; everything else is fixed (:func:`_fixed_parts`,
+    plus O(N n_g) work; everything else is fixed (:func:`fixed_parts`,
     cached on the model)."""
     omega = np.atleast_1d(np.asarray(omega))
-    fixed = _cached_fixed_parts(model)
+    fixed = model.fixed_parts
     body, rho = model.body, model.density
     iw = 1j * omega.astype(complex)
     w = model.wake.potential(omega)  # (n_w, N)
@@ -138,18 +140,3 @@ def fluid_transfer(model: LinearModel, omega) -> FluidTransfer:
     power = -np.einsum("wnca,wncb->wab", np.conj(velocity), panel_force)
     return FluidTransfer(omega=omega, mu=mu, wake_strength=wake_strength, pressure=pressure,
                          panel_force=panel_force, loads=loads, power_matrix=power)
-
-
-_FIXED: dict[int, tuple[LinearModel, _FixedParts]] = {}
-
-
-def _cached_fixed_parts(model: LinearModel) -> _FixedParts:
-    """The model is frozen: compute its fixed parts once per model object."""
-    hit = _FIXED.get(id(model))
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    parts = _fixed_parts(model)
-    if len(_FIXED) > 8:
-        _FIXED.clear()
-    _FIXED[id(model)] = (model, parts)
-    return parts

@@ -114,10 +114,7 @@ def _linear_map(case, pi_k, stiffness, frequency, reduced_frequency, wake, metri
     for start in range(0, f.size, _BLOCK):
         block = slice(start, min(start + _BLOCK, f.size))
         transfer = fluid_transfer(model, omega[block])
-        k = k_grid[block] if n_h else None
-        g = coupled_coordinates(model, transfer, drive, k)
-        if g.ndim == 2:
-            g = g[:, None, :]
+        g = coupled_coordinates(model, transfer, drive, k_grid[block])
         values = response_metrics(model, transfer, g)
         for name in metrics:
             out[name][block] = values[name]

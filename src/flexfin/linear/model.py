@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -208,6 +209,13 @@ class LinearModel:
     kutta: np.ndarray  # (N,) e = e_{N-1} - e_0
     trailing_edge_x: float
     wake: object  # FreestreamWake or wake.ConvectedWake: .potential(omega) -> (n_w, N)
+
+    @cached_property
+    def fixed_parts(self):
+        """The frequency-independent pieces of the first-order system
+        (:func:`flexfin.linear.fluid.fixed_parts`), computed once."""
+        from .fluid import fixed_parts  # fluid imports this module
+        return fixed_parts(self)
 
     @property
     def n_panels(self) -> int:

@@ -6,20 +6,27 @@ held still) exists where the coupled matrix is singular,
     det Z(omega) = 0,  Z(omega) = K + i omega C - omega^2 M - H_pp(omega),
 
 with H_pp the fluid transfer (generalized forces per unit passive angle,
-:mod:`flexfin.linear.fluid`).  H depends on omega through the wake and the
-i omega terms; it is continued to complex omega exactly: the wake's
-exp(-i omega tau(x)) and its closed-form tail (exponential integral) are
-analytic in omega, and nothing else is frequency dependent.  So the modes
-are the complex roots of det Z, found directly (no fit of H):
+:mod:`flexfin.linear.fluid`).  The frequency-dependent added mass and
+damping are kept as they are: the modes are the complex roots of det Z with
+H continued off the real axis.
 
-1. guesses: H is fitted locally by H_0 + i omega H_1 - omega^2 H_2 through
-   its values at three real frequencies around a trial frequency, which
-   gives a quadratic eigenproblem (companion form); the trial frequency is
-   moved to the real part of the tracked eigenvalue until it settles (a
-   p-k-like iteration that treats the added mass as mass, so it converges
-   even when the fluid's inertia is tens of times the element's);
-2. polish: secant iterations (steps capped at 20% of |omega|) on det Z(omega) with the exact
-   continued H, to |delta omega| < 1e-10 |omega|.
+* Continuation.  With the freestream wake H continues exactly (the wake's
+  closed form, an exponential integral, is analytic in omega:
+  ``method="exact"``).  The convected wake's delay tau(x) is known on the
+  real axis only, and a decaying mode's wake grows downstream like
+  e^{Im(omega) tau}, so H is fitted by a Chebyshev polynomial in omega
+  (degree 10, 16 samples over [0.6, 1.4] Re omega; H is analytic there, its
+  nearest singularity the wake's branch point at omega = 0) and the fit is
+  evaluated at complex omega (``method="fit"``, the default), re-centred on
+  the root until the root stays put.  Both agree to 1e-5 where both apply.
+* Guesses: H fitted locally by H_0 + i omega H_1 - omega^2 H_2 through
+  three real frequencies gives a quadratic eigenproblem (companion form);
+  the trial frequency is moved to the real part of the tracked eigenvalue
+  until it settles (the added mass treated as mass, so this converges even
+  when the fluid's inertia is tens of times the element's, where a p-k
+  iteration with H frozen as a stiffness would not).
+* Polish: secant iterations (steps capped at 20% of |omega|) on det Z,
+  to |delta omega| < 1e-11 |omega|.
 
 omega = omega_d + i sigma: the motion e^{i omega t} decays like
 e^{-sigma t}; natural frequency |omega| / 2 pi, damping ratio
@@ -102,7 +109,6 @@ def vacuum_modes(model: LinearModel) -> tuple:
     """Modes of the chain alone about the straight, fixed driven element:
     K phi = omega^2 M phi (the same eigenproblem as Chain.vacuum_frequencies)."""
     s = model.structure
-    p = model.passive
     m = s.mass[:, 1:]
     k = s.stiffness_matrix()[:, 1:]
     lam, vec = sla.eig(k, m)
@@ -116,7 +122,6 @@ def vacuum_modes(model: LinearModel) -> tuple:
         zeta = float(v @ c @ v) / (2.0 * omega * float(v @ m @ v)) if omega > 0 else 0.0
         out.append(Mode(omega=complex(omega * math.sqrt(max(1 - zeta**2, 0.0)), omega * zeta),
                         shape=_relative_shape(vec[:, i].astype(complex))))
-    del p
     return tuple(out)
 
 

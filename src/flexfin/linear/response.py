@@ -73,29 +73,24 @@ def structure_rows(model: LinearModel, omega, stiffness=None) -> np.ndarray:
 
 
 def coupled_coordinates(model: LinearModel, transfer: FluidTransfer, drive, stiffness=None):
-    """All generalized-coordinate amplitudes g (n_w, ..., n_g): the drive
-    (y_LE, theta_0) and the passive angles solving Z_pp theta_p = -Z_pd g_d.
+    """All generalized-coordinate amplitudes: the drive (y_LE, theta_0) and
+    the passive angles solving Z_pp theta_p = -Z_pd g_d.
 
-    ``stiffness``: None (the case's), or an array (n_w, n_k, n_h) or (n_h,)."""
-    omega = transfer.omega
-    n_w = omega.size
+    ``stiffness``: None (the case's springs; returns (n_w, n_g)) or a grid
+    (n_w, n_k, n_h) of hinge stiffnesses [N m/rad] (returns (n_w, n_k, n_g))."""
+    n_w = transfer.omega.size
     drive = np.asarray(drive, dtype=complex)
-    if model.n_passive == 0:
-        return np.broadcast_to(drive, (n_w, 2)).copy()
-    k = model.structure.stiffness if stiffness is None else np.asarray(stiffness, dtype=float)
-    extra = k.shape[1:-1] if k.ndim == 3 else ()
-    k = np.broadcast_to(k, (n_w, *extra, model.structure.stiffness.size)) if k.ndim != 1 \
-        else np.broadcast_to(k, (n_w, model.structure.stiffness.size))
-    w = omega.reshape((n_w,) + (1,) * len(extra))
-    rows = structure_rows(model, np.broadcast_to(w, k.shape[:-1]), k)
-    h = transfer.q_transfer(model).reshape((n_w,) + (1,) * len(extra) + rows.shape[-2:])
-    z = rows - h
-    rhs = -(z[..., :2] @ drive)
-    passive = np.linalg.solve(z[..., 2:], rhs[..., None])[..., 0]
-    g = np.empty(passive.shape[:-1] + (model.n_coordinates,), dtype=complex)
+    grid = stiffness is not None and np.ndim(stiffness) == 3
+    k = np.asarray(model.structure.stiffness if stiffness is None else stiffness, dtype=float)
+    k = k if grid else np.broadcast_to(k, (n_w, 1, k.shape[-1]))
+    g = np.empty(k.shape[:2] + (model.n_coordinates,), dtype=complex)
     g[..., :2] = drive
-    g[..., 2:] = passive
-    return g
+    if model.n_passive:
+        omega = np.broadcast_to(transfer.omega[:, None], k.shape[:2])
+        z = structure_rows(model, omega, k) - transfer.q_transfer(model)[:, None]
+        rhs = -(z[..., :2] @ drive)
+        g[..., 2:] = np.linalg.solve(z[..., 2:], rhs[..., None])[..., 0]
+    return g if grid else g[:, 0]
 
 
 def _mean(x, y):

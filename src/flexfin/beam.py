@@ -37,8 +37,10 @@ PROFILES = ("uniform", "linear", "power", "table")
 def hinge_positions(start: float, hinges: int, spacing: str = "uniform") -> np.ndarray:
     """Chord fractions x_i / c of N hinges on [start, 1), the first at ``start``.
 
-    ``"uniform"``: equal elements; ``"cosine"``: elements shrinking towards
-    the trailing edge as 1 - cos (finer where the plate's tip bends most).
+    ``"uniform"``: equal elements; ``"cosine"``: x = start + (1 - start)
+    (1 - cos(pi i / N)) / 2, elements shorter at both ends of the flexible
+    part, like the cosine panel layout of the body (so that short elements
+    meet short panels).
     """
     if hinges < 1:
         raise ValueError("a beam needs at least one hinge")
@@ -46,7 +48,7 @@ def hinge_positions(start: float, hinges: int, spacing: str = "uniform") -> np.n
     if spacing == "uniform":
         s = u
     elif spacing == "cosine":
-        s = np.sin(0.5 * np.pi * u)  # 1 - cos(pi/2 (1 - u)): dense at u -> 1
+        s = 0.5 * (1.0 - np.cos(np.pi * u))
     else:
         raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
     return start + (1.0 - start) * s

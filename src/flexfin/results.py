@@ -17,6 +17,7 @@ attribute ``info_json``. :func:`read_summary` reads only those attributes
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -72,9 +73,38 @@ class Result:
         ds.attrs.update({f"metric_{k}": float(v) for k, v in self.metrics.items()})
         ds.attrs["info_json"] = json.dumps(self.info)
         tmp = path.with_name(path.name + ".tmp")
-        ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
-        os.replace(tmp, path)
+        try:
+            data = _netcdf_bytes(ds)
+            with open(tmp, "wb") as stream:
+                stream.write(data)
+            os.replace(tmp, path)
+        except BaseException:  # a full disk, a read-only folder, Ctrl-C: no .tmp left
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
         return path
+
+
+def _netcdf_bytes(ds: xr.Dataset) -> memoryview:
+    """The NetCDF (HDF5) file of ``ds``, built in memory.
+
+    Only plain file I/O touches the disk, so a full disk is one clean
+    OSError (ENOSPC), never a half-written HDF5 file that h5py flushes (or
+    crashes on) at interpreter exit. And no lock: ``to_netcdf`` on a Dask
+    worker would take a distributed lock from the scheduler for every write
+    (and fail once the scheduler is gone); each file has one writer.
+    """
+    import io
+
+    from xarray.backends import H5NetCDFStore
+
+    buffer = io.BytesIO()
+    store = H5NetCDFStore.open(buffer, mode="w", lock=False, invalid_netcdf=False)
+    try:
+        ds.dump_to_store(store)
+    finally:
+        store.close()
+    return buffer.getbuffer()
 
 
 def open_result(path: str | os.PathLike) -> Result:

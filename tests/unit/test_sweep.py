@@ -43,9 +43,9 @@ TINY = {"foil": {"panels": 40},
 # A stand-in solver
 # --------------------------------------------------------------------------
 
-FAIL_SIMULATION = 13.0   # motion.frequency values that make fake_runner fail
-FAIL_BUG = 17.0
-KILL_WORKER = 66.0
+FAIL_SIMULATION = 1.3   # motion.frequency values that make fake_runner fail
+FAIL_BUG = 1.7          # (valid cases: the case's bounds on reduced frequency and
+KILL_WORKER = 0.66      # Strouhal number hold)
 
 
 def fake_runner(case) -> Result:
@@ -140,12 +140,12 @@ def test_the_quick_example_is_a_coarse_2x2():
 
 def test_ranges_linear_and_log():
     spec = freq_sweep([1.0])
-    spec["axis"] = [{"key": "motion.frequency", "range": {"start": 1, "stop": 100, "num": 3,
+    spec["axis"] = [{"key": "motion.frequency", "range": {"start": 1, "stop": 4, "num": 3,
                                                           "log": True}},
                     {"key": "motion.pitch_amplitude_deg",
                      "range": {"start": 2.0, "stop": 6.0, "num": 3}}]
     plan = plan_sweep(spec)
-    assert plan.axes[0].values[0] == (1.0, 10.0, 100.0)
+    assert plan.axes[0].values[0] == (1.0, 2.0, 4.0)
     assert plan.axes[1].values[0] == (2.0, 4.0, 6.0)
     assert [a.name for a in plan.axes] == ["motion_frequency", "motion_pitch_amplitude_deg"]
     # The last axis varies fastest.
@@ -398,7 +398,7 @@ def test_a_sweep_writes_one_file_per_case_and_a_combined_dataset(tmp_path, fake_
     ds = run_sweep(spec, out, workers=0, runner=fake_runner)
 
     assert ds.sizes == {"f": 3}
-    assert ds["f"].values.tolist() == [1.0, 2.0, 13.0]
+    assert ds["f"].values.tolist() == [1.0, 2.0, FAIL_SIMULATION]
     assert ds["status"].values.tolist() == ["done", "done", "failed"]
     assert ds["Ct"].values[:2].tolist() == [1.0, 2.0] and math.isnan(ds["Ct"].values[2])
     assert "SimulationError" in str(ds["error"].values[2])
@@ -424,7 +424,7 @@ def test_a_sweep_writes_one_file_per_case_and_a_combined_dataset(tmp_path, fake_
     failed = plan.cases[2]
     record = json.loads((out / failed.error_file).read_text())
     assert record["kind"] == "simulation" and record["error_type"] == "SimulationError"
-    assert "hinge angle" in record["message"] and record["values"] == {"f": 13.0}
+    assert "hinge angle" in record["message"] and record["values"] == {"f": FAIL_SIMULATION}
     assert not (out / failed.file).exists()
     # Reading the folder again gives the same (attributes aside).
     xr.testing.assert_equal(open_sweep(out), ds)
@@ -434,7 +434,7 @@ def test_a_rerun_skips_finished_cases_and_keeps_simulation_failures(tmp_path, fa
     out = tmp_path / "out"
     spec = freq_sweep([1.0, 2.0, FAIL_SIMULATION, FAIL_BUG])
     run_sweep(spec, out, workers=0, runner=fake_runner)
-    assert sorted(logged(fake_log)) == [1.0, 2.0, 13.0, 17.0]
+    assert sorted(logged(fake_log)) == [1.0, 1.3, 1.7, 2.0]
     nc = sorted(out.glob("case-*.nc"))
     stamps = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in nc}
 
@@ -446,7 +446,7 @@ def test_a_rerun_skips_finished_cases_and_keeps_simulation_failures(tmp_path, fa
     # --retry-failed runs the failed ones (only those) again.
     retried = run_sweep(spec, out, workers=0, runner=fake_runner, retry_failed=True)
     assert retried.attrs["cases_run"] == 2
-    assert sorted(logged(fake_log)[4:]) == [13.0, 17.0]
+    assert sorted(logged(fake_log)[4:]) == [FAIL_SIMULATION, FAIL_BUG]
     assert retried["status"].values.tolist() == ["done", "done", "failed", "failed"]
 
     # A grown grid runs only its new cases.
@@ -556,8 +556,8 @@ def test_worker_processes_survive_a_case_that_kills_its_worker(tmp_path, fake_lo
     values = [1.0, 2.0, KILL_WORKER, 3.0, 4.0]
     ds = run_sweep(freq_sweep(values), out, workers=2, runner=fake_runner)
     status = dict(zip(ds["f"].values.tolist(), ds["status"].values.tolist()))
-    assert status == {1.0: "done", 2.0: "done", 66.0: "failed", 3.0: "done", 4.0: "done"}
-    assert "died" in str(ds["error"].sel(f=66.0).item())
+    assert status == {1.0: "done", 2.0: "done", KILL_WORKER: "failed", 3.0: "done", 4.0: "done"}
+    assert "died" in str(ds["error"].sel(f=KILL_WORKER).item())
     calls = logged(fake_log)
     finished_calls = [c for c in calls if c != KILL_WORKER]
     # A case that finished before its pool broke is not run again.

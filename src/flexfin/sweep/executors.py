@@ -13,11 +13,11 @@ from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
-from flexfin.sweep.errors import SchedulerError
+from flexfin.sweep.errors import DiskFullError, SchedulerError
 from flexfin.sweep.progress import Progress
 from flexfin.sweep.task import Task, crash_outcome, run_case_task
 
-__all__ = ["cpu_count", "connect", "run_tasks"]
+__all__ = ["cpu_count", "connect", "quiet_dask_logs", "run_tasks"]
 
 
 def cpu_count() -> int:
@@ -51,17 +51,32 @@ def _worker_init(parent: int, threads: int) -> None:
                      name="flexfin-parent-watch").start()
 
 
+def _finished(progress: Progress, outcome: dict[str, Any]) -> None:
+    """Count a case's outcome; stop the sweep if its write found the disk full."""
+    progress.finished(outcome)
+    if outcome.get("disk_full"):
+        raise DiskFullError(f"sweep error: {outcome['disk_full']}; free some space and run "
+                            "the same command again to resume (finished cases are kept)")
+
+
 def _run_inline(tasks: Sequence[Task], progress: Progress) -> None:
     for task in tasks:
         progress.tick(1)
-        progress.finished(run_case_task(task))
+        _finished(progress, run_case_task(task))
 
 
 def _terminate(pool) -> None:
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+    """Stop the pool's workers and wait (a little) until they are gone, so
+    that the temporary files they leave can be removed."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in procs:
         with contextlib.suppress(Exception):
             proc.terminate()
     pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + 5.0
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.join(max(0.0, deadline - time.monotonic()))
 
 
 def _run_pool(tasks: Sequence[Task], workers: int, progress: Progress) -> None:
@@ -137,34 +152,134 @@ def _collect(done, inflight: dict[Any, tuple[Task, bool]], suspects: deque[Task]
                 "memory, or a crash in compiled code)")
         except Exception as err:  # e.g. a result that cannot be sent back
             outcome = crash_outcome(task, err, f"{type(err).__name__}: {err}")
-        progress.finished(outcome)
+        _finished(progress, outcome)
     return broken
 
 
-def connect(address: str, timeout: float):
-    """A dask.distributed Client of the scheduler at ``address`` (or file)."""
-    try:
-        import logging
+def connect(address: str, timeout: float, security=None):
+    """A dask.distributed Client of the scheduler at ``address`` (``tcp://``,
+    ``tls://``, or a scheduler file), or one-line SchedulerError within
+    about ``timeout`` seconds.
 
-        from dask.distributed import Client
+    ``security`` is a :class:`distributed.security.Security` (TLS
+    certificates); None takes Dask's configuration
+    (``distributed.comm.tls.*``, ``distributed.comm.require-encryption``).
+    Before the Client is made, one ``identity`` request with a hard deadline
+    checks that a Dask scheduler answers there (not an HTTP dashboard, not
+    a worker), so nothing hangs and no half-made Client is left behind.
+    """
+    try:
+        from distributed.security import Security
     except ImportError:
         raise SchedulerError("scheduler error: a Dask scheduler needs dask.distributed "
                              "(pip install 'dask[distributed]')") from None
-    use_file = address.endswith(".json") or (os.path.sep in address and "://" not in address)
-    kwargs = {"scheduler_file": address} if use_file else {"address": address}
-    quiet = [logging.getLogger(n) for n in ("distributed.client", "distributed.comm",
-                                            "distributed.core")]
-    levels = [log.level for log in quiet]
-    for log in quiet:  # the error below says it once, clearly
-        log.setLevel(logging.CRITICAL)
+    deadline = time.monotonic() + timeout
+    where = _scheduler_address(address)
+    if security is None:
+        security = Security()
+    with quiet_dask_logs():
+        _probe(where, address, security, timeout)
+        from dask.distributed import Client
+
+        try:
+            return Client(where, security=security, set_as_default=False,
+                          timeout=max(1.0, deadline - time.monotonic()))
+        except Exception as err:
+            raise _unreachable(address, timeout, err) from None
+
+
+def _scheduler_address(address: str) -> str:
+    """The address itself, or the one a scheduler file (``*.json``) holds."""
+    if not (address.endswith(".json") or (os.path.sep in address and "://" not in address)):
+        return address
+    import json
+    from pathlib import Path
+
+    path = Path(address).expanduser()
     try:
-        return Client(**kwargs, timeout=timeout, set_as_default=False)
-    except Exception as err:
-        what = "scheduler file" if use_file else "scheduler"
-        raise SchedulerError(f"scheduler error: cannot reach the Dask {what} {address} within "
-                             f"{timeout:g} s: {type(err).__name__}: {err}") from None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SchedulerError(f"scheduler error: no scheduler file {address} (is the scheduler "
+                             "running, with --scheduler-file there?)") from None
+    except (OSError, ValueError) as err:
+        raise SchedulerError(f"scheduler error: cannot read the scheduler file {address}: "
+                             f"{type(err).__name__}: {err}") from None
+    found = data.get("address") if isinstance(data, dict) else None
+    if not isinstance(found, str) or "://" not in found:
+        raise SchedulerError(f"scheduler error: {address} is not a Dask scheduler file "
+                             "(no \"address\")")
+    return found
+
+
+def _unreachable(address: str, timeout: float, err: BaseException) -> SchedulerError:
+    reason = " ".join(f"{type(err).__name__}: {err}".split())
+    hint = ""
+    if address.startswith("tls://") and "ssl" in reason.lower():
+        hint = " (a tls:// scheduler needs --tls-ca-file, --tls-cert and --tls-key)"
+    return SchedulerError(f"scheduler error: cannot reach the Dask scheduler {address} "
+                          f"within {timeout:g} s: {reason[:300]}{hint}")
+
+
+def _probe(where: str, address: str, security, timeout: float) -> None:
+    """Ask ``where`` who it is, in a thread of its own with a hard deadline."""
+    import asyncio
+    import threading
+
+    from distributed.comm import connect as open_comm
+
+    async def ask():
+        comm = await open_comm(where, timeout=timeout, **security.get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    answer: dict[str, Any] = {}
+
+    def main() -> None:
+        try:
+            answer["reply"] = asyncio.run(asyncio.wait_for(ask(), timeout))
+        except BaseException as err:  # noqa: BLE001 (reported below)
+            answer["error"] = err
+
+    thread = threading.Thread(target=main, daemon=True, name="flexfin-scheduler-probe")
+    thread.start()
+    thread.join(timeout + 2.0)
+    reply = answer.get("reply")
+    if "error" in answer or thread.is_alive():
+        err = answer.get("error")
+        if err is None or isinstance(err, (asyncio.TimeoutError, TimeoutError)):
+            raise SchedulerError(f"scheduler error: cannot reach the Dask scheduler {address} "
+                                 f"within {timeout:g} s: no Dask answer (is it a Dask "
+                                 "scheduler's address, not its dashboard's?)")
+        raise _unreachable(address, timeout, err)
+    kind = reply.get("type") if isinstance(reply, dict) else None
+    if kind != "Scheduler":
+        raise SchedulerError(f"scheduler error: {address} is not a Dask scheduler (it answers "
+                             f"as {kind or 'something else'}); give the scheduler's address "
+                             "or its scheduler file")
+
+
+_DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+@contextlib.contextmanager
+def quiet_dask_logs():
+    """Silence the client's Dask logs: a lost or unreachable scheduler is
+    said once, as one SchedulerError line, not with tracebacks."""
+    import logging
+
+    names = set(_DASK_LOGGERS) | {name for name in logging.root.manager.loggerDict
+                                  if name.startswith(tuple(f"{n}." for n in _DASK_LOGGERS))}
+    loggers = [logging.getLogger(name) for name in sorted(names)]
+    levels = [log.level for log in loggers]
+    for log in loggers:
+        log.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
     finally:
-        for log, level in zip(quiet, levels):
+        for log, level in zip(loggers, levels):
             log.setLevel(level)
 
 
@@ -203,9 +318,9 @@ def _run_dask(client, tasks: Sequence[Task], progress: Progress) -> None:
                     outcome = future.result()
                 except Exception as err:  # KilledWorker, an import error on the worker, ...
                     outcome = crash_outcome(task, err, f"{type(err).__name__}: {err}")
-                progress.finished(outcome)
+                _finished(progress, outcome)
     finally:
-        if pending:
+        if pending and client.status == "running":
             with contextlib.suppress(Exception):
                 client.cancel(list(pending))
     if lost:
@@ -221,7 +336,8 @@ def run_tasks(tasks: Sequence[Task], progress: Progress, *, client=None,
     if not tasks:
         return
     if client is not None:
-        _run_dask(client, tasks, progress)
+        with quiet_dask_logs():
+            _run_dask(client, tasks, progress)
     elif workers == 0:
         _run_inline(tasks, progress)
     else:

@@ -23,7 +23,8 @@ from typing import Any
 
 from flexfin.errors import CaseError
 from flexfin.sweep.errors import SweepError
-from flexfin.sweep.spec import NAME, SweepSpec, parse_spec, read_sweep_file, scalar_kind, short
+from flexfin.sweep.spec import (MAX_CASES, NAME, SweepSpec, parse_spec, read_sweep_file,
+                                scalar_kind, short)
 
 __all__ = ["SweepAxis", "SweepCase", "SweepPlan", "case_id", "plan_sweep", "case_from_toml"]
 
@@ -237,15 +238,17 @@ def _format_value(v: Any) -> str:
 
 
 def plan_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec, *,
-               base_dir: str | os.PathLike | None = None) -> SweepPlan:
+               base_dir: str | os.PathLike | None = None,
+               max_cases: int | None = MAX_CASES) -> SweepPlan:
     """Validate a sweep and every case of its grid; nothing runs.
 
     ``sweep`` is a sweep file, a dict as read from one, or a
     :class:`SweepSpec`. A relative ``base`` path is taken from the sweep
     file's folder (or ``base_dir``, default the working directory, for a
-    dict). Raises :class:`SweepError` naming the axis and the case.
+    dict). Raises :class:`SweepError` naming the axis and the case; a grid
+    of more than ``max_cases`` points (None: no limit) is refused at once.
     """
-    spec, source, text, folder = _read(sweep, base_dir)
+    spec, source, text, folder = _read(sweep, base_dir, max_cases)
     base = _resolve_base(spec, source, folder)
     base_toml = base.to_toml()
     axes = tuple(_resolved(axis) for axis in spec.axis)
@@ -254,16 +257,17 @@ def plan_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec, *,
 
 
 def _read(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
-          base_dir: str | os.PathLike | None) -> tuple[SweepSpec, str, str, Path]:
+          base_dir: str | os.PathLike | None,
+          max_cases: int | None) -> tuple[SweepSpec, str, str, Path]:
     """(spec, source for messages, TOML text for the copy, folder of ``base``)."""
     if isinstance(sweep, (str, os.PathLike)):
         path = Path(sweep)
-        spec, text = read_sweep_file(path)
+        spec, text = read_sweep_file(path, max_cases)
         return spec, str(path), text, Path(base_dir) if base_dir is not None else path.parent
     import tomli_w
 
     source = "<spec>"
-    spec = parse_spec(sweep, source)
+    spec = parse_spec(sweep, source, max_cases)
     text = tomli_w.dumps(spec.model_dump(mode="python", exclude_none=True))
     return spec, source, text, Path(base_dir) if base_dir is not None else Path.cwd()
 

@@ -23,13 +23,19 @@ from flexfin.sweep.errors import SweepError
 from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, file_errors,
                                first_error, join_path, pydantic_message, unknown_key)
 
-__all__ = ["RESERVED_NAMES", "Range", "AxisKey", "Axis", "SweepSpec", "default_name",
-           "load_sweep", "parse_spec", "read_sweep_file", "scalar_kind", "is_number", "short"]
+__all__ = ["RESERVED_NAMES", "MAX_CASES", "Range", "AxisKey", "Axis", "SweepSpec",
+           "default_name", "load_sweep", "parse_spec", "read_sweep_file", "check_grid_size",
+           "scalar_kind", "is_number", "short"]
 
 RESERVED_NAMES = frozenset(METRIC_KEYS + INFO_KEYS + ("status", "error", "file", "case_id"))
 
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 """An identifier: what axis and coordinate names must be."""
+
+MAX_CASES = 100_000
+"""The most grid points a sweep may have unless asked for more (``max_cases``,
+``flexfin sweep --max-cases``): every point is planned, validated and listed
+in the manifest before anything runs (about 0.2 ms and 300 bytes each)."""
 
 
 # --------------------------------------------------------------------------
@@ -150,6 +156,10 @@ class AxisKey(_ValueSource):
         return list(self.values) if self.values is not None else self.range.values()
 
     @property
+    def size(self) -> int:
+        return len(self.values) if self.values is not None else self.range.num
+
+    @property
     def coord_name(self) -> str:
         return self.name or default_name(self.key)
 
@@ -206,6 +216,10 @@ class Axis(_ValueSource):
     @property
     def dim(self) -> str:
         return self.name or default_name(self.key)
+
+    @property
+    def size(self) -> int:
+        return self.members[0].size
 
     @property
     def title(self) -> str:
@@ -313,27 +327,61 @@ def _spec_reason(err: Mapping[str, Any], loc: Sequence[Any]) -> str:
     return pydantic_message(err)
 
 
-def parse_spec(data: Any, source: str) -> SweepSpec:
-    """Validate a sweep as read from TOML (or a SweepSpec, returned as is)."""
+def parse_spec(data: Any, source: str, max_cases: int | None = MAX_CASES) -> SweepSpec:
+    """Validate a sweep as read from TOML (or a SweepSpec, returned as is).
+
+    A grid of more than ``max_cases`` points (None: no limit) is refused
+    first, from the axes' lengths alone, before any value is built.
+    """
     if isinstance(data, SweepSpec):
+        check_grid_size([axis.size for axis in data.axis], source, max_cases)
         return data
     if not isinstance(data, Mapping):
         raise SweepError(f"sweep error: {source}: a sweep must be a table of keys")
+    axes = data.get("axis")
+    if isinstance(axes, list):
+        check_grid_size([_raw_size(axis) for axis in axes], source, max_cases)
     try:
         return SweepSpec.model_validate(dict(data))
     except ValidationError as exc:
         raise _spec_error(exc, data, source) from None
 
 
-def load_sweep(path: str | os.PathLike) -> SweepSpec:
+def _raw_size(axis: Any) -> int:
+    """The length of an ``[[axis]]`` as read (1 where the structure is wrong:
+    validation says why)."""
+    if not isinstance(axis, Mapping):
+        return 1
+    zipped = axis.get("zip")
+    if isinstance(zipped, list) and zipped and isinstance(zipped[0], Mapping):
+        axis = zipped[0]
+    values, span = axis.get("values"), axis.get("range")
+    if isinstance(values, list):
+        return max(1, len(values))
+    if isinstance(span, Mapping) and is_number(span.get("num")) and span["num"] >= 1:
+        return int(span["num"])
+    return 1
+
+
+def check_grid_size(sizes: Sequence[int], source: str, max_cases: int | None) -> None:
+    """Refuse a grid of more than ``max_cases`` points, saying its size."""
+    total = math.prod(sizes)
+    if max_cases is not None and total > max_cases:
+        shape = " x ".join(str(n) for n in sizes)
+        raise SweepError(f"sweep error: {source}: the grid has {shape} = {total:,} points, "
+                         f"more than the limit of {max_cases:,}; split the sweep, or raise "
+                         "the limit (flexfin sweep --max-cases N, run_sweep(max_cases=N))")
+
+
+def load_sweep(path: str | os.PathLike, *, max_cases: int | None = MAX_CASES) -> SweepSpec:
     """Read and validate a sweep file (structure only; see :func:`plan_sweep`)."""
-    return read_sweep_file(Path(path))[0]
+    return read_sweep_file(Path(path), max_cases)[0]
 
 
-def read_sweep_file(path: Path) -> tuple[SweepSpec, str]:
+def read_sweep_file(path: Path, max_cases: int | None = MAX_CASES) -> tuple[SweepSpec, str]:
     """The validated sweep of a file, and the file's text."""
     name = str(path)
     with file_errors("sweep", lambda reason: SweepError(f"sweep error: {name}: {reason}")):
         text = path.read_text(encoding="utf-8")
         data = tomllib.loads(text)
-    return parse_spec(data, name), text
+    return parse_spec(data, name, max_cases), text

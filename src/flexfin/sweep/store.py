@@ -18,12 +18,13 @@ from typing import Any
 
 from flexfin._version import __version__
 from flexfin.results import read_summary
-from flexfin.sweep.errors import SweepError, SweepFolderError
+from flexfin.sweep.errors import SweepError, SweepFolderError, write_error_text
 from flexfin.sweep.plan import SweepCase, SweepPlan
 
 __all__ = ["MANIFEST", "SWEEP_COPY", "BASE_COPY", "LOCK", "MANIFEST_FORMAT", "TEMP_SUFFIXES",
            "git_state", "git_commit", "make_folder", "folder_lock", "remove_temp_files",
-           "write_manifest", "read_manifest", "write_atomic", "read_error", "cases_to_run"]
+           "check_folder", "write_manifest", "read_manifest", "write_atomic", "read_error",
+           "cases_to_run"]
 
 MANIFEST = "cases.json"
 SWEEP_COPY = "sweep.toml"
@@ -79,10 +80,16 @@ def make_folder(folder: Path) -> None:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write under a temporary name, then rename: never a half-written file."""
+    """Write under a temporary name, then rename: never a half-written file,
+    and no temporary one left when the write fails (a full disk)."""
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def read_error(path: Path) -> dict[str, Any] | None:
@@ -95,29 +102,58 @@ def read_error(path: Path) -> dict[str, Any] | None:
 
 @contextlib.contextmanager
 def folder_lock(folder: Path) -> Iterator[None]:
-    """Hold ``folder/.lock`` (flock) while a sweep writes there."""
+    """Hold ``folder/.lock`` (flock) while a sweep writes there.
+
+    The lock file is opened without following a symbolic link and without
+    truncating it (``O_NOFOLLOW``, no ``O_TRUNC``): a ``.lock`` that is a
+    link, or not a plain file of its own, is refused and left as it is.
+    """
     try:
         import fcntl
     except ImportError:  # not POSIX: no lock
         yield
         return
     path = folder / LOCK
-    with open(path, "a+") as handle:
+    fd = _open_lock(path, folder)
+    try:
         try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise SweepError(f"sweep error: {folder}: another flexfin sweep is writing there "
                              f"(it holds {path}); wait for it or choose another folder") from None
         except OSError:
             pass  # a file system without locks (some NFS set-ups): go on
-        try:
-            handle.seek(0)
-            handle.truncate()
-            handle.write(f"{socket.gethostname()} {os.getpid()}\n")
-            handle.flush()
-        except OSError:
-            pass
+        with contextlib.suppress(OSError):
+            os.ftruncate(fd, 0)  # our own plain file (checked): who holds it
+            os.pwrite(fd, f"{socket.gethostname()} {os.getpid()}\n".encode(), 0)
         yield
+    finally:
+        os.close(fd)
+
+
+def _open_lock(path: Path, folder: Path) -> int:
+    """The descriptor of the lock file: created, or opened as it is, never
+    through a link; refused if it is not a plain file with one name."""
+    import stat
+
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0) \
+        | getattr(os, "O_NONBLOCK", 0)
+    try:
+        fd = os.open(path, flags, 0o644)
+    except OSError as err:
+        if path.is_symlink():
+            raise SweepError(f"sweep error: {folder}: {path} is a symbolic link; flexfin "
+                             "does not follow it: remove it, or choose another folder") from None
+        raise SweepFolderError(f"sweep error: cannot write {path}: "
+                               f"{write_error_text(err)}") from None
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode) or info.st_nlink != 1:
+        os.close(fd)
+        what = "not a plain file" if not stat.S_ISREG(info.st_mode) else \
+            "a hard link to another file"
+        raise SweepError(f"sweep error: {folder}: {path} is {what}; remove it, or "
+                         "choose another folder")
+    return fd
 
 
 def remove_temp_files(folder: Path) -> int:
@@ -132,11 +168,50 @@ def remove_temp_files(folder: Path) -> int:
     return removed
 
 
+def _own_file(name: str) -> bool:
+    """Could a sweep have written this file (without a manifest yet)?"""
+    return name == LOCK or (name.startswith("case-") and name.endswith(
+        (".nc", ".error.json") + TEMP_SUFFIXES)) or (
+        name.startswith((MANIFEST, SWEEP_COPY, BASE_COPY)) and name.endswith(TEMP_SUFFIXES))
+
+
+def _same_sweep(manifest: dict[str, Any], plan: SweepPlan) -> bool:
+    """The same sweep, perhaps edited (values added, a resolution changed):
+    the same name and the same axes (names and keys)."""
+    axes = [(a.get("name"), [k.get("key") for k in a.get("keys", [])])
+            for a in manifest.get("axes", [])]
+    return manifest.get("name") == plan.name and axes == [(a.name, list(a.keys))
+                                                          for a in plan.axes]
+
+
+def check_folder(folder: Path, plan: SweepPlan, force: bool = False) -> None:
+    """Refuse a folder the sweep must not write into (we hold its lock).
+
+    A folder without a manifest must be new or hold only what a sweep
+    writes (so ``-o .`` never overwrites the user's ``base.toml``); one with
+    a manifest must hold this sweep (same name and axes) unless ``force``.
+    """
+    if (folder / MANIFEST).exists() or (folder / MANIFEST).is_symlink():
+        manifest = read_manifest(folder)
+        if not force and not _same_sweep(manifest, plan):
+            axes = ", ".join(str(a.get("name")) for a in manifest.get("axes", []))
+            raise SweepError(f"sweep error: {folder}: holds another sweep "
+                             f"(\"{manifest.get('name')}\", axes {axes}); choose a new folder "
+                             "with -o, or --force (force=True) to make it this sweep's (its "
+                             "files stay, unlisted)")
+        return
+    foreign = sorted(entry.name for entry in folder.iterdir() if not _own_file(entry.name))
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3
+                                          else "")
+        raise SweepError(f"sweep error: {folder}: holds files that are not a sweep's ({shown}); "
+                         "a sweep writes into a new or empty folder or its own: choose "
+                         "another with -o")
+
+
 def write_manifest(folder: Path, plan: SweepPlan) -> None:
-    """Write ``sweep.toml``, ``base.toml`` and the manifest ``cases.json``."""
-    header = f"# copy of {plan.source}, as run by flexfin {__version__}\n"
-    write_atomic(folder / SWEEP_COPY, header + plan.text)
-    write_atomic(folder / BASE_COPY, plan.base_toml)
+    """Write the manifest ``cases.json``, then ``sweep.toml`` and ``base.toml``
+    (in that order: copies are only ever written into a sweep's folder)."""
     manifest = {
         "format": MANIFEST_FORMAT,
         "flexfin_version": __version__,
@@ -151,6 +226,9 @@ def write_manifest(folder: Path, plan: SweepPlan) -> None:
                    "values": c.values, "updates": c.updates} for c in plan.cases],
     }
     write_atomic(folder / MANIFEST, json.dumps(manifest, indent=1))
+    header = f"# copy of {plan.source}, as run by flexfin {__version__}\n"
+    write_atomic(folder / SWEEP_COPY, header + plan.text)
+    write_atomic(folder / BASE_COPY, plan.base_toml)
 
 
 def read_manifest(folder: Path) -> dict[str, Any]:

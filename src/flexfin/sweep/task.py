@@ -21,6 +21,7 @@ from typing import Any
 from flexfin._version import __version__
 from flexfin.errors import SimulationError
 from flexfin.results import read_summary
+from flexfin.sweep.errors import is_disk_full, write_error_text
 from flexfin.sweep.plan import case_from_toml
 from flexfin.sweep.store import git_state, write_atomic
 
@@ -98,9 +99,12 @@ def run_case_task(task: Task) -> dict[str, Any]:
                                      "sweep_host": socket.gethostname()})
         result.to_netcdf(task.nc_path)
     except Exception as err:  # cannot write: retried on the next run
-        return record_failure(task, error_record(
-            task, "crash", err, f"cannot write {task.nc_path}: {type(err).__name__}: {err}",
-            traceback.format_exc(limit=20), time.perf_counter() - start))
+        message = f"cannot write {task.nc_path}: {write_error_text(err)}"
+        record = error_record(task, "crash", err, message, traceback.format_exc(limit=20),
+                              time.perf_counter() - start)
+        if is_disk_full(err):  # the sweep stops (every case would fail so): nothing written
+            return record | {"disk_full": message}
+        return record_failure(task, record)
     with contextlib.suppress(OSError):
         task.error_path.unlink()
     metrics = {k: float(v) for k, v in result.metrics.items()}

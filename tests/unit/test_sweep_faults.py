@@ -1,0 +1,267 @@
+"""Sweeps under faults and hostile input (issue 13, part 3): huge grids, a
+scheduler address that is not a scheduler, output folders that hold other
+files, a ``.lock`` symlink, a full disk and a read-only folder.
+
+The stand-in solver of test_sweep.py runs the cases, except where the
+command line runs real (tiny) cases. A full disk is a 2 MiB tmpfs mounted
+by the test: that needs root and a kernel that lets it mount; the tests
+are skipped otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import http.server
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from flexfin.sweep import SweepError, plan_sweep, run_sweep
+
+from test_sweep import fake_runner, freq_sweep  # noqa: E402 (tests/unit is on the path)
+
+
+def flexfin(*args: str, cwd: Path | None = None, timeout: float = 120):
+    """Run the command; (exit code, stderr lines, seconds)."""
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "flexfin", *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=cwd)
+    return proc.returncode, proc.stderr.strip().splitlines(), time.monotonic() - start
+
+
+def tiny_sweep_file(folder: Path, n: int = 2, name: str = "s.toml") -> Path:
+    path = folder / name
+    path.write_text("[base.foil]\npanels = 40\n[base.motion]\npitch_amplitude_deg = 5.0\n"
+                    "[base.solver]\nsteps_per_cycle = 20\nmax_cycles = 1\nmin_cycles = 1\n"
+                    f'[[axis]]\nkey = "motion.frequency"\n'
+                    f"range = {{ start = 2.0, stop = 3.0, num = {n} }}\n")
+    return path
+
+
+TINY_CASE = ("[foil]\npanels = 40\n[motion]\nfrequency = 2.0\npitch_amplitude_deg = 5.0\n"
+             "[solver]\nsteps_per_cycle = 20\nmax_cycles = 1\nmin_cycles = 1\n")
+
+
+# --------------------------------------------------------------------------
+# Huge grids
+# --------------------------------------------------------------------------
+
+def test_a_huge_grid_is_refused_at_once_with_its_size(tmp_path):
+    sweep = tmp_path / "huge.toml"
+    sweep.write_text('[[axis]]\nkey = "motion.frequency"\nrange = { start = 1, stop = 2, num = 1000 }\n'
+                     '[[axis]]\nkey = "motion.pitch_amplitude_deg"\n'
+                     "range = { start = 1, stop = 5, num = 1000 }\n")
+    code, lines, seconds = flexfin("sweep", str(sweep), "-o", str(tmp_path / "out"))
+    assert code == 2 and len(lines) == 1, lines
+    assert "1000 x 1000 = 1,000,000 points" in lines[0] and "100,000" in lines[0]
+    assert seconds < 10 and not (tmp_path / "out").exists()
+
+    start = time.monotonic()  # 10^7 points: refused before a value is built
+    spec = {"axis": [{"key": "motion.frequency", "range": {"start": 1, "stop": 2,
+                                                           "num": 10**7}}]}
+    with pytest.raises(SweepError, match=r"10000000 = 10,000,000 points"):
+        plan_sweep(spec)
+    assert time.monotonic() - start < 1.0
+
+
+def test_the_grid_limit_can_be_raised_or_lowered():
+    spec = freq_sweep([1.0, 2.0, 3.0])
+    with pytest.raises(SweepError, match="more than the limit of 2"):
+        plan_sweep(spec, max_cases=2)
+    assert len(plan_sweep(spec, max_cases=3).cases) == 3
+    assert len(plan_sweep(spec, max_cases=None).cases) == 3
+
+
+# --------------------------------------------------------------------------
+# Scheduler addresses that are no scheduler
+# --------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def http_server():
+    """A tiny HTTP server on 127.0.0.1 (what a Dask dashboard's port speaks)."""
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0),
+                                             http.server.SimpleHTTPRequestHandler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield server.server_address[1]
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@contextlib.contextmanager
+def closing_server():
+    """A TCP port that accepts and hangs up at once."""
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            with contextlib.suppress(OSError):
+                connection, _ = listener.accept()
+                connection.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        yield listener.getsockname()[1]
+    finally:
+        stop.set()
+        listener.close()
+
+
+@pytest.mark.parametrize("server", ["http", "hang-up", "missing-file"])
+def test_a_scheduler_address_that_is_no_scheduler_fails_in_one_line_with_exit_4(
+        tmp_path, server):
+    sweep = tiny_sweep_file(tmp_path)
+    out = tmp_path / "out"
+    if server == "missing-file":
+        where = contextlib.nullcontext(str(tmp_path / "no-such-scheduler.json"))
+    else:
+        where = http_server() if server == "http" else closing_server()
+    with where as port:
+        address = port if server == "missing-file" else f"tcp://127.0.0.1:{port}"
+        code, lines, seconds = flexfin("sweep", str(sweep), "-o", str(out),
+                                       "--scheduler", address, timeout=60)
+    assert code == 4, lines
+    assert len(lines) == 1 and lines[0].startswith("scheduler error: "), lines
+    assert seconds < 8.0  # 5 s for the scheduler, and Python's start-up
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------
+# The output folder
+# --------------------------------------------------------------------------
+
+def test_a_different_sweep_is_refused_in_a_folder_that_holds_one(tmp_path):
+    out = tmp_path / "out"
+    first = run_sweep(freq_sweep([1.0, 2.0], name="first"), out, workers=0,
+                      runner=fake_runner)
+    assert first.attrs["cases_run"] == 2
+    other = freq_sweep([3.0], name="other")
+    with pytest.raises(SweepError, match=r"holds another sweep \(\"first\", axes f\).*--force"):
+        run_sweep(other, out, workers=0, runner=fake_runner)
+    assert flexfin_manifest_name(out) == "first"
+    # The same sweep, grown, resumes as before.
+    grown = run_sweep(freq_sweep([1.0, 2.0, 4.0], name="first"), out, workers=0,
+                      runner=fake_runner)
+    assert grown.attrs["cases_run"] == 1 and grown.attrs["cases_reused"] == 2
+    # Asked for, the other sweep takes the folder; the earlier files stay.
+    forced = run_sweep(other, out, workers=0, runner=fake_runner, force=True)
+    assert forced.attrs["cases_run"] == 1 and flexfin_manifest_name(out) == "other"
+    assert len(list(out.glob("case-*.nc"))) == 4
+
+
+def flexfin_manifest_name(folder: Path) -> str:
+    import json
+
+    return json.loads((folder / "cases.json").read_text())["name"]
+
+
+def test_o_dot_never_overwrites_the_users_files_and_o_empty_is_refused(tmp_path):
+    sweep = tiny_sweep_file(tmp_path, name="sweep.toml")
+    base = tmp_path / "base.toml"
+    base.write_text("# my own base case\n")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    code, lines, _ = flexfin("sweep", "sweep.toml", "-o", ".", cwd=tmp_path)
+    assert code == 2 and len(lines) == 1, lines
+    assert "holds files that are not a sweep's (base.toml, sweep.toml)" in lines[0]
+    code, lines, _ = flexfin("sweep", "sweep.toml", "-o", "", cwd=tmp_path)
+    assert code == 2 and len(lines) == 1 and '-o ""' in lines[0], lines
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+@pytest.mark.parametrize("link", ["symbolic", "hard"])
+def test_the_lock_never_follows_a_link_nor_truncates_its_target(tmp_path, link):
+    out = tmp_path / "out"
+    out.mkdir()
+    precious = tmp_path / "precious.txt"
+    precious.write_text("keep me\n")
+    if link == "symbolic":
+        (out / ".lock").symlink_to(precious)
+    else:
+        os.link(precious, out / ".lock")
+    with pytest.raises(SweepError, match=r"\.lock is (a symbolic link|a hard link)"):
+        run_sweep(freq_sweep([1.0]), out, workers=0, runner=fake_runner)
+    assert precious.read_text() == "keep me\n"
+    assert not (out / "cases.json").exists()
+
+
+# --------------------------------------------------------------------------
+# A full disk, a read-only folder
+# --------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def mounted_tmpfs(folder: Path, size: str, read_only: bool = False):
+    """A tmpfs at ``folder`` (skip the test when it cannot be mounted)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    options = f"size={size}" + (",ro" if read_only else "")
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    try:
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(folder)],
+                              capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError) as err:
+        pytest.skip(f"cannot mount a tmpfs: {err}")
+    if done.returncode:
+        pytest.skip(f"cannot mount a tmpfs: {done.stderr.strip()}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True, timeout=30)
+
+
+def fill(folder: Path, leave: int) -> Path:
+    """Fill the file system of ``folder`` but for about ``leave`` bytes."""
+    filler = folder / "filler"
+    free = os.statvfs(folder).f_bavail * os.statvfs(folder).f_frsize
+    filler.write_bytes(b"\0" * max(0, free - leave))
+    return filler
+
+
+def test_a_sweep_onto_a_full_disk_stops_with_one_line_and_leaves_no_temporary_file(tmp_path):
+    sweep = tiny_sweep_file(tmp_path, n=12)
+    with mounted_tmpfs(tmp_path / "tiny", "2m") as disk:
+        filler = fill(disk, 100_000)  # a couple of cases fit
+        out = disk / "out"
+        code, lines, _ = flexfin("sweep", str(sweep), "-o", str(out), "--workers", "2")
+        assert code == 1, lines
+        assert len(lines) == 1 and "the disk is full" in lines[0] and "ENOSPC" in lines[0]
+        assert not list(out.glob("*.tmp")) and not list(out.glob("*.error.json"))
+        kept = len(list(out.glob("case-*.nc")))
+        filler.unlink()  # space again: the same command resumes
+        code, lines, _ = flexfin("sweep", str(sweep), "-o", str(out), "--workers", "2")
+        assert code == 0, lines
+        assert f"12 of 12 cases done ({12 - kept} run now)" in lines[-1]
+
+
+def test_run_onto_a_full_disk_says_cannot_write_and_exits_1(tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text(TINY_CASE)
+    with mounted_tmpfs(tmp_path / "tiny", "2m") as disk:
+        for leave in (0, 8_000, 20_000):  # no room at all, or a part of the file
+            filler = fill(disk, leave)
+            code, lines, _ = flexfin("run", str(case), "-q", "-o", str(disk / "out.nc"))
+            assert code == 1, (leave, lines)
+            assert len(lines) == 1 and lines[0].startswith(f"error: cannot write {disk}/out.nc")
+            assert "the disk is full" in lines[0]
+            assert sorted(p.name for p in disk.iterdir()) == ["filler"]
+            filler.unlink()
+
+
+def test_run_figure_into_a_read_only_folder_says_cannot_write_and_exits_1(tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text(TINY_CASE)
+    with mounted_tmpfs(tmp_path / "ro", "1m", read_only=True) as folder:
+        code, lines, _ = flexfin("run", str(case), "-q", "--figure", str(folder / "f.png"))
+    assert code == 1 and len(lines) == 1, lines
+    assert lines[0].startswith("error: cannot write") and "Read-only file system" in lines[0]
+

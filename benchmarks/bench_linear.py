@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def tasks(case):
     from flexfin.linear import solve_linear
     from flexfin.linear.maps import linear_map
-    from flexfin.linear.modes import modes
+    from flexfin.linear.modal import modes
     from flexfin.simulation import simulate
 
     pi_k = np.geomspace(0.02, 1.5, 200)

@@ -15,7 +15,7 @@ from flexfin import theory
 from flexfin.case import case_from_dict, stiffness_from_pi_k
 from flexfin.linear import solve_linear
 from flexfin.linear.maps import linear_map
-from flexfin.linear.modes import modes
+from flexfin.linear.modal import modes
 from flexfin.linear.reference import leading_edge_spring_plate
 from flexfin.simulation import Simulation, simulate
 
@@ -195,27 +195,50 @@ def richardson_half(coarse, fine):
     return fine + (fine - coarse) / (math.sqrt(2.0) - 1.0)
 
 
+def time_domain_runs(hinges, steps_list, cycles=12):
+    out = []
+    for steps in steps_list:
+        m = simulate(time_domain_case(hinges, AMPLITUDE_DEG, steps, cycles), progress=False).metrics
+        out.append({"A_star": m["A_star"], "Ct": m["Ct"] - steady_drag(steps), "Cp": m["Cp"]})
+    return out
+
+
+# Steps per cycle n (and 2n) of the Richardson pair: the lightly damped
+# spring plate (zeta = 0.1 at its resonance) enters the sqrt(dt) regime
+# later (its Ct difference at Pi_k 0.309: -0.09, -0.68, -0.96, -1.24, -1.38%
+# at 100, 150, 200, 300, 400 steps; limit -2.4% from 200/400, -2.6% from
+# 150/300, but -3.1% from 100/200).
+RICHARDSON_STEPS = {"lambda_0": 150, "lambda_0.4": 100, "lambda_0.8": 100, "two_hinges": 100}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("foil", list(FOILS))
 @pytest.mark.parametrize("pi_k", list(PAPER_PI_K[::3]))
-def test_time_domain_converges_to_the_linear_model(foil, pi_k):
-    """The time domain at 100 and 200 steps per cycle, 12 cycles: its error
-    against the linear model shrinks with dt, and its dt -> 0 limit
-    (Richardson, order 1/2) agrees within 3% in A*, Ct and Cp."""
+def test_flexible_foils_match_the_time_domain_over_the_paper_grid(foil, pi_k):
+    """12 cycles at n and 2n steps per cycle: the time domain's dt -> 0
+    limit (Richardson, order 1/2) is within 3% of the linear model in A*,
+    Ct and Cp.  (Its difference need not shrink with dt: where the limit
+    itself differs, as for lambda 0 at Pi_k 0.309, it grows towards it.)"""
     hinges = FOILS[foil](float(pi_k))
-    case = time_domain_case(hinges, AMPLITUDE_DEG, 100, 12)
-    lin = solve_linear(case).metrics
-    runs = []
-    for steps in (100, 200):
-        m = simulate(time_domain_case(hinges, AMPLITUDE_DEG, steps, 12), progress=False).metrics
-        runs.append({"A_star": m["A_star"], "Ct": m["Ct"] - steady_drag(steps), "Cp": m["Cp"]})
-    # Below the time domain's periodicity tolerance (0.5% between cycles)
-    # the differences are not resolved, and need not shrink.
-    floor = case.solver.periodic_tolerance
+    n = RICHARDSON_STEPS[foil]
+    lin = solve_linear(time_domain_case(hinges, AMPLITUDE_DEG, n, 12)).metrics
+    coarse, fine = time_domain_runs(hinges, (n, 2 * n))
     for key in ("A_star", "Ct", "Cp"):
-        coarse, fine = runs[0][key], runs[1][key]
-        assert abs(fine - lin[key]) < max(abs(coarse - lin[key]), floor * abs(lin[key])), key
-        assert richardson_half(coarse, fine) == pytest.approx(lin[key], rel=0.03), key
+        assert richardson_half(coarse[key], fine[key]) == pytest.approx(lin[key], rel=0.03), key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hinges", [[{"position": 0.4, "pi_k": 0.3955}],
+                                    [{"position": 0.8, "pi_k": 0.3091}]])
+def test_time_domain_converges_to_the_linear_model_like_sqrt_dt(hinges):
+    """From 100 to 200 steps per cycle the time domain's difference from
+    the linear model shrinks, and its dt -> 0 limit (Richardson, order 1/2)
+    is within 1% in A*, Ct and Cp."""
+    lin = solve_linear(time_domain_case(hinges, AMPLITUDE_DEG, 100, 12)).metrics
+    coarse, fine = time_domain_runs(hinges, (100, 200))
+    for key in ("A_star", "Ct", "Cp"):
+        assert abs(fine[key] - lin[key]) < abs(coarse[key] - lin[key]), key
+        assert richardson_half(coarse[key], fine[key]) == pytest.approx(lin[key], rel=0.01), key
 
 
 # --------------------------------------------------------------------------

@@ -8,11 +8,19 @@ Public API::
     res = solve_linear(case)            # LinearResult: .metrics, .hinges, .to_netcdf()
     ds = linear_map(case, pi_k=np.geomspace(0.05, 1, 200),
                     reduced_frequency=np.linspace(0.5, 5, 200))
-    ms = modes(case)                    # ModeSet: .modes, .resonant_pi_k
+    ms = modes(case)                    # ModeSet: .modes, .resonant_pi_k, .as_dict()
+
+Modules: ``model`` (base flow, sensitivities, structure), ``wake`` (planar
+wake), ``fluid`` (first-order flow per frequency), ``response`` (coupling,
+second-order means, LinearResult), ``maps``, ``modal`` (modes), ``reference``
+(thin-plate LE-spring theory).
 """
 
+from .maps import linear_map, linear_metrics, linear_sweep
+from .modal import Mode, ModeSet, modes
 from .model import LinearModel, NotLinearizableError, build_model, check_linearizable
 from .response import LINEAR_METRIC_KEYS, HingeResponse, LinearResult, solve_linear
 
 __all__ = ["LinearModel", "NotLinearizableError", "build_model", "check_linearizable",
-           "LINEAR_METRIC_KEYS", "HingeResponse", "LinearResult", "solve_linear"]
+           "LINEAR_METRIC_KEYS", "HingeResponse", "LinearResult", "solve_linear",
+           "linear_map", "linear_metrics", "linear_sweep", "Mode", "ModeSet", "modes"]

@@ -28,7 +28,7 @@ above the branch cut of E_1 on the negative real axis.  So
     phi(P) = Delta_mu [I(z) - I(conj z)] / (4 pi i).
 
 The same expression is the analytic continuation to complex omega (used for
-the coupled modes, :mod:`flexfin.linear.modes`) as long as the argument
+the coupled modes, :mod:`flexfin.linear.modal`) as long as the argument
 i kappa (x_a - z) keeps a positive imaginary part, i.e. for modes whose
 damping ratio is well below 1.  At omega = 0 it tends to the angle the sheet
 subtends, atan2(p_y, x_a - p_x) / (2 pi) (used as the steady limit).

@@ -14,7 +14,6 @@ from flexfin.errors import CaseError
 from flexfin.fluid import surface_derivative
 from flexfin.linear import NotLinearizableError, build_model, check_linearizable, solve_linear
 from flexfin.linear.maps import linear_map, linear_metrics
-from flexfin.linear.model import surface_derivative_matrix
 from flexfin.linear.modal import coupled_modes, modes
 from flexfin.linear.wake import planar_wake_potential, planar_wake_potential_discretized
 from flexfin.simulation import Simulation

@@ -49,8 +49,9 @@ from ..errors import CaseError
 from ..fluid import surface_derivative
 from ..geometry import FoilGeometry, build_foil
 from ..simulation import make_chain
-from ..structure import Chain, chain_residual
-from .wake import ConvectedWake, convected_wake, planar_wake_potential
+from ..structure import Chain
+from .structure import LinearStructure, linear_structure
+from .wake import convected_wake, planar_wake_potential
 
 __all__ = ["LinearModel", "build_model", "NotLinearizableError", "check_linearizable"]
 
@@ -159,28 +160,6 @@ class LoadLayout:
     @property
     def size(self) -> int:
         return self.n_passive + 3 * self.n_elements + 3
-
-
-@dataclass(frozen=True)
-class LinearStructure:
-    r"""Linearized Eq. (4') about the straight chain at rest: for each passive
-    element p,
-
-        sum_e [M_pe theta_e'' + C_pe theta_e' + K_pe theta_e] + B_p a_LE,y = Q_p,
-
-    e over every element (column 0 is the driven one).  K = sum_h k_h K_h."""
-
-    mass: np.ndarray  # (n_p, n_el) [kg m]
-    damping: np.ndarray  # (n_p, n_el) [N m s/rad]
-    stiffness_unit: np.ndarray  # (n_h, n_p, n_el): d K / d k_h [-]
-    le_acceleration: np.ndarray  # (n_p,) B [kg m / m]
-    stiffness: np.ndarray  # (n_h,) k_h of the case [N m/rad]
-    hinge_damping: np.ndarray  # (n_h,) c_h [N m s/rad]
-
-    def stiffness_matrix(self, k: np.ndarray | None = None) -> np.ndarray:
-        """K (n_p, n_el) for hinge stiffnesses k (..., n_h); default the case's."""
-        k = self.stiffness if k is None else np.asarray(k, dtype=float)
-        return np.einsum("...h,hpe->...pe", k, self.stiffness_unit)
 
 
 @dataclass(frozen=True)
@@ -419,44 +398,6 @@ def _sensitivities(layout, base: BaseFlow, n_g: int) -> Sensitivities:
     return Sensitivities(**stack)
 
 
-def _linear_structure(chain: Chain) -> LinearStructure:
-    """Jacobians of :func:`flexfin.structure.chain_residual` at the straight
-    chain at rest (central differences; the residual is linear there up to
-    the centripetal terms, which central differences cancel)."""
-    n_el = chain.lengths.size
-    n_p = n_el - 1
-    h = 1e-4
-    zero = np.zeros(n_el)
-    q0 = np.zeros(n_p)
-
-    def residual(th=zero, dth=zero, ddth=zero, a0=np.zeros(2), stiff=None, damp=None):
-        return chain_residual(th, dth, ddth, a0, q0, chain.lengths, chain.mass, chain.static,
-                              chain.inertia, chain.stiffness if stiff is None else stiff,
-                              chain.damping if damp is None else damp)
-
-    def jac(arg, **fixed):
-        cols = []
-        for e in range(n_el):
-            d = np.zeros(n_el)
-            d[e] = h
-            cols.append((residual(**{arg: d}, **fixed) - residual(**{arg: -d}, **fixed)) / (2 * h))
-        return np.array(cols).T.reshape(n_p, n_el)
-
-    mass = jac("ddth")
-    damping = jac("dth")
-    units = []
-    for hinge in range(n_p):
-        k = np.zeros(n_el)
-        k[hinge + 1] = 1.0
-        units.append(jac("th", stiff=k))
-    unit = np.array(units).reshape(n_p, n_p, n_el)
-    a = np.array([0.0, h])
-    b = (residual(a0=a) - residual(a0=-a)) / (2 * h)
-    return LinearStructure(mass=mass, damping=damping, stiffness_unit=unit, le_acceleration=b,
-                           stiffness=np.array(chain.stiffness[1:], dtype=float),
-                           hinge_damping=np.array(chain.damping[1:], dtype=float))
-
-
 def build_model(case, *, wake: str = "convected", max_frequency: float | None = None,
                 wake_length: float = WAKE_LENGTH) -> LinearModel:
     """The frequency-independent part of the linear model of ``case``:
@@ -490,7 +431,7 @@ def build_model(case, *, wake: str = "convected", max_frequency: float | None = 
     wake_model = make_wake(wake, body, base, speed, foil.chord, top, wake_length)
     return LinearModel(case=case, geometry=geometry, layout=layout, chain=chain,
                        density=density, speed=speed, chord=foil.chord, body=body, base=base,
-                       sens=sens, structure=_linear_structure(chain), load_layout=loads,
+                       sens=sens, structure=linear_structure(chain), load_layout=loads,
                        load_matrix=_load_matrix(body, layout, loads.size), source=source,
                        doublet_lu=lu, surface_operator=surface_derivative_matrix(body.length),
                        kutta=kutta, trailing_edge_x=te_x, wake=wake_model)

@@ -49,12 +49,13 @@ def fail(message: str, code: int) -> NoReturn:
     raise typer.Exit(code)
 
 
-def load_case_or_exit(path: Path):
-    """The validated case in ``path``, or exit 2 with the CaseError's line."""
+def load_case_or_exit(path: Path, *, require_motion: bool = False):
+    """The validated case in ``path``, or exit 2 with the CaseError's line
+    (``require_motion``: as for :func:`flexfin.case.load_case`)."""
     from flexfin.case import load_case
 
     try:
-        return load_case(path)
+        return load_case(path, require_motion=require_motion)
     except CaseError as err:
         fail(str(err), EXIT_CASE)
 
@@ -72,25 +73,39 @@ def json_number(value: Any) -> Any:
 
 
 def emit_json(obj: dict[str, Any]) -> None:
-    """Print ``obj`` as one line of strict JSON (the last line of stdout)."""
-    clean = {key: json_number(v) if not isinstance(v, str) else v for key, v in obj.items()}
+    """Print ``obj`` as one line of strict JSON (the last line of stdout);
+    strings and lists of strings are kept, every other value is a number."""
+    clean = {key: v if isinstance(v, (str, list)) else json_number(v) for key, v in obj.items()}
     typer.echo(json.dumps(clean, allow_nan=False))
 
 
 def _format(value: Any) -> str:
     if value is None:
-        return "nan"
+        return "n/a"
     return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
-def print_table(summary: dict[str, Any]) -> None:
-    """A short human-readable table of the metrics and run facts."""
+def print_table(summary: dict[str, Any], undefined: dict[str, str] | None = None) -> None:
+    """A short human-readable table of the metrics and run facts; a key of
+    ``undefined`` shows its reason ("n/a (power <= 0: ...)") instead."""
+    undefined = undefined or {}
     keys = [k for k in METRIC_KEYS if k in summary]
     keys += [k for k in summary if k not in keys and k not in INFO_KEYS]
     keys += [k for k in INFO_KEYS if k in summary]
     width = max((len(k) for k in keys), default=0)
     for key in keys:
-        typer.echo(f"{key:<{width}}  {_format(summary[key])}")
+        typer.echo(f"{key:<{width}}  {undefined.get(key) or _format(summary[key])}")
+
+
+def printed_summary(summary: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
+    """The summary as ``run`` prints it: every value a JSON number, None
+    where it is undefined or meaningless (:func:`flexfin.metrics.undefined_metrics`),
+    and those keys with their reasons."""
+    from flexfin.metrics import undefined_metrics
+
+    numbers = {key: json_number(value) for key, value in summary.items()}
+    undefined = undefined_metrics(numbers)
+    return {key: None if key in undefined else v for key, v in numbers.items()}, undefined
 
 
 def partial_path(output: Path) -> Path:
@@ -153,8 +168,14 @@ def run(
     quiet: Annotated[bool, typer.Option(
         "--quiet", "-q", help="No progress bar, table or file messages.")] = False,
 ) -> None:
-    """Run one simulation of CASE and report its cycle-averaged metrics."""
-    the_case = load_case_or_exit(case)
+    """Run one simulation of CASE and report its cycle-averaged metrics.
+
+    A metric that is undefined or meaningless (not finite; an efficiency
+    from an input power <= 0 or above 1 in magnitude) is printed as
+    "n/a (reason)" in the table and as null in the JSON object, whose
+    "warnings" list names each with its reason.
+    """
+    the_case = load_case_or_exit(case, require_motion=True)
     from flexfin.simulation import simulate
 
     try:
@@ -177,11 +198,11 @@ def run(
         plot_snapshot(result, figure)
         if not quiet:
             typer.echo(f"figure written to {figure}", err=True)
-    summary = {key: json_number(value) for key, value in result.summary().items()}
+    summary, undefined = printed_summary(result.summary())
     if as_json:
-        emit_json(summary)
+        emit_json({**summary, "warnings": [f"{key}: {why}" for key, why in undefined.items()]})
     elif not quiet:
-        print_table(summary)
+        print_table(summary, undefined)
 
 
 # --------------------------------------------------------------------------
@@ -431,7 +452,7 @@ def animate(
     if from_nc is not None:
         result, frames, the_case = _saved_animation(from_nc, cycles, say)
     else:
-        result, frames, the_case = None, None, load_case_or_exit(case)
+        result, frames, the_case = None, None, load_case_or_exit(case, require_motion=True)
     from flexfin import animate as movie
 
     if the_case is not None:

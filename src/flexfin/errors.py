@@ -22,19 +22,45 @@ class FlexfinError(Exception):
     """Base class of all flexfin errors."""
 
 
+VALUE_WIDTH = 80
+"""The longest value a message echoes (longer ones end in "...")."""
+
+
+_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def clip(text: str, width: int = VALUE_WIDTH) -> str:
+    """``text`` on one line (control characters escaped) and at most
+    ``width`` characters: a message stays one short line whatever the input."""
+    head = text[:2 * width]
+    shown = "".join(_ESCAPES.get(c, f"\\x{ord(c):02x}") if ord(c) < 32 or c == "\x7f" else c
+                    for c in head)
+    if len(shown) <= width and len(head) == len(text):
+        return shown
+    return shown[:width - 3] + "..."
+
+
 def format_value(value: Any) -> str:
-    """Show a case value the way the user wrote it in TOML (one line)."""
+    """Show a case value the way the user wrote it in TOML (one line, at
+    most about 80 characters)."""
     if value is _MISSING:
         return "<missing>"
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        head = value[:2 * VALUE_WIDTH]
+        text = '"' + head.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return clip(text if len(head) == len(value) else text + "...")
     if isinstance(value, float):
         return repr(value)
-    text = repr(value)
+    if isinstance(value, int) and value.bit_length() > 256:
+        return f"an integer of {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):  # nested too deeply, or an int too long to print
+        text = f"<a {type(value).__name__} too large to show>"
     # A whole table as the value can be long; the message must stay one line.
-    return text if len(text) <= 80 else text[:77] + "..."
+    return clip(text)
 
 
 class _Missing:
@@ -74,10 +100,12 @@ class CaseError(FlexfinError):
         super().__init__(str(self))
 
     def __str__(self) -> str:
+        reason = clip(str(self.reason), 4 * VALUE_WIDTH)
         if self.path:
-            return f"case error: {self.path} = {format_value(self.value)}: {self.reason}"
-        where = self.file if self.file is not None else format_value(self.value)
-        return f"case error: {where}: {self.reason}"
+            return (f"case error: {clip(self.path)} = {format_value(self.value)}: "
+                    f"{reason}")
+        where = clip(self.file) if self.file is not None else format_value(self.value)
+        return f"case error: {where}: {reason}"
 
     def __reduce__(self):
         # Keep the keyword-only `file` when the error crosses a process pool.

@@ -21,6 +21,39 @@ import math
 
 import numpy as np
 
+# An efficiency is only a number with a positive input power above this
+# (Cp, Cp_actuator; dimensionless) and at most 1 in magnitude.
+POWER_FLOOR = 1e-12
+EFFICIENCIES = {"eta": "Cp", "eta_actuator": "Cp_actuator"}
+
+
+def undefined_metrics(summary: dict) -> dict[str, str]:
+    """The keys of a run's summary (metrics and run facts) that must not be
+    printed as numbers, each with the reason (docs/cases.md, "Results that
+    are not numbers"): a value that is not finite (None, NaN, inf), and an
+    efficiency from an input power <= POWER_FLOOR (the drive puts no power
+    in: a ratio to it says nothing) or of magnitude above 1 (thrust power
+    above the input power, or drag power above it: the case is not resolved
+    or eta is not an efficiency there). The values stay in the Result and
+    its NetCDF file as computed."""
+    out: dict[str, str] = {}
+    for key, value in summary.items():
+        if value is None or not math.isfinite(float(value)):
+            out[key] = "n/a (not finite: no full cycle, or a zero denominator)"
+    for key, power_key in EFFICIENCIES.items():
+        if key not in summary or key in out:
+            continue
+        power, eta = summary.get(power_key), float(summary[key])
+        if power is None or not math.isfinite(float(power)) or power <= POWER_FLOOR:
+            shown = "n/a" if power is None else f"{float(power):.3g}"
+            out[key] = f"n/a (power <= 0: {power_key} = {shown}, the drive puts no power in)"
+        elif abs(eta) > 1.0:
+            what = "thrust" if eta > 0 else "drag"
+            out[key] = (f"n/a (|{key}| > 1: {key} = {eta:.3g}, {what} power above the input "
+                        "power; not an efficiency)")
+    return out
+
+
 def cycle_mean(values: np.ndarray, steps_per_cycle: int, cycle: int | None = None) -> float:
     """Mean of ``values`` over the last full cycle (or over cycle ``cycle``,
     counted from 0)."""

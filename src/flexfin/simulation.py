@@ -6,6 +6,7 @@ One loop serves every foil: a rigid foil is the chain with zero hinges.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time as wallclock
@@ -33,6 +34,20 @@ from .wake import Wake
 RELEASE_FRACTION = 0.3
 # A surface speed this many times the stream is taken as divergence.
 _DIVERGED_SPEED_RATIO = 1.0e3
+# What a numerical failure inside a step raises; see Simulation._numerics.
+_NUMERICAL_ERRORS = (np.linalg.LinAlgError, FloatingPointError, OverflowError,
+                     ZeroDivisionError, ValueError)
+
+
+def _failed_quantity(exc: BaseException, phase: str) -> str | None:
+    """What failed, by name, for the numerical errors of a step; None for a
+    ValueError that says nothing of non-finite numbers (a bug: re-raised)."""
+    if isinstance(exc, np.linalg.LinAlgError):
+        return f"{phase}: linear system"
+    if isinstance(exc, ValueError):
+        text = str(exc).lower()
+        return f"{phase}: non-finite values" if "inf" in text or "nan" in text else None
+    return f"{phase}: {'overflow' if isinstance(exc, OverflowError) else 'arithmetic'}"
 
 
 def motion_of(case) -> PitchHeave:
@@ -215,33 +230,42 @@ class Simulation:
         ``partial``) when a step does not converge or the run diverges."""
         # The dense solves are small (N ~ 150): BLAS threads only fight the
         # compiled kernels' threads for the cores, and lose badly.
-        with threadpool_limits(limits=1, user_api="blas"):
+        # numpy's floating-point warnings stay quiet: a step whose numbers
+        # overflow ends in the one-line SimulationError of _check/_numerics.
+        with threadpool_limits(limits=1, user_api="blas"), \
+                np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             return self._run(progress, observer)
 
     def _run(self, progress: bool | None, observer) -> Result:
         start = wallclock.perf_counter()
-        rec = Record.allocate(self.max_steps, self.geometry.n_elements)
-        history = PotentialHistory(self.dt)
-        body, pose = self.body_at(0.0)
-        # The wake's first free node: where the TE was one step before the
-        # start, carried by the stream (the foil is impulsively started).
-        previous_te = self.body_at(-self.dt)[0].te + self.dt * self.fluid.freestream
-        wake = Wake.start(self.max_steps + 2, previous_te, body.te)
+        try:
+            rec = Record.allocate(self.max_steps, self.geometry.n_elements)
+            history = PotentialHistory(self.dt)
+            body, pose = self.body_at(0.0)
+            # The wake's first free node: where the TE was one step before the
+            # start, carried by the stream (the foil is impulsively started).
+            previous_te = self.body_at(-self.dt)[0].te + self.dt * self.fluid.freestream
+            wake = Wake.start(self.max_steps + 2, previous_te, body.te)
+        except MemoryError:
+            raise SimulationError(f"{self.max_steps} steps do not fit in memory", step=0,
+                                  time=0.0, quantity="time histories and wake") from None
         show = sys.stderr.isatty() if progress is None else progress
         bar = _progress_bar(self.max_steps, show)
         n_done = 0
         step = None
         try:
             for n in range(self.max_steps):
-                step = self._step(n, wake, history, rec, n_done, step)
-                wake.set_kutta_strength(step.solution.mu_kutta)
-                self._check(n, step.t, step.solution, rec, n_done)
-                self._record(rec, step)
+                with self._numerics(n, "flow and structure", rec, n_done):
+                    step = self._step(n, wake, history, rec, n_done, step)
+                    wake.set_kutta_strength(step.solution.mu_kutta)
+                    self._check(n, step.t, step.solution, rec, n_done, step.chain)
+                    self._record(rec, step)
                 n_done = n + 1
                 if observer is not None:
                     observer(step)
-                history.push(step.solution.mu)
-                self._convect(step.body, step.solution, wake)
+                with self._numerics(n, "wake roll-up", rec, n_done):
+                    history.push(step.solution.mu)
+                    self._convect(step.body, step.solution, wake)
                 bar.update(1)
                 if self._finished(rec, n_done):
                     break
@@ -291,7 +315,27 @@ class Simulation:
         series = {"thrust": -rec.force[:n_done, 0], "power": rec.power[:n_done]}
         return periodic(series, self.steps_per_cycle, self.case.solver.periodic_tolerance)
 
-    def _check(self, n, t, sol, rec, n_done) -> None:
+    @contextlib.contextmanager
+    def _numerics(self, n: int, phase: str, rec: Record, n_done: int):
+        """Turn a numerical failure of step ``n`` (a singular system, an
+        overflow, a division by zero, NaN or inf where a solver needs finite
+        numbers) into the SimulationError that names the step, its time and
+        the quantity, with the record so far as ``partial``."""
+        try:
+            yield
+        except SimulationError:
+            raise
+        except _NUMERICAL_ERRORS as exc:
+            quantity = _failed_quantity(exc, phase)
+            if quantity is None:
+                raise
+            partial = self._result(rec.trimmed(n_done), None, None, math.nan)
+            message = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+            raise SimulationError(f"{message} ({type(exc).__name__}); the run cannot go on",
+                                  step=n, time=n * self.dt, quantity=quantity,
+                                  partial=partial) from None
+
+    def _check(self, n, t, sol, rec, n_done, chain=None) -> None:
         """Stop with a clear message (and the record so far) on divergence."""
         speed = np.max(np.hypot(sol.velocity[:, 0], sol.velocity[:, 1]))
         problem = None
@@ -299,6 +343,11 @@ class Simulation:
             problem = ("surface potential", "is not finite (NaN or inf)")
         elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self.speed:
             problem = ("surface velocity", f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} U")
+        elif not np.all(np.isfinite(sol.force)):
+            problem = ("fluid force", "is not finite (NaN or inf)")
+        elif chain is not None and not (np.all(np.isfinite(chain.th))
+                                        and np.all(np.isfinite(chain.dth))):
+            problem = ("hinge angles", "are not finite (NaN or inf)")
         if problem:
             partial = self._result(rec.trimmed(n_done), None, None, math.nan)
             raise SimulationError(step=n, time=t, quantity=problem[0],
@@ -388,4 +437,11 @@ def simulate(case, progress: bool | None = None,
              observer: Callable[[Step], None] | None = None) -> Result:
     """Run one case (a :class:`flexfin.case.Case`) and return its Result
     (``progress`` and ``observer`` as for :meth:`Simulation.run`)."""
-    return Simulation(case).run(progress, observer)
+    try:
+        simulation = Simulation(case)
+    except _NUMERICAL_ERRORS as exc:
+        if _failed_quantity(exc, "set-up") is None:
+            raise
+        raise SimulationError(f"{str(exc)[:200]} ({type(exc).__name__})", step=0, time=0.0,
+                              quantity=_failed_quantity(exc, "set-up")) from None
+    return simulation.run(progress, observer)

@@ -11,7 +11,10 @@ from TOML, and their refusals as one line.
   terms (:mod:`flexfin.case` and :mod:`flexfin.sweep.spec` each add their
   own wording);
 * :func:`file_errors`: the ways reading a TOML file fails (no such file, a
-  directory, unreadable, not UTF-8, invalid TOML), each as one reason.
+  directory, unreadable, not UTF-8, invalid TOML, nested too deeply), each
+  as one reason; :func:`read_toml` reads one inside it, refusing what is
+  not a regular file (a FIFO, a device such as /dev/zero) or is larger
+  than :data:`MAX_TOML_BYTES`, without reading it whole.
 
 Only pydantic and the standard library are imported here: a sweep's worker
 process imports this module before it sets its thread counts.
@@ -20,7 +23,9 @@ process imports this module before it sets its thread counts.
 from __future__ import annotations
 
 import contextlib
+import os
 import re
+import stat
 import tomllib
 import typing
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -29,7 +34,8 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 __all__ = ["StrictModel", "join_path", "first_error", "model_in", "field_at", "unknown_key",
-           "pydantic_message", "TYPE_NAMES", "BOUNDS", "file_errors"]
+           "pydantic_message", "TYPE_NAMES", "BOUNDS", "file_errors", "read_toml",
+           "MAX_TOML_BYTES"]
 
 
 class StrictModel(BaseModel):
@@ -142,4 +148,49 @@ def file_errors(what: str, fail: Callable[[str], Exception]) -> Iterator[None]:
     except UnicodeDecodeError:
         raise fail("not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
-        raise fail(f"invalid TOML: {exc}") from None
+        raise fail(f"invalid TOML: {one_line(str(exc))}") from None
+    except RecursionError:
+        raise fail("invalid TOML: arrays or tables nested too deeply") from None
+
+
+MAX_TOML_BYTES = 1024 * 1024
+"""The largest case or sweep file read (1 MiB; the paper's files are ~1 kB)."""
+
+
+def _kind_of(mode: int) -> str:
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def read_toml(path: str | os.PathLike, what: str,
+              fail: Callable[[str], Exception]) -> tuple[dict[str, Any], str]:
+    """The table and the text of the TOML file ``path``, or ``fail(reason)``
+    raised for every way reading it fails (:func:`file_errors`), for a path
+    that is not a regular file (``is a FIFO (named pipe), not a <what>
+    file``: checked before opening, which would block on a FIFO) and for
+    one over :data:`MAX_TOML_BYTES` (at most that many bytes plus one are
+    read: /dev/zero is refused, not read until memory runs out)."""
+    with file_errors(what, fail):
+        info = os.stat(path)
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError(path)
+        if not stat.S_ISREG(info.st_mode):
+            raise fail(f"is {_kind_of(info.st_mode)}, not a {what} file")
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_TOML_BYTES + 1)
+        if len(raw) > MAX_TOML_BYTES:
+            raise fail(f"over {MAX_TOML_BYTES // 1024} KiB: too large for a {what} file "
+                       f"(is it one?)")
+        text = raw.decode("utf-8")
+        return tomllib.loads(text), text
+
+
+def one_line(text: str, limit: int = 200) -> str:
+    """``text`` on one line (newlines escaped) and at most ``limit`` characters."""
+    text = text.replace("\r", "\\r").replace("\n", "\\n")
+    return text if len(text) <= limit else text[:limit - 3] + "..."

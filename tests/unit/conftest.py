@@ -6,6 +6,8 @@ import pytest
 
 TINY_CASE = """\
 # A rigid foil, as small as the solver allows: seconds, not minutes.
+[motion]
+pitch_amplitude_deg = 5.0
 [foil]
 panels = 40
 [solver]

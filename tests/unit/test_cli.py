@@ -150,8 +150,9 @@ def test_json_is_the_last_line_and_holds_numbers(tiny_case, fake_solver):
     assert result.exit_code == 0, result.stderr
     last = result.stdout.strip().splitlines()[-1]
     data = json.loads(last)
-    assert set(data) == set(METRIC_KEYS) | set(INFO_KEYS)
-    assert data["eta"] is None  # NaN -> null
+    assert set(data) == set(METRIC_KEYS) | set(INFO_KEYS) | {"warnings"}
+    assert data["eta"] is None  # NaN -> null, and said why
+    assert [w.split(":")[0] for w in data["warnings"]] == ["eta"]
     assert data["Ct"] == pytest.approx(0.1) and data["steps"] == 40
     assert "NaN" not in last
 

@@ -9,7 +9,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import BaseModel, Field, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
 from flexfin.errors import CaseError
@@ -44,15 +44,29 @@ def _range_text(gt=None, ge=None, lt=None, le=None) -> str:
 
 
 def _field(default: Any = ..., *, unit: str = "", description: str = "",
-           gt=None, ge=None, lt=None, le=None) -> Any:
+           gt=None, ge=None, lt=None, le=None, limits: tuple[float, float] | None = None,
+           why: str = "") -> Any:
     """A pydantic Field that also remembers its allowed range and unit.
 
     The range text and unit are kept in ``json_schema_extra`` so that error
-    messages can say what is allowed, in the user's terms.
+    messages can say what is allowed, in the user's terms. ``limits``
+    (low, high), both inclusive, narrow the range to where the model means
+    something (docs/cases.md, "Limits"); ``why`` says why, in a few words.
+    They are checked after the type and the plain range, by
+    :meth:`_Config._within_limits`.
     """
     extra = {"allowed": _range_text(gt, ge, lt, le), "unit": unit}
+    if limits is not None:
+        extra.update(limits=list(limits), why=why)
     return Field(default, gt=gt, ge=ge, lt=lt, le=le,
                  description=description, json_schema_extra=extra)
+
+
+def limit_text(low: float, high: float, unit: str = "", why: str = "") -> str:
+    """'must be in [0.0001, 100] (m): why'."""
+    unit = f" ({unit})" if unit else ""
+    why = f": {why}" if why else ""
+    return f"must be in [{_fmt_bound(low)}, {_fmt_bound(high)}]{unit}{why}"
 
 
 def _refuse(field: str, value: Any, reason: str) -> PydanticCustomError:
@@ -84,6 +98,19 @@ class _Config(StrictModel):
     # nested table too, and a hinge's error would lose its "hinge[i]" path.
     # pydantic's own RootModel marks its __init__ the same way.
     __init__.__pydantic_base_init__ = True  # type: ignore[attr-defined]
+
+    @model_validator(mode="after")
+    def _within_limits(self) -> Any:
+        """Refuse the first key outside its field's ``limits`` (see :func:`_field`)."""
+        for name, info in type(self).model_fields.items():
+            extra = info.json_schema_extra or {}
+            value = getattr(self, name)
+            if "limits" not in extra or value is None:
+                continue
+            low, high = extra["limits"]
+            if not low <= value <= high:
+                raise _refuse(name, value, limit_text(low, high, extra["unit"], extra["why"]))
+        return self
 
 
 def _field_unit_range(info: Any) -> tuple[str, str]:

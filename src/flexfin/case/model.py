@@ -3,7 +3,6 @@ quantities, TOML out, updates) and reading one from a dict or a file."""
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -12,10 +11,11 @@ import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
 from flexfin.errors import CaseError
-from flexfin.tomlmodel import file_errors
+from flexfin.tomlmodel import read_toml
 
 from .fields import _case_error, _Config, _refuse
 from .flexibility import pi_k_from_stiffness, stiffness_from_pi_k
+from .limits import check_limits
 from .tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
 from .updates import apply_updates, plain
 
@@ -66,6 +66,12 @@ class Case(_Config):
             raise _refuse("motion.pivot", self.motion.pivot,
                           f"must lie on the driven element, in [0, {first:g}] "
                           f"(the first hinge, hinge[{order[0]}].position = {first:g})")
+        return self
+
+    @model_validator(mode="after")
+    def _within_the_model_limits(self) -> Case:
+        # The dimensionless groups and the run's size (case/limits.py).
+        check_limits(self)
         return self
 
     # -- derived quantities ------------------------------------------------
@@ -162,17 +168,25 @@ def case_from_dict(data: Mapping[str, Any], *, file: str | None = None) -> Case:
         raise _case_error(exc, Case, file=file) from None
 
 
-def load_case(path: str | Path) -> Case:
+def load_case(path: str | Path, *, require_motion: bool = False) -> Case:
     """Read and validate a TOML case file.
 
-    A missing or unreadable file, bad TOML syntax, an unknown key, a wrong
-    type or an out-of-range value raises CaseError.
+    A missing or unreadable file, one that is not a regular file or is over
+    1 MiB, bad TOML syntax, an empty case (no key at all: an empty or
+    comment-only file, /dev/null), an unknown key, a wrong type or an
+    out-of-range value raises CaseError. ``require_motion``: also refuse a
+    file without a ``[motion]`` table (``flexfin run`` does: a case that
+    does not say how the foil moves would silently run the default motion).
     """
     name = str(path)
 
     def fail(reason: str) -> CaseError:
         return CaseError("", name, reason, file=name)
 
-    with file_errors("case", fail), open(path, "rb") as stream:
-        data = tomllib.load(stream)
-    return case_from_dict(data, file=name)
+    data, _ = read_toml(path, "case", fail)
+    case = case_from_dict(data, file=name) if data else None
+    if case is None or (require_motion and "motion" not in data):
+        what = "sets no key at all" if case is None else "has no [motion] table"
+        raise fail(f"a case needs a [motion] table (frequency and pitch or heave amplitude); "
+                   f"this file {what}")
+    return case

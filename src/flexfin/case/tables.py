@@ -13,13 +13,19 @@ from flexfin.errors import CaseError
 
 from .fields import _NACA, PiKForm, _Config, _field, _refuse
 
+PI_K_LIMITS = (1e-4, 1e3)
+PI_K_WHY = "from nearly rigid to nearly free (docs/cases.md, Limits)"
+PITCH_MIN_DEG = 1e-6  # a smaller, non-zero amplitude drives loads at the rounding level
+
 
 class FluidConfig(_Config):
     """``[fluid]``: the incompressible, inviscid stream."""
 
     toml_key: ClassVar[str] = "fluid"
-    density: float = _field(1000.0, gt=0, unit="kg/m^3", description="fluid density rho")
-    speed: float = _field(0.1, gt=0, unit="m/s", description="free-stream speed U")
+    density: float = _field(1000.0, gt=0, unit="kg/m^3", description="fluid density rho",
+                            limits=(1e-3, 1e5), why="from a rarefied gas to beyond mercury")
+    speed: float = _field(0.1, gt=0, unit="m/s", description="free-stream speed U",
+                          limits=(1e-4, 1e3), why="an incompressible stream")
 
 
 class FoilConfig(_Config):
@@ -31,13 +37,17 @@ class FoilConfig(_Config):
     """
 
     toml_key: ClassVar[str] = "foil"
-    chord: float = _field(0.1, gt=0, unit="m", description="chord c")
+    chord: float = _field(0.1, gt=0, unit="m", description="chord c",
+                          limits=(1e-4, 100.0), why="from 0.1 mm to 100 m")
     section: str = Field("teardrop", description='"teardrop" or "naca00XX"')
     thickness: float = _field(0.1, gt=0, le=0.5, unit="t/c",
-                              description="maximum thickness over chord")
+                              description="maximum thickness over chord",
+                              limits=(0.005, 0.5),
+                              why="thinner, the two surfaces' panels nearly coincide")
     panels: int = _field(150, ge=20, le=4000,
                          description="body panels, upper and lower sides together")
-    density: float = _field(1000.0, gt=0, unit="kg/m^3", description="structure density rho_s")
+    density: float = _field(1000.0, gt=0, unit="kg/m^3", description="structure density rho_s",
+                            limits=(1e-3, 1e5), why="from a foam in a gas to beyond tungsten")
     pi_k_form: PiKForm = Field("corrected", description="flexion factor of Pi_k (docs/theory.md Sec. 6)")
 
     @model_validator(mode="before")
@@ -93,13 +103,22 @@ class MotionConfig(_Config):
     """
 
     toml_key: ClassVar[str] = "motion"
-    frequency: float = _field(2.87, gt=0, unit="Hz", description="flapping frequency f")
+    frequency: float = _field(2.87, gt=0, unit="Hz", description="flapping frequency f",
+                              limits=(1e-4, 1e4), why="see also the reduced frequency's limits")
     pitch_amplitude_deg: float = _field(5.0, ge=0, lt=60, unit="deg",
                                         description="pitch amplitude theta_0")
     pivot: float = _field(0.0, ge=0, le=1, unit="x/c", description="pitch axis")
     heave_amplitude: float = _field(0.0, ge=0, unit="m", description="heave amplitude h_0")
     heave_phase_deg: float = _field(90.0, ge=-360, le=360, unit="deg",
                                     description="phase phi by which heave leads pitch")
+
+    @field_validator("pitch_amplitude_deg")
+    @classmethod
+    def _pitch_not_vanishing(cls, amplitude: float) -> float:
+        if 0 < amplitude < PITCH_MIN_DEG:
+            raise _refuse("", amplitude, f"must be 0 or in [{PITCH_MIN_DEG:g}, 60) (deg): a smaller "
+                          "amplitude drives loads at the rounding level")
+        return amplitude
 
     @model_validator(mode="after")
     def _something_moves(self) -> MotionConfig:
@@ -119,7 +138,8 @@ class HingeConfig(_Config):
 
     toml_key: ClassVar[str] = "hinge"
     position: float = _field(..., ge=0, lt=1, unit="x/c", description="hinge position lambda")
-    pi_k: float | None = _field(None, gt=0, description="effective flexibility Pi_k")
+    pi_k: float | None = _field(None, gt=0, description="effective flexibility Pi_k",
+                                limits=PI_K_LIMITS, why=PI_K_WHY)
     stiffness: float | None = _field(None, gt=0, unit="N m/rad per unit span",
                                      description="spring stiffness k")
     damping: float = _field(0.0, ge=0, unit="N m s/rad per unit span",
@@ -139,18 +159,27 @@ class SolverConfig(_Config):
     """``[solver]``: discretization, periodicity and coupling settings."""
 
     toml_key: ClassVar[str] = "solver"
+    # Their product, the run's steps, is limited by the whole case (case/limits.py).
     steps_per_cycle: int = _field(150, ge=8, description="fluid time steps per cycle")
     max_cycles: int = _field(10, ge=1, description="cycle limit")
     min_cycles: int = _field(3, ge=1, description="cycles run before periodicity is tested")
     periodic_tolerance: float = _field(0.005, gt=0, unit="relative change of Ct and Cp",
-                                       description="periodicity test between cycles")
-    structural_substeps: int = _field(100, ge=1, description="structure sub-steps N_s per fluid step")
-    fsi_tolerance: float = _field(1e-8, gt=0, unit="rad", description="coupling residual tolerance")
-    fsi_max_iterations: int = _field(200, ge=1, description="coupling iterations per step")
+                                       description="periodicity test between cycles",
+                                       limits=(1e-9, 1.0), why="below, rounding decides")
+    structural_substeps: int = _field(100, ge=1, description="structure sub-steps N_s per fluid step",
+                                      limits=(1, 10_000), why="the run-time limit (docs/cases.md)")
+    fsi_tolerance: float = _field(1e-8, gt=0, unit="rad", description="coupling residual tolerance",
+                                  limits=(1e-14, 1e-2),
+                                  why="below, rounding of the angles; above, no coupling")
+    fsi_max_iterations: int = _field(200, ge=1, description="coupling iterations per step",
+                                     limits=(1, 1000), why="the run-time limit (docs/cases.md)")
     coupling: Literal["aitken", "fixed_point", "iqn"] = Field("aitken", description="coupling scheme")
-    relaxation: float = _field(1e-2, gt=0, le=1, description="initial relaxation omega_0")
+    relaxation: float = _field(1e-2, gt=0, le=1, description="initial relaxation omega_0",
+                               limits=(1e-6, 1.0), why="smaller, the first update vanishes")
     core_radius: float = _field(0.05, gt=0, lt=1, unit="/chord",
-                                description="Rankine core radius of wake vortices")
+                                description="Rankine core radius of wake vortices",
+                                limits=(1e-3, 0.5), why="a smaller core lets close vortices "
+                                "blow up the roll-up; a larger one smears the wake")
     collocation_shift: float = _field(0.01, ge=0, lt=0.5, unit="of local thickness",
                                       description="inward shift of collocation points")
 

@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
+from .beam import uniform_mass_properties
 from .body import BodyState, body_state, generalized_forces, make_layout
 from .errors import SimulationError
 from .coupling import Coupler
@@ -405,17 +406,22 @@ class Simulation:
 
 def make_chain(case, geometry) -> Chain:
     """Mass properties of every element (section area between hinges times
-    the structure density) and the hinge springs of the case."""
-    props = np.array(section_area_properties(geometry))
-    rho_s = case.foil.density
+    the structure density, or a [beam]'s uniform mass per unit length) and
+    the hinge springs of the case."""
     n_el = geometry.n_elements
     stiffness = np.zeros(n_el)
     damping = np.zeros(n_el)
     stiffness[1:] = case.hinge_stiffnesses()
     damping[1:] = [h.damping for h in case.hinges]
     lengths = np.diff(geometry.breakpoints) * geometry.chord
-    return Chain(lengths=lengths, mass=rho_s * props[:, 0], static=rho_s * props[:, 1],
-                 inertia=rho_s * props[:, 2], stiffness=stiffness, damping=damping)
+    if case.beam is not None and case.beam.mass_ratio is not None:
+        per_length = case.beam.mass_ratio * case.fluid.density * case.foil.chord
+        mass, static, inertia = uniform_mass_properties(lengths, per_length)
+    else:
+        props = np.array(section_area_properties(geometry)) * case.foil.density
+        mass, static, inertia = props[:, 0], props[:, 1], props[:, 2]
+    return Chain(lengths=lengths, mass=mass, static=static, inertia=inertia,
+                 stiffness=stiffness, damping=damping)
 
 
 def _progress_bar(total: int, show: bool):

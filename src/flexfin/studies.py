@@ -203,7 +203,7 @@ def simulate_with_fallback(case):
     try:
         result = simulate(case, progress=False)
     except SimulationError as first:
-        if scheme == "aitken" or not case.hinge:
+        if scheme == "aitken" or not case.hinges:
             raise
         try:
             result = simulate(case.with_updates({"solver.coupling": "aitken"}), progress=False)

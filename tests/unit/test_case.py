@@ -177,7 +177,7 @@ def test_unknown_keys_are_refused_with_the_allowed_ones():
     assert "unknown key" in err.reason and "chord" in err.reason
     err = refuse({"wing": {}})
     assert err.path == "wing"
-    assert "fluid, foil, motion, hinge, solver" in err.reason
+    assert "fluid, foil, motion, hinge, beam, solver" in err.reason
     err = refuse({"hinge": [hinge(0.4) | {"pik": 0.3}]})
     assert err.path == "hinge[0].pik"
 

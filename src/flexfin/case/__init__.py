@@ -11,6 +11,7 @@ what is allowed, e.g. ``case error: foil.chord = -0.1: must be > 0 (m)``.
 pydantic's own ``ValidationError`` never reaches the user.
 """
 
+from .beam import BeamConfig
 from .flexibility import flexion_factor, pi_k_from_stiffness, stiffness_from_pi_k
 from .model import Case, case_from_dict, load_case
 from .tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
@@ -21,6 +22,7 @@ __all__ = [
     "FoilConfig",
     "MotionConfig",
     "HingeConfig",
+    "BeamConfig",
     "SolverConfig",
     "Case",
     "load_case",

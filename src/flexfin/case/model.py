@@ -7,12 +7,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
 from flexfin.errors import CaseError
+from flexfin.geometry import chord_stations
 from flexfin.tomlmodel import read_toml
 
+from .beam import BeamConfig
 from .fields import _case_error, _Config, _refuse
 from .flexibility import pi_k_from_stiffness, stiffness_from_pi_k
 from .limits import check_limits
@@ -33,7 +36,23 @@ class Case(_Config):
     foil: FoilConfig = Field(default_factory=FoilConfig)
     motion: MotionConfig = Field(default_factory=MotionConfig)
     hinge: list[HingeConfig] = Field(default_factory=list)
+    beam: BeamConfig | None = None
     solver: SolverConfig = Field(default_factory=SolverConfig)
+
+    @model_validator(mode="after")
+    def _beam_fits_the_panels(self) -> Case:
+        """A [beam] instead of [[hinge]] tables: its elements must carry panels."""
+        if self.beam is None:
+            return self
+        if self.hinge:
+            raise _refuse("beam", "[beam]", "a case has [[hinge]] tables or a [beam], not both")
+        if self.motion.pivot > self.beam.start:
+            raise _refuse("motion.pivot", self.motion.pivot,
+                          f"must lie on the driven element, in [0, {self.beam.start:g}] "
+                          "(beam.start)")
+        if _fewest_panels_per_element(self.beam.positions(), self.foil.panels) < 2:
+            raise _refuse("beam.hinges", self.beam.hinges, _too_many_hinges(self))
+        return self
 
     @model_validator(mode="after")
     def _hinges_fit_the_panels(self) -> Case:
@@ -78,7 +97,10 @@ class Case(_Config):
 
     @property
     def hinges(self) -> list[HingeConfig]:
-        """The hinges sorted by position, LE to TE (a new list)."""
+        """The hinges sorted by position, LE to TE (a new list): the
+        [[hinge]] tables, or the chain of the [beam]."""
+        if self.beam is not None:
+            return self.beam.hinge_tables(self.fluid.density, self.fluid.speed, self.foil.chord)
         return sorted(self.hinge, key=lambda h: h.position)
 
     @property
@@ -190,3 +212,25 @@ def load_case(path: str | Path, *, require_motion: bool = False) -> Case:
         raise fail(f"a case needs a [motion] table (frequency and pitch or heave amplitude); "
                    f"this file {what}")
     return case
+
+
+def _fewest_panels_per_element(positions, panels: int) -> int:
+    """Panels per side on the shortest element of the body's cosine layout
+    with hinges at ``positions`` (0 when two hinges claim one station)."""
+    try:
+        xi = chord_stations(panels // 2, tuple(float(p) for p in positions))
+    except ValueError:
+        return 0
+    at_hinge = np.searchsorted(xi, np.append(positions, 1.0))
+    first = 0 if positions[0] > 0.0 else at_hinge[0]
+    return int(np.min(np.diff(np.concatenate([[first], at_hinge]))[int(positions[0] == 0.0):]))
+
+
+def _too_many_hinges(case: Case) -> str:
+    """Why a [beam]'s hinges do not fit, and how many would."""
+    beam, panels = case.beam, case.foil.panels
+    fits = [n for n in range(1, beam.hinges)
+            if _fewest_panels_per_element(beam.with_hinges(n).positions(), panels) >= 2]
+    most = max(fits) if fits else 0
+    return (f"too many hinges for foil.panels = {panels}: every element needs 2 panels "
+            f'a side; at most {most} with spacing = "{beam.spacing}" (or more panels)')

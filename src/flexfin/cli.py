@@ -114,12 +114,28 @@ def partial_path(output: Path) -> Path:
 
 
 def write_result(result, output: Path) -> None:
-    """Save a Result as NetCDF, or exit 1 if the file cannot be written."""
+    """Save a Result as NetCDF, or exit 1 with one line if the file cannot be
+    written (a full disk, a read-only folder: no temporary file is left)."""
+    from flexfin.sweep.errors import write_error_text
+
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
         result.to_netcdf(output)
     except OSError as err:
-        fail(f"error: cannot write {output}: {err}", EXIT_OUTPUT)
+        fail(f"error: cannot write {output}: {write_error_text(err)}", EXIT_OUTPUT)
+
+
+def write_figure(result, figure: Path) -> None:
+    """Draw the final foil and wake to ``figure`` (PNG), or exit 1 with one
+    line if it cannot be written."""
+    from flexfin.plots import plot_snapshot
+    from flexfin.sweep.errors import write_error_text
+
+    try:
+        figure.parent.mkdir(parents=True, exist_ok=True)
+        plot_snapshot(result, figure)
+    except OSError as err:
+        fail(f"error: cannot write {figure}: {write_error_text(err)}", EXIT_OUTPUT)
 
 
 def _version(value: bool) -> None:
@@ -192,10 +208,7 @@ def run(
         if not quiet:
             typer.echo(f"result written to {output}", err=True)
     if figure is not None:
-        from flexfin.plots import plot_snapshot
-
-        figure.parent.mkdir(parents=True, exist_ok=True)
-        plot_snapshot(result, figure)
+        write_figure(result, figure)
         if not quiet:
             typer.echo(f"figure written to {figure}", err=True)
     summary, undefined = printed_summary(result.summary())
@@ -216,10 +229,10 @@ EXIT_INTERRUPTED = 130
 @app.command()
 def sweep(
     sweep_file: Annotated[Path, typer.Argument(help="Sweep file (TOML).", show_default=False)],
-    output: Annotated[Optional[Path], typer.Option(
+    output: Annotated[Optional[str], typer.Option(
         "-o", "--output",
-        help="Folder of the sweep's results (default: out/<sweep file name>). "
-             "Run again into the same folder to resume.")] = None,
+        help="Folder of the sweep's results (default: out/<sweep file name>): new, empty, "
+             "or this sweep's. Run again into the same folder to resume.")] = None,
     workers: Annotated[Optional[int], typer.Option(
         "--workers", "-w", min=0,
         help="Local worker processes (default: one per core); 0 runs the cases "
@@ -227,11 +240,22 @@ def sweep(
     scheduler: Annotated[Optional[str], typer.Option(
         "--scheduler",
         help="Run the cases on the Dask cluster of this scheduler "
-             "(tcp://HOST:PORT, or a scheduler file).")] = None,
+             "(tcp://HOST:PORT, tls://HOST:PORT, or a scheduler file).")] = None,
+    tls_ca_file: Annotated[Optional[Path], typer.Option(
+        "--tls-ca-file", help="TLS: the CA certificate(s) of the cluster (PEM).")] = None,
+    tls_cert: Annotated[Optional[Path], typer.Option(
+        "--tls-cert", help="TLS: this client's certificate (PEM).")] = None,
+    tls_key: Annotated[Optional[Path], typer.Option(
+        "--tls-key", help="TLS: this client's private key (PEM), if not in --tls-cert.")] = None,
     retry_failed: Annotated[bool, typer.Option(
         "--retry-failed",
         help="Also rerun cases that failed with a simulation error (cases whose "
              "worker died are always rerun).")] = False,
+    max_cases: Annotated[int, typer.Option(
+        "--max-cases", min=1, help="Refuse a grid of more points than this.")] = 100_000,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Write into a folder that holds another sweep (its manifest is "
+                        "replaced; its case files stay).")] = False,
     quiet: Annotated[bool, typer.Option(
         "--quiet", "-q", help="No progress bar or summary.")] = False,
 ) -> None:
@@ -239,17 +263,27 @@ def sweep(
 
     One NetCDF file per case goes into the output folder with a manifest;
     flexfin.open_sweep(folder) reads them back as one xarray Dataset.
-    Exit codes: 0 every case done, 1 the folder cannot be written, 2 a sweep
-    or case to fix (nothing ran), 3 some cases failed (the others ran),
-    4 the scheduler cannot be reached or was lost, 130 interrupted.
+    Exit codes: 0 every case done, 1 the folder cannot be written (a full
+    disk), 2 a sweep or case to fix (nothing ran), 3 some cases failed (the
+    others ran), 4 the scheduler cannot be reached or was lost, 130 interrupted.
     """
     from flexfin.sweep import run_sweep
+    from flexfin.sweep.executors import tls_security
 
     _no_workers_with_scheduler(workers, scheduler)
-    folder = output if output is not None else Path("out") / sweep_file.stem
+    if output is not None and not output.strip():
+        fail('error: -o "": give the folder of the sweep\'s results', EXIT_CASE)
+    folder = Path(output) if output is not None else Path("out") / sweep_file.stem
     with _sweep_exit_codes(folder, "sweep", folder):
+        security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
         ds = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler,
-                       progress=False if quiet else None, retry_failed=retry_failed)
+                       progress=False if quiet else None, retry_failed=retry_failed,
+                       security=security, max_cases=max_cases, force=force)
+    _report_sweep(ds, folder, quiet)
+
+
+def _report_sweep(ds, folder: Path, quiet: bool) -> None:
+    """The sweep's one-line summary; exit 3 if some cases are not done."""
     status = ds["status"].values.ravel().tolist()
     total = len(status)
     done, failed = status.count("done"), status.count("failed")
@@ -279,7 +313,10 @@ def _sweep_exit_codes(folder: Path, what: str, kept_in: Path):
     except SchedulerError as err:
         fail(str(err), EXIT_SCHEDULER)
     except OSError as err:
-        fail(f"error: cannot write the {what} into {folder}: {err}", EXIT_OUTPUT)
+        from flexfin.sweep.errors import write_error_text
+
+        fail(f"error: cannot write the {what} into {folder}: {write_error_text(err)}",
+             EXIT_OUTPUT)
     except KeyboardInterrupt:
         fail(f"interrupted: finished cases are kept in {kept_in}; run the same "
              "command again to resume", EXIT_INTERRUPTED)

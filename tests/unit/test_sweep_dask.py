@@ -58,52 +58,81 @@ def _stop(procs: list[subprocess.Popen]) -> None:
             proc.wait(timeout=10)
 
 
+class Cluster:
+    """A ``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, with
+    the options given (TLS, ...); the scheduler file is ``.file``."""
+
+    def __init__(self, folder: Path, workers: int, options: list[str] = (),
+                 env: dict[str, str] | None = None, scheduler_options: list[str] = (),
+                 security=None):
+        self.folder = folder
+        self.file = str(folder / "scheduler.json")
+        self.env = dict(os.environ)
+        # The workers can import this folder's modules (the stand-in solver).
+        self.env["PYTHONPATH"] = os.pathsep.join(
+            [str(HERE), self.env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+        self.env.setdefault("NUMBA_NUM_THREADS", "1")
+        self.env.update(env or {})
+        self.options = list(options)
+        self.security = security
+        self.procs: list[subprocess.Popen] = []
+        self.logs = []
+        try:
+            self.start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
+                        "--no-dashboard", "--scheduler-file", self.file, *scheduler_options],
+                       "scheduler")
+            deadline = time.monotonic() + 60
+            while not Path(self.file).exists() or not Path(self.file).read_text().strip():
+                assert self.procs[0].poll() is None, (folder / "scheduler.log").read_text()
+                assert time.monotonic() < deadline, "the scheduler did not start in 60 s"
+                time.sleep(0.1)
+            for i in range(workers):
+                self.start(["distributed.cli.dask_worker", "--scheduler-file", self.file,
+                            "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
+                            "--local-directory", str(folder / f"w{i}")], f"worker{i}")
+            self.wait_for_workers(workers)
+        except BaseException:
+            self.stop()
+            raise
+
+    def start(self, args: list[str], name: str) -> None:
+        log = open(self.folder / f"{name}.log", "w")
+        self.logs.append(log)
+        self.procs.append(subprocess.Popen([sys.executable, "-m", *args, *self.options],
+                                           stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                           cwd=self.folder, start_new_session=True))
+
+    def client(self, **kwargs):
+        from dask.distributed import Client
+
+        return Client(scheduler_file=self.file, timeout=30, security=self.security, **kwargs)
+
+    def wait_for_workers(self, n: int) -> None:
+        with self.client() as client:
+            client.wait_for_workers(n, timeout=60)
+
+    def stop(self) -> None:
+        _stop(self.procs[::-1])
+        for log in self.logs:
+            log.close()
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     """A scheduler and 2 single-thread workers, as subprocesses; yields the
-    scheduler file."""
-    from dask.distributed import Client
-
-    folder = tmp_path_factory.mktemp("dask")
-    scheduler_file = folder / "scheduler.json"
-    env = dict(os.environ)
-    # The workers can import this folder's modules (the stand-in solver).
-    env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    env.setdefault("NUMBA_NUM_THREADS", "1")
-    procs: list[subprocess.Popen] = []
-    logs = []
-
-    def start(args: list[str], name: str) -> None:
-        log = open(folder / f"{name}.log", "w")
-        logs.append(log)
-        procs.append(subprocess.Popen([sys.executable, "-m", *args], stdout=log,
-                                      stderr=subprocess.STDOUT, env=env, cwd=folder,
-                                      start_new_session=True))
-
+    scheduler file. A task is tried twice (once again after its worker died)."""
+    the_cluster = Cluster(tmp_path_factory.mktemp("dask"), 2, env={
+        "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
+        "FLEXFIN_FAKE_LOG": str(tmp_path_factory.getbasetemp() / "dask-calls.log")})
     try:
-        start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-               "--no-dashboard", "--scheduler-file", str(scheduler_file)], "scheduler")
-        deadline = time.monotonic() + 60
-        while not scheduler_file.exists() or not scheduler_file.read_text().strip():
-            assert procs[0].poll() is None, (folder / "scheduler.log").read_text()
-            assert time.monotonic() < deadline, "the scheduler did not start in 60 s"
-            time.sleep(0.1)
-        for i in range(2):
-            start(["distributed.cli.dask_worker", "--scheduler-file", str(scheduler_file),
-                   "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                   "--local-directory", str(folder / f"w{i}")], f"worker{i}")
-        with Client(scheduler_file=str(scheduler_file), timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-        yield str(scheduler_file)
+        yield the_cluster
     finally:
-        _stop(procs[::-1])
-        for log in logs:
-            log.close()
+        the_cluster.stop()
 
 
 def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path):
     local = run_sweep(SWEEP, tmp_path / "local", workers=2)
-    remote = run_sweep(SWEEP, tmp_path / "cluster", scheduler=cluster)
+    remote = run_sweep(SWEEP, tmp_path / "cluster", scheduler=cluster.file)
     assert local["status"].values.ravel().tolist() == ["done"] * 4
     assert remote["status"].values.ravel().tolist() == ["done"] * 4
     assert remote.attrs["cases_run"] == 4
@@ -115,7 +144,7 @@ def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path
         sorted(p.name for p in (tmp_path / "cluster").glob("case-*.nc"))
 
     # A rerun on the cluster has nothing left to do.
-    again = run_sweep(SWEEP, tmp_path / "cluster", scheduler=cluster)
+    again = run_sweep(SWEEP, tmp_path / "cluster", scheduler=cluster.file)
     assert again.attrs["cases_run"] == 0
 
 
@@ -123,7 +152,7 @@ def test_a_failing_case_on_the_cluster_is_recorded_and_the_others_finish(cluster
     from test_sweep import FAIL_SIMULATION, fake_runner, freq_sweep
 
     spec = freq_sweep([1.0, FAIL_SIMULATION, 2.0])
-    ds = run_sweep(spec, tmp_path / "out", scheduler=cluster, runner=fake_runner)
+    ds = run_sweep(spec, tmp_path / "out", scheduler=cluster.file, runner=fake_runner)
     assert ds["status"].values.tolist() == ["done", "failed", "done"]
     failed = plan_sweep(spec).cases[1]
     record = json.loads((tmp_path / "out" / failed.error_file).read_text())
@@ -137,7 +166,192 @@ def test_the_command_runs_on_the_cluster(cluster, tmp_path):
                      "[base.solver]\nsteps_per_cycle = 20\nmax_cycles = 1\nmin_cycles = 1\n"
                      '[[axis]]\nkey = "motion.frequency"\nvalues = [2.0, 3.0]\n')
     proc = subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep),
-                           "-o", str(tmp_path / "out"), "--scheduler", cluster],
+                           "-o", str(tmp_path / "out"), "--scheduler", cluster.file],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "2 of 2 cases done" in proc.stderr
+
+
+# --------------------------------------------------------------------------
+# Faults: a killed worker, a killed scheduler
+# --------------------------------------------------------------------------
+
+SLOW_S = 1.5
+
+
+def slow_runner(case):
+    """fake_runner's result (and its log line) after SLOW_S seconds."""
+    from test_sweep import fake_runner
+
+    result = fake_runner(case)
+    time.sleep(SLOW_S)
+    return result
+
+
+def _calls(log: str, values) -> int:
+    path = Path(log)
+    return sum(float(x) in values for x in path.read_text().split()) if path.exists() else 0
+
+
+def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster, tmp_path):
+    import threading
+
+    from test_sweep import freq_sweep
+
+    values = [2.1, 2.2, 2.3, 2.4]
+    log = cluster.env["FLEXFIN_FAKE_LOG"]
+    with cluster.client() as client:
+        pids = list(client.run(os.getpid).values())
+    outcome = {}
+
+    def sweep():
+        outcome["ds"] = run_sweep(freq_sweep(values, name="killed_worker"), tmp_path / "out",
+                                  scheduler=cluster.file, runner=slow_runner)
+
+    thread = threading.Thread(target=sweep)
+    thread.start()
+    deadline = time.monotonic() + 60
+    while _calls(log, values) < 2:  # both workers are running a case
+        assert time.monotonic() < deadline and thread.is_alive(), "no case started"
+        time.sleep(0.05)
+    os.kill(pids[0], signal.SIGKILL)
+    thread.join(120)
+    assert not thread.is_alive()
+    ds = outcome["ds"]
+    assert ds["status"].values.tolist() == ["done"] * 4
+    assert _calls(log, values) == 5  # the killed worker's case ran again
+    assert not list((tmp_path / "out").glob("*.error.json"))
+    cluster.wait_for_workers(2)  # its nanny started a new one
+
+
+def test_a_case_that_kills_every_worker_is_recorded_and_rerun_next_time(cluster, tmp_path):
+    from test_sweep import KILL_WORKER, fake_runner, freq_sweep
+
+    # Alone: a case queued on a worker that dies is a suspect too.
+    spec = freq_sweep([KILL_WORKER], name="killer")
+    ds = run_sweep(spec, tmp_path / "out", scheduler=cluster.file, runner=fake_runner)
+    assert ds["status"].values.tolist() == ["failed"]
+    record = json.loads((tmp_path / "out" / plan_sweep(spec).cases[0].error_file).read_text())
+    assert record["kind"] == "crash" and "KilledWorker" in record["message"]
+    cluster.wait_for_workers(2)
+    again = run_sweep(spec, tmp_path / "out", workers=1, runner=fake_runner)
+    assert again.attrs["cases_run"] == 1  # a crash is always retried
+
+
+def _finished(out: Path) -> set[str]:
+    """The case files, once no worker writes any more (no .tmp for 1 s)."""
+    stable_since, seen = time.monotonic(), None
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        now = (frozenset(p.name for p in out.glob("case-*.nc")), bool(list(out.glob("*.tmp"))))
+        if now != seen:
+            stable_since, seen = time.monotonic(), now
+        elif not now[1] and time.monotonic() - stable_since > 1.0:
+            return set(now[0])
+        time.sleep(0.1)
+    raise AssertionError("the worker still writes 20 s after the sweep stopped")
+
+
+def test_a_killed_scheduler_stops_the_sweep_in_one_line_and_leaves_nothing_to_clean(tmp_path):
+    n = 8
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[base.foil]\npanels = 40\n[base.motion]\npitch_amplitude_deg = 5.0\n"
+                     "[base.solver]\nsteps_per_cycle = 20\nmax_cycles = 2\nmin_cycles = 2\n"
+                     f'[[axis]]\nkey = "motion.frequency"\n'
+                     f"range = {{ start = 2.0, stop = 3.0, num = {n} }}\n")
+    out = tmp_path / "out"
+    (tmp_path / "cluster").mkdir()
+    lone = Cluster(tmp_path / "cluster", 1)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "flexfin", "sweep", str(sweep), "-o",
+                                 str(out), "--scheduler", lone.file],
+                                stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while len(list(out.glob("case-*.nc"))) < 2:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            time.sleep(0.02)
+        os.killpg(lone.procs[0].pid, signal.SIGKILL)
+        killed = time.monotonic()
+        stderr = proc.communicate(timeout=60)[1]
+        stopped = time.monotonic() - killed
+        assert proc.returncode == 4, stderr
+        lines = stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("scheduler error: "), lines
+        assert stopped < 10.0
+        print(f"exit 4 {stopped:.2f} s after the scheduler was killed")
+        finished = _finished(out)  # the worker ends its case, and writes it
+    finally:
+        lone.stop()
+    assert not list(out.glob("*.error.json")) and not list(out.glob("*.tmp"))
+    rerun = subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep), "-o", str(out),
+                            "--workers", "1"], capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"{n} of {n} cases done ({n - len(finished)} run now)" in rerun.stderr
+
+
+# --------------------------------------------------------------------------
+# A TLS cluster
+# --------------------------------------------------------------------------
+
+def _openssl(*args: str, cwd: Path) -> None:
+    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True, timeout=60)
+
+
+def self_signed(folder: Path) -> tuple[Path, Path, Path]:
+    """A CA and one certificate it signs for 127.0.0.1 (scheduler, workers
+    and client share it), made with the openssl command: (ca, cert, key)."""
+    import shutil
+
+    if shutil.which("openssl") is None:
+        pytest.skip("making TLS certificates needs the openssl command")
+    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+    _openssl("req", "-x509", *ec, "-keyout", "ca.key", "-out", "ca.pem", "-days", "2",
+             "-subj", "/CN=flexfin test CA", "-addext", "basicConstraints=critical,CA:TRUE",
+             "-addext", "keyUsage=critical,keyCertSign,cRLSign", cwd=folder)
+    _openssl("req", *ec, "-keyout", "node.key", "-out", "node.csr", "-subj", "/CN=127.0.0.1",
+             cwd=folder)
+    (folder / "node.ext").write_text(
+        "basicConstraints=CA:FALSE\nkeyUsage=digitalSignature,keyEncipherment\n"
+        "extendedKeyUsage=serverAuth,clientAuth\nsubjectAltName=IP:127.0.0.1,DNS:localhost\n"
+        "authorityKeyIdentifier=keyid\nsubjectKeyIdentifier=hash\n")
+    _openssl("x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
+             "-CAcreateserial", "-out", "node.pem", "-days", "2", "-extfile", "node.ext",
+             cwd=folder)
+    return folder / "ca.pem", folder / "node.pem", folder / "node.key"
+
+
+def test_a_sweep_over_a_tls_cluster_gives_the_local_results(tmp_path):
+    from distributed.security import Security
+
+    ca, cert, key = self_signed(tmp_path)
+    tls = ["--tls-ca-file", str(ca), "--tls-cert", str(cert), "--tls-key", str(key)]
+    (tmp_path / "cluster").mkdir()
+    secure = Cluster(tmp_path / "cluster", 1, tls, scheduler_options=["--protocol", "tls"],
+                     env={"DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION": "True"},
+                     security=Security(tls_ca_file=str(ca), tls_client_cert=str(cert),
+                                       tls_client_key=str(key), require_encryption=True))
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[base.foil]\npanels = 40\n[base.motion]\npitch_amplitude_deg = 5.0\n"
+                     "[base.solver]\nsteps_per_cycle = 20\nmax_cycles = 1\nmin_cycles = 1\n"
+                     '[[axis]]\nkey = "motion.frequency"\nvalues = [2.0, 3.0]\n')
+    try:
+        address = json.loads(Path(secure.file).read_text())["address"]
+        assert address.startswith("tls://127.0.0.1:")
+
+        def command(*args: str) -> subprocess.CompletedProcess:
+            return subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep), *args],
+                                  capture_output=True, text=True, timeout=300)
+
+        plain = command("-o", str(tmp_path / "plain"), "--scheduler", address)
+        assert plain.returncode == 4 and len(plain.stderr.strip().splitlines()) == 1, \
+            plain.stderr
+        remote = command("-o", str(tmp_path / "tls"), "--scheduler", address, *tls)
+        assert remote.returncode == 0, remote.stderr
+    finally:
+        secure.stop()
+    local = command("-o", str(tmp_path / "local"), "--workers", "1")
+    assert local.returncode == 0, local.stderr
+    a, b = open_sweep(tmp_path / "tls"), open_sweep(tmp_path / "local")
+    for name in METRIC_KEYS:
+        np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, atol=1e-15,
+                                   err_msg=name)

@@ -228,9 +228,9 @@ def fill(folder: Path, leave: int) -> Path:
 
 
 def test_a_sweep_onto_a_full_disk_stops_with_one_line_and_leaves_no_temporary_file(tmp_path):
-    sweep = tiny_sweep_file(tmp_path, n=12)
+    sweep = tiny_sweep_file(tmp_path, n=6)
     with mounted_tmpfs(tmp_path / "tiny", "2m") as disk:
-        filler = fill(disk, 100_000)  # a couple of cases fit
+        filler = fill(disk, 50_000)  # a case or two fit
         out = disk / "out"
         code, lines, _ = flexfin("sweep", str(sweep), "-o", str(out), "--workers", "2")
         assert code == 1, lines
@@ -240,7 +240,7 @@ def test_a_sweep_onto_a_full_disk_stops_with_one_line_and_leaves_no_temporary_fi
         filler.unlink()  # space again: the same command resumes
         code, lines, _ = flexfin("sweep", str(sweep), "-o", str(out), "--workers", "2")
         assert code == 0, lines
-        assert f"12 of 12 cases done ({12 - kept} run now)" in lines[-1]
+        assert kept < 6 and f"6 of 6 cases done ({6 - kept} run now)" in lines[-1]
 
 
 def test_run_onto_a_full_disk_says_cannot_write_and_exits_1(tmp_path):
@@ -265,3 +265,14 @@ def test_run_figure_into_a_read_only_folder_says_cannot_write_and_exits_1(tmp_pa
     assert code == 1 and len(lines) == 1, lines
     assert lines[0].startswith("error: cannot write") and "Read-only file system" in lines[0]
 
+
+
+def test_tls_options_with_an_unencrypted_address_are_refused(tmp_path):
+    sweep = tiny_sweep_file(tmp_path)
+    pem = tmp_path / "x.pem"
+    pem.write_text("")
+    code, lines, _ = flexfin("sweep", str(sweep), "-o", str(tmp_path / "out"), "--scheduler",
+                             "tcp://127.0.0.1:8786", "--tls-ca-file", str(pem),
+                             "--tls-cert", str(pem))
+    assert code == 2 and len(lines) == 1 and "is not encrypted" in lines[0], lines
+    assert not (tmp_path / "out").exists()

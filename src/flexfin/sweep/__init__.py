@@ -125,15 +125,7 @@ def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
         check_folder(folder, plan, force)  # before the lock file is made there
         with folder_lock(folder):
             tasks, reused, kept = _prepare(plan, folder, runner, retry_failed, force)
-            bar = Progress(len(tasks), reused + kept, progress, desc=plan.name)
-            try:
-                run_tasks(tasks, bar, client=client, workers=workers)
-            except BaseException:
-                if client is None:  # our workers are gone: clear what they left
-                    remove_temp_files(folder)
-                raise
-            finally:
-                bar.close()
+            _run(tasks, reused + kept, plan.name, folder, client, workers, progress)
     finally:
         if client is not None:
             with contextlib.suppress(Exception), quiet_dask_logs():
@@ -142,6 +134,21 @@ def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
     result.attrs.update({"cases_run": len(tasks), "cases_reused": reused,
                          "cases_kept_failed": kept})
     return result
+
+
+def _run(tasks: list[Task], skipped: int, name: str, folder: Path, client, workers,
+         progress) -> None:
+    """Run the tasks with a progress bar; after a local run that stopped
+    (a full disk, Ctrl-C), remove what its stopped workers left."""
+    bar = Progress(len(tasks), skipped, progress, desc=name)
+    try:
+        run_tasks(tasks, bar, client=client, workers=workers)
+    except BaseException:
+        if client is None:  # our workers are gone
+            remove_temp_files(folder)
+        raise
+    finally:
+        bar.close()
 
 
 def _prepare(plan: SweepPlan, folder: Path, runner, retry_failed: bool,

@@ -13,11 +13,11 @@ from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
-from flexfin.sweep.errors import DiskFullError, SchedulerError
+from flexfin.sweep.errors import DiskFullError, SchedulerError, SweepError
 from flexfin.sweep.progress import Progress
 from flexfin.sweep.task import Task, crash_outcome, run_case_task
 
-__all__ = ["cpu_count", "connect", "quiet_dask_logs", "run_tasks"]
+__all__ = ["cpu_count", "connect", "tls_security", "quiet_dask_logs", "run_tasks"]
 
 
 def cpu_count() -> int:
@@ -186,6 +186,31 @@ def connect(address: str, timeout: float, security=None):
                           timeout=max(1.0, deadline - time.monotonic()))
         except Exception as err:
             raise _unreachable(address, timeout, err) from None
+
+
+def tls_security(scheduler: str | None, ca_file=None, cert=None, key=None):
+    """The :class:`distributed.security.Security` of ``flexfin sweep``'s
+    ``--tls-ca-file``, ``--tls-cert`` and ``--tls-key`` (encryption
+    required), or None (Dask's configuration) when none is given."""
+    if ca_file is None and cert is None and key is None:
+        return None
+    if scheduler is None:
+        raise SweepError("sweep error: --tls-ca-file, --tls-cert and --tls-key are for a "
+                         "--scheduler")
+    if ca_file is None or cert is None:
+        raise SweepError("sweep error: TLS needs --tls-ca-file and --tls-cert (and --tls-key "
+                         "unless the certificate file holds the key)")
+    if scheduler.startswith("tcp://"):
+        raise SweepError(f"sweep error: --scheduler {scheduler} is not encrypted: give its "
+                         "tls:// address with the --tls-* options")
+    for path in (ca_file, cert, key):
+        if path is not None and not os.path.isfile(path):
+            raise SweepError(f"sweep error: no such file: {path}")
+    from distributed.security import Security
+
+    return Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert),
+                    tls_client_key=str(key) if key is not None else None,
+                    require_encryption=True)
 
 
 def _scheduler_address(address: str) -> str:

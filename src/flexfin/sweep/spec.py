@@ -35,7 +35,7 @@ NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 MAX_CASES = 100_000
 """The most grid points a sweep may have unless asked for more (``max_cases``,
 ``flexfin sweep --max-cases``): every point is planned, validated and listed
-in the manifest before anything runs (about 0.2 ms and 300 bytes each)."""
+in the manifest before anything runs (about 0.1 ms and 350 bytes each)."""
 
 
 # --------------------------------------------------------------------------

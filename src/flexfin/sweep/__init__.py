@@ -39,7 +39,7 @@ from flexfin.sweep.store import (BASE_COPY, LOCK, MANIFEST, MANIFEST_FORMAT,  # 
                                  SWEEP_COPY, TEMP_SUFFIXES, cases_to_run, check_folder,
                                  folder_lock, git_commit, make_folder, remove_temp_files,
                                  write_manifest)
-from flexfin.sweep.task import Task
+from flexfin.sweep.task import Task, run_linear
 
 # NOTE: numpy, xarray and the solver are imported inside functions, in every
 # module of this package. A local worker process imports the package first,
@@ -99,7 +99,8 @@ def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
     retry_failed : also rerun cases that failed with a simulation error.
     connect_timeout : seconds to reach the scheduler before SchedulerError.
     base_dir : where a relative ``base`` is, for a dict or spec.
-    runner : what runs a case (default :func:`flexfin.simulation.simulate`):
+    runner : what runs a case (default :func:`flexfin.simulation.simulate`,
+        or :func:`flexfin.sweep.task.run_linear` for ``solver = "linear"``):
         a picklable module-level function of a Case that returns a Result.
     security : a :class:`distributed.security.Security` for a ``tls://``
         scheduler; None takes Dask's configuration (``distributed.comm.tls``).
@@ -116,6 +117,8 @@ def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
     if isinstance(out_dir, str) and not out_dir.strip():
         raise SweepFolderError('sweep error: the output folder is "": give a folder name')
     plan = plan_sweep(sweep, base_dir=base_dir, max_cases=max_cases)
+    if runner is None and plan.spec.solver == "linear":
+        runner = run_linear
     if workers is not None and workers < 0:
         raise SweepError(f"sweep error: workers = {workers}: must be >= 0")
     client = connect(scheduler, connect_timeout, security) if scheduler else None

@@ -116,9 +116,12 @@ class SweepPlan:
         return self.spec.name or (Path(self.source).stem if self.source != "<spec>" else "sweep")
 
 
-def case_id(case_toml: str) -> str:
-    """The file stem of a case: ``case-`` and 16 hex digits of its TOML's SHA-256."""
-    return "case-" + hashlib.sha256(case_toml.encode("utf-8")).hexdigest()[:16]
+def case_id(case_toml: str, solver: str = "nonlinear") -> str:
+    """The file stem of a case: ``case-`` and 16 hex digits of its TOML's
+    SHA-256 (for the linear model, of the TOML and the solver's name, so the
+    two models' results of one case never share a file)."""
+    text = case_toml if solver == "nonlinear" else f"{case_toml}\n# solver = {solver}\n"
+    return "case-" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
 def case_from_toml(text: str):
@@ -253,7 +256,7 @@ def plan_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec, *,
     base_toml = base.to_toml()
     axes = tuple(_resolved(axis) for axis in spec.axis)
     return SweepPlan(spec=spec, source=source, text=text, base_toml=base_toml,
-                     axes=axes, cases=_grid_cases(base, axes, source))
+                     axes=axes, cases=_grid_cases(base, axes, source, spec.solver))
 
 
 def _read(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
@@ -282,7 +285,8 @@ def _resolved(axis) -> SweepAxis:
         labels=tuple(axis.labels) if axis.labels is not None else None)
 
 
-def _grid_cases(base, axes: Sequence[SweepAxis], source: str) -> tuple[SweepCase, ...]:
+def _grid_cases(base, axes: Sequence[SweepAxis], source: str,
+                solver: str = "nonlinear") -> tuple[SweepCase, ...]:
     """Every grid point, the last axis varying fastest, as a validated case."""
     shape = tuple(a.size for a in axes)
     total = math.prod(shape)
@@ -293,9 +297,11 @@ def _grid_cases(base, axes: Sequence[SweepAxis], source: str) -> tuple[SweepCase
             case = base.with_updates(updates)
         except CaseError as err:
             raise _invalid_case(err, axes, index, f"{flat + 1} of {total}", source) from None
+        if solver == "linear":
+            _refuse_unlinearizable(case, axes, index, f"{flat + 1} of {total}", source)
         toml_text = case.to_toml()
         cases.append(SweepCase(index=tuple(index), values=values, updates=updates,
-                               case_toml=toml_text, id=case_id(toml_text)))
+                               case_toml=toml_text, id=case_id(toml_text, solver)))
     return tuple(cases)
 
 
@@ -324,3 +330,14 @@ def _invalid_case(err: CaseError, axes: Sequence[SweepAxis], index: Sequence[int
     reason = str(err).removeprefix("case error: ")
     return SweepError(f"sweep error: {source}: {where} gives an invalid case "
                       f"{which} ({coords}): {reason}")
+
+
+def _refuse_unlinearizable(case, axes, index, which: str, source: str) -> None:
+    """A ``solver = "linear"`` sweep: every grid point must be a case the
+    linear model represents (refused before anything runs, like an invalid one)."""
+    from flexfin.linear import check_linearizable
+
+    try:
+        check_linearizable(case)
+    except CaseError as err:
+        raise _invalid_case(err, axes, index, which, source) from None

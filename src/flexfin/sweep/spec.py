@@ -14,7 +14,7 @@ import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
@@ -235,6 +235,9 @@ class SweepSpec(StrictModel):
     base: str | dict[str, Any] = Field(default_factory=dict)
     set: dict[str, Any] = Field(default_factory=dict)
     axis: list[Axis] = Field(min_length=1)
+    # "linear": every grid point by the small-amplitude frequency-domain
+    # model (flexfin.linear) instead of the time-domain solver.
+    solver: Literal["nonlinear", "linear"] = "nonlinear"
 
     @field_validator("base", mode="before")
     @classmethod

@@ -180,8 +180,9 @@ def _same_sweep(manifest: dict[str, Any], plan: SweepPlan) -> bool:
     the same name and the same axes (names and keys)."""
     axes = [(a.get("name"), [k.get("key") for k in a.get("keys", [])])
             for a in manifest.get("axes", [])]
-    return manifest.get("name") == plan.name and axes == [(a.name, list(a.keys))
-                                                          for a in plan.axes]
+    return (manifest.get("name") == plan.name
+            and manifest.get("solver", "nonlinear") == plan.spec.solver
+            and axes == [(a.name, list(a.keys)) for a in plan.axes])
 
 
 def check_folder(folder: Path, plan: SweepPlan, force: bool = False) -> None:
@@ -216,6 +217,7 @@ def write_manifest(folder: Path, plan: SweepPlan) -> None:
         "format": MANIFEST_FORMAT,
         "flexfin_version": __version__,
         "name": plan.name,
+        "solver": plan.spec.solver,
         "description": plan.spec.description,
         "source": plan.source,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

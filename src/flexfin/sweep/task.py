@@ -69,6 +69,25 @@ def record_failure(task: Task, record: dict[str, Any]) -> dict[str, Any]:
     return record
 
 
+def run_linear(case):
+    """One case by the linear frequency-domain model, as a
+    :class:`~flexfin.results.Result` (a sweep's ``solver = "linear"``): the
+    metrics of ``flexfin run`` plus each hinge's ``deflection_amplitude_<i>``
+    [rad] and ``deflection_phase_deg_<i>``; info ``steps = 0``."""
+    from flexfin.linear import solve_linear
+    from flexfin.results import Result
+
+    start = time.perf_counter()
+    result = solve_linear(case)
+    metrics = dict(result.metrics)
+    for i, hinge in enumerate(result.hinges):
+        metrics |= {f"deflection_amplitude_{i}": hinge.amplitude,
+                    f"deflection_phase_deg_{i}": hinge.phase_deg}
+    info = {"cycles": 0.0, "steps": 0, "fsi_iterations_mean": 0.0,
+            "wall_time_s": time.perf_counter() - start, "solver": "linear"}
+    return Result(metrics=metrics, info=info, dataset=result.to_dataset())
+
+
 def run_case_task(task: Task) -> dict[str, Any]:
     """Run one case and write its .nc (or its .error.json); return a summary.
 

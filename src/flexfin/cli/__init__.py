@@ -1,0 +1,23 @@
+"""The ``flexfin`` command line (typer).
+
+Commands are thin: each loads its input, calls the library and reports. The
+shared pieces (case loading, exit codes, JSON output) are module functions so
+that later commands (``sweep``, ``figures``, ``validate``, ``animate``) reuse
+them. The solver and plotting modules are imported inside the commands, so
+``flexfin --version`` and case errors answer at once, without numba.
+
+Exit codes: 0 success, 1 an output file could not be written, 2 a case the
+user must fix (:class:`~flexfin.errors.CaseError`; also typer's usage
+errors), 3 a simulation that stopped (:class:`~flexfin.errors.SimulationError`).
+"""
+
+from .app import app
+from .common import (EXIT_CASE, EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_SCHEDULER,  # noqa: F401
+                     EXIT_SIMULATION, emit_json, fail, json_number, load_case_or_exit,
+                     partial_path, print_table, printed_summary, write_figure, write_result)
+from . import linear, run, studies, sweep  # noqa: E402,F401  (they register their commands)
+
+
+def main() -> None:
+    """Entry point of ``python -m flexfin`` and ``python -m flexfin.cli``."""
+    app(prog_name="flexfin")

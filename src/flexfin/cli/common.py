@@ -1,0 +1,130 @@
+"""What the commands share: exit codes, one-line failures, case loading,
+JSON and table output, writing results and figures."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, NoReturn, Optional
+
+import typer
+
+from flexfin.errors import CaseError, SimulationError
+from flexfin.results import INFO_KEYS, METRIC_KEYS
+
+EXIT_OUTPUT = 1
+EXIT_CASE = 2
+EXIT_SIMULATION = 3
+EXIT_SCHEDULER = 4  # sweep only: the Dask scheduler cannot be reached or was lost
+EXIT_INTERRUPTED = 130
+
+
+def fail(message: str, code: int) -> NoReturn:
+    """Print one line on stderr and leave with ``code`` (no traceback)."""
+    typer.echo(message, err=True)
+    raise typer.Exit(code)
+
+
+def load_case_or_exit(path: Path, *, require_motion: bool = False):
+    """The validated case in ``path``, or exit 2 with the CaseError's line
+    (``require_motion``: as for :func:`flexfin.case.load_case`)."""
+    from flexfin.case import load_case
+
+    try:
+        return load_case(path, require_motion=require_motion)
+    except CaseError as err:
+        fail(str(err), EXIT_CASE)
+
+
+def json_number(value: Any) -> Any:
+    """A JSON-ready number: numpy scalars to Python, NaN and inf to None."""
+    if isinstance(value, bool) or value is None:
+        return value
+    if hasattr(value, "item"):  # numpy scalar
+        value = value.item()
+    if isinstance(value, int):
+        return value
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def emit_json(obj: dict[str, Any]) -> None:
+    """Print ``obj`` as one line of strict JSON (the last line of stdout);
+    strings and lists of strings are kept, every other value is a number."""
+    clean = {key: v if isinstance(v, (str, list)) else json_number(v) for key, v in obj.items()}
+    typer.echo(json.dumps(clean, allow_nan=False))
+
+
+def _format(value: Any) -> str:
+    if value is None:
+        return "n/a"
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def print_table(summary: dict[str, Any], undefined: dict[str, str] | None = None) -> None:
+    """A short human-readable table of the metrics and run facts; a key of
+    ``undefined`` shows its reason ("n/a (power <= 0: ...)") instead."""
+    undefined = undefined or {}
+    keys = [k for k in METRIC_KEYS if k in summary]
+    keys += [k for k in summary if k not in keys and k not in INFO_KEYS]
+    keys += [k for k in INFO_KEYS if k in summary]
+    width = max((len(k) for k in keys), default=0)
+    for key in keys:
+        typer.echo(f"{key:<{width}}  {undefined.get(key) or _format(summary[key])}")
+
+
+def printed_summary(summary: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
+    """The summary as ``run`` prints it: every value a JSON number, None
+    where it is undefined or meaningless (:func:`flexfin.metrics.undefined_metrics`),
+    and those keys with their reasons."""
+    from flexfin.metrics import undefined_metrics
+
+    numbers = {key: json_number(value) for key, value in summary.items()}
+    undefined = undefined_metrics(numbers)
+    return {key: None if key in undefined else v for key, v in numbers.items()}, undefined
+
+
+def partial_path(output: Path) -> Path:
+    """Where a failed run's partial result goes: out.nc -> out.partial.nc."""
+    return output.with_name(f"{output.stem}.partial{output.suffix or '.nc'}")
+
+
+def write_result(result, output: Path) -> None:
+    """Save a Result as NetCDF, or exit 1 with one line if the file cannot be
+    written (a full disk, a read-only folder: no temporary file is left)."""
+    from flexfin.sweep.errors import write_error_text
+
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        result.to_netcdf(output)
+    except OSError as err:
+        fail(f"error: cannot write {output}: {write_error_text(err)}", EXIT_OUTPUT)
+
+
+def write_figure(result, figure: Path) -> None:
+    """Draw the final foil and wake to ``figure`` (PNG), or exit 1 with one
+    line if it cannot be written."""
+    from flexfin.plots import plot_snapshot
+    from flexfin.sweep.errors import write_error_text
+
+    try:
+        figure.parent.mkdir(parents=True, exist_ok=True)
+        plot_snapshot(result, figure)
+    except OSError as err:
+        fail(f"error: cannot write {figure}: {write_error_text(err)}", EXIT_OUTPUT)
+
+
+def _report_failure(err: SimulationError, output: Optional[Path], quiet: bool) -> NoReturn:
+    """Say where and why the run stopped, save what it had, exit 3."""
+    typer.echo(str(err), err=True)
+    if output is not None and err.partial is not None:
+        target = partial_path(output)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            err.partial.to_netcdf(target)
+            if not quiet:
+                typer.echo(f"partial result written to {target}", err=True)
+        except Exception as save_err:  # the run already failed; say so, keep exit 3
+            typer.echo(f"could not save the partial result to {target}: {save_err}", err=True)
+    raise typer.Exit(EXIT_SIMULATION)

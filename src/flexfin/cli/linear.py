@@ -1,0 +1,114 @@
+"""``flexfin linear`` and ``flexfin modes``: the small-amplitude
+frequency-domain model (docs/linear.md)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from flexfin.errors import CaseError
+
+from .app import app
+from .common import (EXIT_CASE, emit_json, fail, json_number, load_case_or_exit, print_table,
+                     printed_summary, write_result)
+
+
+def _linear_result_or_exit(case):
+    from flexfin.linear import solve_linear
+
+    try:
+        return solve_linear(case)
+    except CaseError as err:  # NotLinearizableError: a case the model cannot represent
+        fail(str(err), EXIT_CASE)
+
+
+@app.command()
+def linear(
+    case: Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)],
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Write the harmonic solution as NetCDF to this file.")] = None,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the metrics and hinge responses as one JSON object (last line).")]
+        = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No table or file messages.")]
+        = False,
+) -> None:
+    """Solve CASE in the small-amplitude limit (linear, frequency domain).
+
+    The harmonic response about the undeflected foil at the case's
+    frequency, with the same panels and structure as `flexfin run` and a
+    planar wake; the metrics have `flexfin run`'s names (second-order cycle
+    means), plus each hinge's deflection amplitude [deg] and phase against
+    the drive [deg]. A case the model cannot represent exits 2.
+    """
+    the_case = load_case_or_exit(case, require_motion=True)
+    result = _linear_result_or_exit(the_case)
+    if output is not None:
+        write_result(result, output)
+        if not quiet:
+            typer.echo(f"result written to {output}", err=True)
+    summary, undefined = printed_summary(dict(result.metrics))
+    for i, hinge in enumerate(result.hinges):
+        summary[f"hinge{i}_amplitude_deg"] = json_number(hinge.amplitude_deg)
+        summary[f"hinge{i}_phase_deg"] = json_number(hinge.phase_deg)
+    if as_json:
+        emit_json({**summary, "warnings": [f"{key}: {why}" for key, why in undefined.items()]})
+    elif not quiet:
+        print_table(summary, undefined)
+
+
+def _plain(value: Any) -> Any:
+    """Nested dicts and lists with JSON-ready numbers (NaN -> null)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value if isinstance(value, (str, bool)) or value is None else json_number(value)
+
+
+def _print_modes(data: dict) -> None:
+    kind = "vacuum" if data["vacuum"] else "coupled fluid-structure"
+    typer.echo(f"{kind} modes (drive {data['drive_frequency']:.6g} Hz)")
+    typer.echo("mode  natural [Hz]  damped [Hz]  damping ratio  resonant Pi_k  "
+               "shape (hinge deflection amplitudes)")
+    for i, mode in enumerate(data["modes"]):
+        cells = [mode["natural_frequency"], mode["damped_frequency"], mode["damping_ratio"],
+                 mode["resonant_pi_k"]]
+        text = "  ".join("n/a" if v is None else f"{v:12.6g}" for v in cells)
+        shape = ", ".join(f"{a:.3g}" for a in mode["shape_amplitude"])
+        typer.echo(f"{i + 1:>4}  {text}  [{shape}]")
+
+
+@app.command()
+def modes(
+    case: Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)],
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the modes as one JSON object (last line).")] = False,
+    vacuum: Annotated[bool, typer.Option(
+        "--vacuum", help="The structure's modes in vacuum (no fluid).")] = False,
+) -> None:
+    """The coupled fluid-structure modes of CASE's hinge chain.
+
+    For each mode: natural and damped frequency [Hz], damping ratio, the
+    hinge mode shape, and the Pi_k (the same on every hinge) at which the
+    mode is in resonance with the case's drive frequency (docs/linear.md,
+    "Modes", says how the frequency-dependent added mass and damping are
+    handled).
+    """
+    from flexfin.linear import modes as find_modes
+
+    the_case = load_case_or_exit(case, require_motion=True)
+    if not the_case.hinges:
+        fail(f"case error: {case}: a rigid foil has no modes (give [[hinge]] or [beam])",
+             EXIT_CASE)
+    try:
+        data = _plain(find_modes(the_case, vacuum=vacuum).as_dict())
+    except CaseError as err:
+        fail(str(err), EXIT_CASE)
+    if as_json:
+        typer.echo(json.dumps(data, allow_nan=False))
+    else:
+        _print_modes(data)

@@ -1,0 +1,63 @@
+"""``flexfin run``: one simulation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from flexfin.errors import SimulationError
+
+from .app import app
+from .common import (_report_failure, emit_json, load_case_or_exit, print_table,
+                     printed_summary, write_figure, write_result)
+
+
+@app.command()
+def run(
+    case: Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)],
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Write the result as NetCDF to this file.")] = None,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the metrics and run facts as one JSON object (last line).")] = False,
+    figure: Annotated[Optional[Path], typer.Option(
+        "--figure", help="Draw the final foil and wake to this PNG file.")] = None,
+    quiet: Annotated[bool, typer.Option(
+        "--quiet", "-q", help="No progress bar, table or file messages.")] = False,
+) -> None:
+    """Run one simulation of CASE and report its cycle-averaged metrics.
+
+    A metric that is undefined or meaningless (not finite; an efficiency
+    from an input power <= 0 or above 1 in magnitude) is printed as
+    "n/a (reason)" in the table and as null in the JSON object, whose
+    "warnings" list names each with its reason.
+    """
+    the_case = load_case_or_exit(case, require_motion=True)
+    from flexfin.simulation import simulate
+
+    try:
+        # None lets the solver show a progress bar only on a terminal.
+        result = simulate(the_case, progress=False if quiet else None)
+    except SimulationError as err:
+        _report_failure(err, output, quiet)
+    fallbacks = result.info.get("fsi_fallback_steps", 0)
+    if fallbacks and not quiet:
+        typer.echo(f"note: in {fallbacks} step(s) the IQN coupling did not converge and the "
+                   "paper's Aitken scheme took over (same tolerance)", err=True)
+    if output is not None:
+        write_result(result, output)
+        if not quiet:
+            typer.echo(f"result written to {output}", err=True)
+    if figure is not None:
+        write_figure(result, figure)
+        if not quiet:
+            typer.echo(f"figure written to {figure}", err=True)
+    summary, undefined = printed_summary(result.summary())
+    if as_json:
+        emit_json({**summary, "warnings": [f"{key}: {why}" for key, why in undefined.items()]})
+    elif not quiet:
+        print_table(summary, undefined)
+
+
+# --------------------------------------------------------------------------

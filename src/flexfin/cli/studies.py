@@ -1,0 +1,195 @@
+"""``flexfin figures``, ``flexfin validate`` and ``flexfin animate``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from flexfin.errors import CaseError, SimulationError
+
+from .app import app
+from .common import (EXIT_CASE, EXIT_OUTPUT, EXIT_SIMULATION, _report_failure, fail,
+                     load_case_or_exit)
+from .sweep import _no_workers_with_scheduler, _sweep_exit_codes
+
+# Options shared by the study commands (figures, validate).
+WorkersOption = Annotated[Optional[int], typer.Option(
+    "--workers", "-w", min=0,
+    help="Local worker processes (default: one per core); 0 runs the cases in this process.")]
+CouplingOption = Annotated[str, typer.Option(
+    "--coupling", help="Coupling scheme of the flexible cases: iqn or aitken (a case "
+                       "whose iqn coupling stalls is rerun with aitken).")]
+RetryOption = Annotated[bool, typer.Option(
+    "--retry-failed", help="Also rerun cases that failed in an earlier run into OUTPUT.")]
+SweepsOption = Annotated[Optional[Path], typer.Option(
+    "--sweeps", help="Folder of the cases' sweeps (default OUTPUT/sweeps).")]
+StudyQuietOption = Annotated[bool, typer.Option(
+    "--quiet", "-q", help="No progress bars or messages.")]
+
+
+def _with_coupling(config, coupling: str):
+    import dataclasses
+
+    if coupling not in ("iqn", "aitken"):
+        fail(f"error: --coupling {coupling}: must be iqn or aitken", EXIT_CASE)
+    return dataclasses.replace(config, coupling=coupling)
+
+
+def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: str,
+           retry_failed: bool, sweeps: Optional[Path], quiet: bool) -> None:
+    """``flexfin figures`` and ``flexfin validate``: run the study ``what``
+    with the sweep command's exit codes; exit 3 when some cases failed."""
+    from flexfin import paper_figures, studies, validation
+
+    if what == "figures":
+        config = studies.quick_config() if quick else studies.full_config()
+        run_all, see = paper_figures.make_figures, (f"figures_data.json (failed_cases) and "
+                                                     f"{output}/sweeps")
+    else:
+        config = studies.quick_validation_config() if quick else studies.full_validation_config()
+        run_all, see = validation.run_validation, "the report"
+    config = _with_coupling(config, coupling)
+    _no_workers_with_scheduler(workers, scheduler)
+    log = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
+    with _sweep_exit_codes(output, what, sweeps if sweeps is not None else output / "sweeps"):
+        data = run_all(output, config, workers=workers, scheduler=scheduler,
+                       progress=False if quiet else None, log=log, retry_failed=retry_failed,
+                       sweeps_dir=sweeps)
+    if data["failed_cases"]:
+        typer.echo(f"{len(data['failed_cases'])} cases not done; see {see}", err=True)
+        raise typer.Exit(EXIT_SIMULATION)
+
+
+@app.command()
+def figures(
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="A coarse grid (3 lambdas x 4 Pi_k, 60 panels, 60 steps per cycle, "
+                        "3 cycles): every figure in a few minutes, not converged.")] = False,
+    output: Annotated[Path, typer.Option(
+        "-o", "--output", help="Folder of the figures; the cases go into OUTPUT/sweeps/ "
+                               "(run again to resume).")] = Path("docs/figures"),
+    workers: WorkersOption = None,
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", help="Run the cases on this Dask cluster (tcp://HOST:PORT or a "
+                            "scheduler file).")] = None,
+    coupling: CouplingOption = "iqn",
+    retry_failed: RetryOption = False,
+    sweeps: SweepsOption = None,
+    quiet: StudyQuietOption = False,
+) -> None:
+    """Run the paper's studies (what is missing) and draw Figs. 2-7.
+
+    Writes fig2_convergence.png, fig3_moore.png, fig4_one_hinge.png,
+    fig5_one_hinge_prime.png, fig6_two_hinges.png, fig7_deflections.png,
+    snapshot.png and figures_data.json into OUTPUT. Full mode uses
+    examples/paper_one_hinge.toml and paper_two_hinges.toml at their
+    resolution (about 10 minutes on 2 cores). Exit codes as for sweep; 3 when some cases failed
+    (the figures are drawn with gaps).
+    """
+    _study("figures", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
+
+
+@app.command()
+def validate(
+    output: Annotated[Path, typer.Option(
+        "-o", "--output", help="Folder of the report and plots; the cases go into "
+                               "OUTPUT/sweeps/.")] = Path("out/validation"),
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="Coarse resolution (Garrick 200 panels and 80 steps per cycle, "
+                        "flexible cases 60 and 60): a minute or two, not converged.")] = False,
+    workers: WorkersOption = None,
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", help="Run the cases on this Dask cluster.")] = None,
+    coupling: CouplingOption = "iqn",
+    retry_failed: RetryOption = False,
+    sweeps: SweepsOption = None,
+    quiet: StudyQuietOption = False,
+) -> None:
+    """Run the validation suite and write OUTPUT/validation_report.md.
+
+    Garrick (pure heave and pure pitch of a thin foil at small amplitude,
+    600 panels and 300 steps per cycle), the rigid limit of a very stiff
+    hinge and the energy balance of a damped hinge; tables of BEM against
+    the reference with relative errors, validation_garrick.png,
+    validation_energy.png and validation_data.json.
+    """
+    _study("validation", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
+
+
+def _saved_animation(from_nc: Path, cycles: int, say):
+    """What ``animate --from`` shows: (the result, its saved frames of the
+    last CYCLES cycles, None), or (None, None, its case) to run again."""
+    from flexfin.animate import has_frames, saved_frames
+    from flexfin.results import open_result
+
+    try:
+        result = open_result(from_nc)
+    except (OSError, ValueError) as err:
+        fail(f"error: cannot read {from_nc}: {err}", EXIT_OUTPUT)
+    if has_frames(result.dataset):
+        return result, saved_frames(result.dataset, cycles), None
+    if "case_toml" not in result.dataset.attrs:
+        fail(f"error: {from_nc} has neither frames nor a case to rerun", EXIT_CASE)
+    import tomllib
+
+    from flexfin.case import case_from_dict
+
+    try:
+        the_case = case_from_dict(tomllib.loads(result.dataset.attrs["case_toml"]))
+    except CaseError as err:
+        fail(f"{from_nc}: {err}", EXIT_CASE)
+    say(f"{from_nc} has no saved frames: running its case again")
+    return None, None, the_case
+
+
+@app.command()
+def animate(
+    case: Annotated[Optional[Path], typer.Argument(
+        help="Case file (TOML); leave out with --from.", show_default=False)] = None,
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="MP4 file (default out/<name>.mp4); a .gif name gives a "
+                               "GIF.")] = None,
+    fps: Annotated[float, typer.Option("--fps", min=1.0, help="Frames per second.")] = 30.0,
+    cycles: Annotated[int, typer.Option(
+        "--cycles", min=1, help="Animate the last CYCLES cycles of the run.")] = 1,
+    frames_per_cycle: Annotated[int, typer.Option(
+        "--frames-per-cycle", min=1,
+        help="Frames per cycle (at most the steps per cycle).")] = 60,
+    from_nc: Annotated[Optional[Path], typer.Option(
+        "--from", help="Animate this NetCDF instead: its saved frames (from --save), or "
+                       "else its case (rerun).")] = None,
+    save: Annotated[Optional[Path], typer.Option(
+        "--save", help="Also write the result with the frames as NetCDF.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or messages.")] = False,
+) -> None:
+    """Animate the foil and its wake over the last cycle(s) of a run (MP4, GIF fallback)."""
+    if (case is None) == (from_nc is None):
+        fail("error: give either a CASE file or --from OUT.nc", EXIT_CASE)
+    say = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
+    if from_nc is not None:
+        result, frames, the_case = _saved_animation(from_nc, cycles, say)
+    else:
+        result, frames, the_case = None, None, load_case_or_exit(case, require_motion=True)
+    from flexfin import animate as movie
+
+    if the_case is not None:
+        try:
+            result, frames = movie.record(the_case, cycles=cycles, frames_per_cycle=frames_per_cycle,
+                                          progress=False if quiet else None)
+        except SimulationError as err:
+            _report_failure(err, None, quiet)
+        if save is not None:
+            try:
+                movie.save_with_frames(result, frames, save)
+            except OSError as err:
+                fail(f"error: cannot write {save}: {err}", EXIT_OUTPUT)
+            say(f"result and frames written to {save}")
+    stem = (case or from_nc).stem
+    target = output if output is not None else Path("out") / f"{stem}.mp4"
+    try:
+        written = movie.render_run(result, frames, target, name=stem, fps=fps, log=say)
+    except OSError as err:
+        fail(f"error: cannot write {target}: {err}", EXIT_OUTPUT)
+    say(f"animation ({len(frames)} frames) written to {written}")

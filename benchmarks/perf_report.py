@@ -6,7 +6,8 @@ from __future__ import annotations
 import math
 import re
 
-PRESERVED_SECTIONS = ("## Flexible foils", "## Optimization history", "## Sweeps: the paper's study")
+PRESERVED_SECTIONS = ("## Flexible foils", "## The linear model", "## Optimization history",
+                      "## Sweeps: the paper's study")
 FLEXIBLE_PLACEHOLDER = ("## Flexible foils\n\n"
                         "_Coupled (hinged) runs: run `python benchmarks/bench_flexible.py`, "
                         "which writes its table here._\n")

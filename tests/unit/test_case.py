@@ -565,3 +565,10 @@ def test_pivot_behind_the_first_hinge_is_refused():
         case_from_dict({"motion": {"pivot": 0.5}, "hinge": [{"position": 0.2, "pi_k": 0.3}]})
     assert err.value.path == "motion.pivot"
     assert "driven element" in str(err.value)
+
+
+def test_a_sweep_file_given_as_a_case_says_so(tmp_path):
+    path = tmp_path / "sweep.toml"
+    path.write_text('base = "case.toml"\n[[axis]]\nkey = "motion.frequency"\nvalues = [1.0]\n')
+    with pytest.raises(CaseError, match="sweep file.*flexfin sweep"):
+        load_case(path)

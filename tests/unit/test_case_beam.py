@@ -92,3 +92,4 @@ def test_a_beam_of_one_hinge_is_the_hinged_foil_it_stands_for():
         {"position": start, "stiffness": 2 * ei / ((1 - start) * 0.1)}]}), progress=False)
     for key in ("Ct", "Cp", "eta", "A_star"):
         assert beam.metrics[key] == hinge.metrics[key]
+

@@ -206,6 +206,8 @@ def load_case(path: str | Path, *, require_motion: bool = False) -> Case:
         return CaseError("", name, reason, file=name)
 
     data, _ = read_toml(path, "case", fail)
+    if isinstance(data, Mapping) and "axis" in data:
+        raise fail("this is a sweep file ([[axis]] tables): run it with flexfin sweep")
     case = case_from_dict(data, file=name) if data else None
     if case is None or (require_motion and "motion" not in data):
         what = "sets no key at all" if case is None else "has no [motion] table"

@@ -30,9 +30,8 @@ from .metrics import coefficients, periodic, rigid_te_amplitude
 from .results import Result, history_dataset
 from .wake import Wake
 
-# Length of the Kutta panel as a fraction of the distance the trailing-edge
-# flow travels in one step (see docs/theory.md, 'Shedding').
-RELEASE_FRACTION = 0.3
+# The Kutta panel's direction with solver.kutta_direction = "freestream".
+_DOWNSTREAM = np.array([1.0, 0.0])
 # A surface speed this many times the stream is taken as divergence.
 _DIVERGED_SPEED_RATIO = 1.0e3
 # What a numerical failure inside a step raises; see Simulation._numerics.
@@ -129,7 +128,10 @@ class Simulation:
         self.steps_per_cycle = solver.steps_per_cycle
         self.max_steps = solver.max_cycles * solver.steps_per_cycle
         self.core_radius = solver.core_radius * foil.chord
-        self.release_fraction = RELEASE_FRACTION
+        self.release_fraction = solver.kutta_fraction
+        self.kutta_along_bisector = solver.kutta_direction == "bisector"
+        self.kutta_at_slip_speed = solver.kutta_length == "slip"
+        self.prescribed_wake = solver.wake == "prescribed"
         self.fluid = PanelMethod(self.geometry, density=self.density, speed=self.speed)
         self.chain = make_chain(case, self.geometry)
         self.n_passive = self.chain.n_passive
@@ -155,7 +157,7 @@ class Simulation:
         """:meth:`body_at`, with the wake's trailing-edge node (and Kutta
         panel) attached to the body's trailing edge."""
         body, pose = self.body_at(t, passive, pose)
-        wake.attach(body.te, body.te_bisector)
+        wake.attach(body.te, body.te_bisector if self.kutta_along_bisector else _DOWNSTREAM)
         return body, pose
 
     def _flow_at(self, t: float, wake: Wake, history: PotentialHistory, passive=None,
@@ -303,9 +305,12 @@ class Simulation:
         trailing edge in one step."""
         m = wake.n_nodes
         free = wake.nodes[: m - 1]
-        vel = self.fluid.field_velocity(free, body, sol, wake, self.core_radius)
-        length = self.release_fraction * trailing_edge_slip(sol, body) * self.dt
-        wake.convect(vel, length, self.dt)
+        if self.prescribed_wake:  # no roll-up: the shed vortices drift with the stream
+            vel = np.broadcast_to(self.fluid.freestream, free.shape)
+        else:
+            vel = self.fluid.field_velocity(free, body, sol, wake, self.core_radius)
+        speed = trailing_edge_slip(sol, body) if self.kutta_at_slip_speed else self.speed
+        wake.convect(vel, self.release_fraction * speed * self.dt, self.dt)
 
     def _finished(self, rec: Record, n_done: int) -> bool:
         if n_done % self.steps_per_cycle:

@@ -182,6 +182,13 @@ class SolverConfig(_Config):
                                 "blow up the roll-up; a larger one smears the wake")
     collocation_shift: float = _field(0.01, ge=0, lt=0.5, unit="of local thickness",
                                       description="inward shift of collocation points")
+    wake: Literal["free", "prescribed"] = Field(
+        "free", description="free: the wake rolls up; prescribed: shed vortices convect at U")
+    kutta_length: Literal["slip", "freestream"] = Field(
+        "slip", description="Kutta panel length: kutta_fraction x (TE slip speed or U) x dt")
+    kutta_fraction: float = _field(0.3, gt=0, le=1, description="Kutta panel length fraction")
+    kutta_direction: Literal["bisector", "freestream"] = Field(
+        "bisector", description="Kutta panel along the TE bisector or the free stream (+x)")
 
     @model_validator(mode="after")
     def _cycle_limits(self) -> SolverConfig:

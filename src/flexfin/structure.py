@@ -68,6 +68,14 @@ from functools import cached_property
 import numpy as np
 from numba import njit
 
+from .chain_solve import (_joint_accelerations, _mass_matrix, _tail_inertial_forces,
+                          chain_residual, integrate, integrate_gauss_seidel)
+
+__all__ = ["Chain", "ChainState", "actuator_load", "advance_chain", "chain_residual",
+           "consistent_accelerations", "damping_power", "initial_chain_state",
+           "integrate", "integrate_gauss_seidel", "load_across_step", "load_shift_weight",
+           "prev_load"]
+
 
 @dataclass(frozen=True)
 class Chain:
@@ -135,105 +143,6 @@ def _tridiagonal(k: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
-def _joint_accelerations_into(th, dth, ddth, a0, lengths, ap):
-    n = th.size
-    ap[0, 0] = a0[0]
-    ap[0, 1] = a0[1]
-    for e in range(n - 1):
-        c, s = math.cos(th[e]), math.sin(th[e])
-        ap[e + 1, 0] = ap[e, 0] + lengths[e] * (-ddth[e] * s - dth[e] ** 2 * c)
-        ap[e + 1, 1] = ap[e, 1] + lengths[e] * (ddth[e] * c - dth[e] ** 2 * s)
-
-
-@njit(cache=True)
-def _joint_accelerations(th, dth, ddth, a0, lengths):
-    ap = np.empty((th.size, 2))
-    _joint_accelerations_into(th, dth, ddth, a0, lengths, ap)
-    return ap
-
-
-@njit(cache=True)
-def _tail_inertial_forces_into(th, dth, ddth, ap, mass, static, r):
-    n = th.size
-    r[n, 0] = 0.0
-    r[n, 1] = 0.0
-    for i in range(n - 1, -1, -1):
-        c, s = math.cos(th[i]), math.sin(th[i])
-        r[i, 0] = r[i + 1, 0] + mass[i] * ap[i, 0] + static[i] * (-ddth[i] * s - dth[i] ** 2 * c)
-        r[i, 1] = r[i + 1, 1] + mass[i] * ap[i, 1] + static[i] * (ddth[i] * c - dth[i] ** 2 * s)
-
-
-@njit(cache=True)
-def _tail_inertial_forces(th, dth, ddth, ap, mass, static):
-    """R_j = sum_{i >= j} m_i a_{G_i}; row n is zero."""
-    r = np.empty((th.size + 1, 2))
-    _tail_inertial_forces_into(th, dth, ddth, ap, mass, static, r)
-    return r
-
-
-@njit(cache=True)
-def _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
-                   ap, r, out):
-    """:func:`chain_residual` into ``out``, with work arrays ap (n, 2) and
-    r (n + 1, 2): the structure's inner loop allocates nothing."""
-    n = th.size
-    _joint_accelerations_into(th, dth, ddth, a0, lengths, ap)
-    _tail_inertial_forces_into(th, dth, ddth, ap, mass, static, r)
-    for e in range(1, n):
-        ux, uy = math.cos(th[e]), math.sin(th[e])
-        lhs = inertia[e] * ddth[e] + static[e] * (ux * ap[e, 1] - uy * ap[e, 0]) \
-            + lengths[e] * (ux * r[e + 1, 1] - uy * r[e + 1, 0])
-        lhs += stiff[e] * (th[e] - th[e - 1]) + damp[e] * (dth[e] - dth[e - 1])
-        if e + 1 < n:
-            lhs -= stiff[e + 1] * (th[e + 1] - th[e]) + damp[e + 1] * (dth[e + 1] - dth[e])
-        out[e - 1] = lhs - q[e - 1]
-
-
-@njit(cache=True)
-def chain_residual(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp):
-    """Left-hand side of Eq. (4') minus Q for every passive element (index
-    p = e - 1); all angle arrays cover every element, element 0 driven."""
-    n = th.size
-    out = np.empty(n - 1)
-    _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
-                   np.empty((n, 2)), np.empty((n + 1, 2)), out)
-    return out
-
-
-@njit(cache=True)
-def _mass_diagonal_into(th, lengths, mass, static, inertia, zero, dd, ap, r, res, diag):
-    """Diagonal of the inertia matrix at orientation th (work arrays given;
-    ``zero`` must hold zeros, ``dd`` is overwritten)."""
-    n = th.size
-    a0 = zero[:2]
-    q = zero[: n - 1]
-    for f in range(1, n):
-        dd[:] = 0.0
-        dd[f] = 1.0
-        # With zero rates, springs and load the residual is M dd.
-        _residual_into(th, zero, dd, a0, q, lengths, mass, static, inertia, zero, zero,
-                       ap, r, res)
-        diag[f - 1] = res[f - 1]
-
-
-@njit(cache=True)
-def _mass_matrix(th, lengths, mass, static, inertia):
-    n = th.size
-    zero = np.zeros(max(n, 2))
-    m = np.empty((n - 1, n - 1))
-    ap = np.empty((n, 2))
-    r = np.empty((n + 1, 2))
-    res = np.empty(n - 1)
-    for f in range(1, n):
-        dd = np.zeros(n)
-        dd[f] = 1.0
-        _residual_into(th, zero[:n], dd, zero[:2], zero[: n - 1], lengths, mass, static,
-                       inertia, zero[:n], zero[:n], ap, r, res)
-        m[:, f - 1] = res
-    return m
-
-
 def consistent_accelerations(th, dth, a0, ddth0, q, lengths, mass, static, inertia, stiff, damp):
     """Passive angular accelerations that satisfy Eq. (4') at one instant
     (the driven element's acceleration ``ddth0`` given).  Called once per
@@ -244,77 +153,6 @@ def consistent_accelerations(th, dth, a0, ddth0, q, lengths, mass, static, inert
     base = chain_residual(th, dth, dd, a0, q, lengths, mass, static, inertia, stiff, damp)
     m = _mass_matrix(th, lengths, mass, static, inertia)
     return np.linalg.solve(m, -base)
-
-
-@njit(cache=True)
-def integrate(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_start, q_end,
-              lengths, mass, static, inertia, stiff, damp, dt, tol, max_sweeps):
-    """Advance the chain over one fluid step of ``dt`` in ``ns`` sub-steps.
-
-    th, dth, ddth : (n,) state at the step start (entry 0: driven element).
-    drv_* : driven element's angle, rate, acceleration and LE acceleration at
-        the ns + 1 sub-step times (rows 0..ns).
-    q_start, q_end : (n-1,) generalized fluid forces at the step's two ends.
-    Returns the state at the step end and the largest sweep count used.
-    """
-    ns = drv_th.size - 1
-    h = dt / ns
-    n = th.size
-    th = th.copy()
-    dth = dth.copy()
-    ddth = ddth.copy()
-    th_old = np.empty(n)
-    dth_old = np.empty(n)
-    ddth_old = np.empty(n)
-    q = np.empty(n - 1)
-    diag = np.empty(n - 1)
-    res = np.empty(n - 1)
-    ap = np.empty((n, 2))
-    r = np.empty((n + 1, 2))
-    zero = np.zeros(max(n, 2))
-    dd = np.empty(n)
-    worst = 0
-    for m in range(ns):
-        frac = (m + 1) / ns
-        for p in range(n - 1):
-            q[p] = (1.0 - frac) * q_start[p] + frac * q_end[p]
-        th_old[:] = th
-        dth_old[:] = dth
-        ddth_old[:] = ddth
-        th[0] = drv_th[m + 1]
-        dth[0] = drv_dth[m + 1]
-        ddth[0] = drv_ddth[m + 1]
-        a0 = drv_a0[m + 1]
-        # Predictor: constant acceleration.
-        for e in range(1, n):
-            th[e] = th_old[e] + h * dth_old[e] + 0.5 * h * h * ddth_old[e]
-        _mass_diagonal_into(th, lengths, mass, static, inertia, zero, dd, ap, r, res, diag)
-        for p in range(n - 1):
-            e = p + 1
-            kk = stiff[e] + (stiff[e + 1] if e + 1 < n else 0.0)
-            cc = damp[e] + (damp[e + 1] if e + 1 < n else 0.0)
-            diag[p] = diag[p] * (2.0 / h) ** 2 + cc * (2.0 / h) + kk
-        sweeps = 0
-        while True:
-            sweeps += 1
-            change = 0.0
-            for p in range(n - 1):
-                e = p + 1
-                for f in range(1, n):  # Newmark relations, Eqs. (8)-(9)
-                    ddth[f] = (2.0 / h) ** 2 * (th[f] - th_old[f]) - (4.0 / h) * dth_old[f] - ddth_old[f]
-                    dth[f] = (2.0 / h) * (th[f] - th_old[f]) - dth_old[f]
-                _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
-                               ap, r, res)
-                step = -res[p] / diag[p]
-                th[e] += step
-                change = max(change, abs(step))
-            if change < tol or sweeps >= max_sweeps:
-                break
-        worst = max(worst, sweeps)
-        for f in range(1, n):
-            ddth[f] = (2.0 / h) ** 2 * (th[f] - th_old[f]) - (4.0 / h) * dth_old[f] - ddth_old[f]
-            dth[f] = (2.0 / h) * (th[f] - th_old[f]) - dth_old[f]
-    return th, dth, ddth, worst
 
 
 @njit(cache=True)
@@ -383,13 +221,16 @@ def initial_chain_state(chain: Chain, pose, q: np.ndarray) -> ChainState:
     return ChainState(th, dth, ddth, load=np.asarray(q, dtype=float).copy())
 
 
-# Gauss-Seidel stops when no angle changes by more than this [rad].
-GAUSS_SEIDEL_TOL = 1e-14
+# A sub-step's solve stops when no angle changes by more than this [rad].
+CHAIN_TOL = 1e-14
+# Newton: a sub-step converges in 2-3 steps; more means rounding (stagnation).
+NEWTON_MAX_ITERATIONS = 20
 GAUSS_SEIDEL_MAX_SWEEPS = 100
+CHAIN_SOLVERS = ("newton", "gauss_seidel")
 
 
 def advance_chain(chain: Chain, prev: "ChainState", driven, q_end: np.ndarray, dt: float,
-                  q_start: np.ndarray | None = None) -> ChainState:
+                  q_start: np.ndarray | None = None, solver: str = "newton") -> ChainState:
     """Integrate the chain over one fluid step from ``prev``; ``driven`` are
     the driven element's arrays at the sub-step times (see
     :meth:`flexfin.kinematics.PitchHeave.driven_arrays`).
@@ -398,15 +239,22 @@ def advance_chain(chain: Chain, prev: "ChainState", driven, q_end: np.ndarray, d
     interpolation from ``q_start`` (default: ``prev.load``, or the load
     the previous state's accelerations imply) to ``q_end``, shifted so that
     its impulse is the damped second-order quadrature of the module
-    docstring."""
+    docstring.  ``solver``: ``"newton"`` (the whole chain at once,
+    :func:`flexfin.chain_solve.integrate`) or ``"gauss_seidel"`` (the
+    paper's Eq. 10, element by element; it fails for many elements)."""
     if q_start is None:
         q_start = prev.load if prev.load is not None else prev_load(chain, prev, driven)
     q0, q1 = load_across_step(q_start, q_end, prev.previous_load,
                               load_shift_weight(chain.highest_vacuum_omega * dt))
-    th, dth, ddth, _ = integrate(prev.th, prev.dth, prev.ddth, driven[0], driven[1], driven[2],
-                                 driven[3], q0, q1, chain.lengths, chain.mass,
-                                 chain.static, chain.inertia, chain.stiffness, chain.damping,
-                                 dt, GAUSS_SEIDEL_TOL, GAUSS_SEIDEL_MAX_SWEEPS)
+    if solver == "newton":
+        kernel, limit = integrate, NEWTON_MAX_ITERATIONS
+    elif solver == "gauss_seidel":
+        kernel, limit = integrate_gauss_seidel, GAUSS_SEIDEL_MAX_SWEEPS
+    else:
+        raise ValueError(f"unknown chain solver {solver!r}; use one of {CHAIN_SOLVERS}")
+    th, dth, ddth, _ = kernel(prev.th, prev.dth, prev.ddth, driven[0], driven[1], driven[2],
+                              driven[3], q0, q1, chain.lengths, chain.mass, chain.static,
+                              chain.inertia, chain.stiffness, chain.damping, dt, CHAIN_TOL, limit)
     return ChainState(th, dth, ddth, load=np.array(q_end, dtype=float), previous_load=q_start)
 
 

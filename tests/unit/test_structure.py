@@ -143,3 +143,75 @@ def test_generalized_forces_do_the_panel_forces_virtual_work():
     q, _, _ = generalized_forces(straight, layout, load)
     arm = straight.mid[tail, 0] - 0.07
     assert q[1] == pytest.approx(arm.sum(), rel=1e-12)
+
+
+def beam_chain(hinges, mass_ratio=1.0, spacing="cosine"):
+    """A uniform plate (S = 60) clamped at the LE, cut into ``hinges`` elements."""
+    from flexfin.simulation import Simulation
+
+    beam = {"S": 60.0, "hinges": hinges, "spacing": spacing}
+    if mass_ratio is not None:
+        beam["mass_ratio"] = mass_ratio
+    return Simulation(case_from_dict({"beam": beam})).chain
+
+
+def one_step(chain, solver_kernel, limit, state, dt=1e-3, substeps=100, seed=0):
+    from flexfin.structure import CHAIN_TOL
+
+    n = chain.lengths.size
+    q = 1e-3 * np.random.default_rng(seed).normal(size=n - 1) * chain.lengths[1:]
+    driven = (np.zeros(substeps + 1), np.zeros(substeps + 1), np.zeros(substeps + 1),
+              np.zeros((substeps + 1, 2)))
+    return solver_kernel(*state, *driven, q, q, chain.lengths, chain.mass, chain.static,
+                         chain.inertia, chain.stiffness, chain.damping, dt, CHAIN_TOL, limit)
+
+
+def smooth_state(chain):
+    """A bent chain (a smooth curve, slope 0.05 at the tip) moving in its shape."""
+    x = np.concatenate([[0.0], np.cumsum(chain.lengths[:-1])]) / chain.lengths.sum()
+    th = 0.05 * x**2
+    return th, 3.0 * th, np.zeros_like(th)
+
+
+def test_newton_sub_step_is_gauss_seidel_for_one_element_and_agrees_for_two():
+    from flexfin.chain_solve import integrate, integrate_gauss_seidel
+
+    one = chain_for([0.4], [0.05])
+    state = (np.array([0.0, 0.02]), np.array([0.0, 0.3]), np.zeros(2))
+    a, b = one_step(one, integrate, 20, state), one_step(one, integrate_gauss_seidel, 100, state)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[3] == b[3]
+    two = chain_for([0.2, 0.7], [0.2, 0.02])
+    state = (np.array([0.0, 0.02, -0.01]), np.array([0.0, 0.3, 0.1]), np.zeros(3))
+    a, b = one_step(two, integrate, 20, state), one_step(two, integrate_gauss_seidel, 100, state)
+    assert b[3] < 100 and a[3] <= 3
+    # Gauss-Seidel stops at sweeps changing the angles by < 1e-14 rad: an
+    # error of that order per sub-step (the accelerations (2/h)^2 times it).
+    assert np.allclose(a[0], b[0], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("hinges,mass_ratio", [(8, 1.0), (32, 1.0), (16, None)])
+def test_newton_sub_steps_of_many_stiff_light_elements(hinges, mass_ratio):
+    """Where Gauss-Seidel sweeps stall or diverge (omega dt_s >> 1), the
+    whole-chain Newton solve converges in a few steps and satisfies Eq. (4')."""
+    from flexfin.chain_solve import chain_residual, integrate, integrate_gauss_seidel
+
+    chain = beam_chain(hinges, mass_ratio)
+    dt = 1.0 / (2.87 * 150)
+    assert chain.highest_vacuum_omega * dt / 100 > 0.2  # unresolved by the sub-steps
+    state = smooth_state(chain)
+    th, dth, ddth, count = one_step(chain, integrate, 20, state, dt=dt)
+    assert count <= 8
+    r = chain_residual(th, dth, ddth, np.zeros(2), np.zeros(hinges), chain.lengths, chain.mass,
+                       chain.static, chain.inertia, chain.stiffness, chain.damping)
+    q_scale = np.max(np.abs(chain.stiffness)) * 0.05
+    assert np.all(np.isfinite(th)) and np.max(np.abs(r)) < 1e-3 * q_scale + 1e-3
+    gs = one_step(chain, integrate_gauss_seidel, 100, state, dt=dt)
+    assert gs[3] == 100  # the paper's sweeps do not converge here
+
+
+def test_energy_of_a_32_element_chain_is_conserved_by_the_newton_sub_steps():
+    chain = beam_chain(32)
+    # small amplitude: the trapezoid conserves the linearized energy exactly
+    t, states = free_motion(chain, smooth_state(chain)[0][1:] * 0.002, periods=3.0)
+    energy = np.array([chain.energy(s.th, s.dth, np.zeros(2)) for s in states])
+    assert np.max(np.abs(energy / energy[0] - 1.0)) < 1e-6

@@ -34,10 +34,10 @@ Time integration
 ----------------
 Trapezoidal rule (Newmark average acceleration, the paper's Eqs. 6-9) with
 N_s sub-steps per fluid step; at each sub-step the implicit equations are
-solved by Gauss-Seidel sweeps across the elements (the paper's Eq. 10: each
-element's angle from its own equation with the latest values of the others),
-repeated until the update falls below ``tol``; the state-dependent inertia
-terms are re-evaluated at every sweep.
+solved for the whole chain at once by Newton steps (:mod:`flexfin.chain_solve`),
+until no angle changes by more than ``CHAIN_TOL``.  The paper's Gauss-Seidel
+sweeps (Eq. 10) are ``solver="gauss_seidel"``: identical for one passive
+element, they stall or diverge for many short, stiff, light elements.
 
 Load across the fluid step
 --------------------------

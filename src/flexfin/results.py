@@ -70,6 +70,7 @@ class Result:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         ds = self.dataset.copy()
+        ds = ds.assign(metric_variables(self.metrics))
         ds.attrs.update({f"metric_{k}": float(v) for k, v in self.metrics.items()})
         ds.attrs["info_json"] = json.dumps(self.info)
         tmp = path.with_name(path.name + ".tmp")
@@ -181,45 +182,93 @@ def last_cycles(ds: xr.Dataset, cycles: int = 1) -> slice:
 # Building the dataset of a run
 # --------------------------------------------------------------------------
 
+_METRIC_META = {
+    "Ct": ("1", "thrust coefficient T / (rho U^2 c / 2)"),
+    "Cp": ("1", "power coefficient, the paper's P (fluid moment about the LE x LE rate)"),
+    "eta": ("1", "propulsive efficiency Ct / Cp (the paper's)"),
+    "Cp_fluid": ("1", "coefficient of the power delivered to the fluid"),
+    "Cp_actuator": ("1", "coefficient of the actuator's power (inertia and damping included)"),
+    "eta_actuator": ("1", "energy efficiency Ct / Cp_actuator"),
+    "A": ("m", "trailing-edge peak-to-peak amplitude"),
+    "A_star": ("1", "A over the same foil's made rigid"),
+    "Ct_prime": ("1", "thrust coefficient T / (rho A^2 f^2 c / 2)"),
+    "Cp_prime": ("1", "power coefficient P / (rho U A^2 f^2 c / 2)"),
+    "St": ("1", "Strouhal number f A / U"),
+    "Cp_damping": ("1", "coefficient of the power dissipated by the hinge dampers"),
+}
+
+
+def metric_variables(metrics: Mapping[str, float]) -> dict[str, tuple]:
+    """The metrics as 0-d variables with units and long names (what a
+    result file holds besides the ``metric_<key>`` attributes)."""
+    out = {}
+    for key, value in metrics.items():
+        units, name = _METRIC_META.get(key, ("1", key))
+        out[key] = ((), float(value), {"units": units, "long_name": name,
+                                                   "cell_methods": "time: mean (last cycle)"})
+    return out
+
+
 def _history_variables(rec) -> dict[str, tuple]:
     """The time-history variables of a run record (:class:`flexfin.simulation.Record`)."""
     import numpy as np
 
     theta = rec.theta
+
+    def var(dims, values, units, name):
+        return dims, values, {"units": units, "long_name": name}
+
+    t = "time"
     return {
-        "theta": (("time", "element"), theta, {"units": "rad", "long_name": "element orientation (ccw)"}),
-        "hinge_deflection": (("time", "hinge"), np.diff(theta, axis=1),
-                             {"units": "rad", "long_name": "angle of each element relative to the one ahead"}),
-        "thrust": ("time", -rec.force[:, 0], {"units": "N/m"}),
-        "lift": ("time", rec.force[:, 1], {"units": "N/m"}),
-        "moment_le": ("time", rec.moment_le, {"units": "N m/m", "long_name": "fluid moment about the LE (ccw)"}),
-        "power": ("time", rec.power, {"units": "W/m", "long_name": "input power (paper's definition)"}),
-        "power_fluid": ("time", rec.power_fluid, {"units": "W/m"}),
-        "power_actuator": ("time", rec.power_actuator, {"units": "W/m"}),
-        "power_damping": ("time", rec.power_damping, {"units": "W/m", "long_name": "power dissipated by hinge dampers"}),
-        "te_x": ("time", rec.te[:, 0], {"units": "m"}),
-        "te_y": ("time", rec.te[:, 1], {"units": "m"}),
-        "bound_circulation": ("time", rec.bound_circulation, {"units": "m^2/s"}),
-        "wake_circulation": ("time", rec.wake_circulation, {"units": "m^2/s"}),
-        "fsi_iterations": ("time", rec.fsi_iterations),
+        "theta": var((t, "element"), theta, "rad", "element orientation (counterclockwise)"),
+        "hinge_deflection": var((t, "hinge"), np.diff(theta, axis=1), "rad",
+                                "angle of each element relative to the one ahead"),
+        "thrust": var(t, -rec.force[:, 0], "N/m", "fluid force against the stream"),
+        "lift": var(t, rec.force[:, 1], "N/m", "fluid force across the stream (up)"),
+        "moment_le": var(t, rec.moment_le, "N m/m", "fluid moment about the LE (ccw)"),
+        "power": var(t, rec.power, "W/m", "input power (the paper's definition)"),
+        "power_fluid": var(t, rec.power_fluid, "W/m", "power delivered to the fluid"),
+        "power_actuator": var(t, rec.power_actuator, "W/m",
+                              "power of the actuator driving the leading element"),
+        "power_damping": var(t, rec.power_damping, "W/m", "power dissipated by hinge dampers"),
+        "te_x": var(t, rec.te[:, 0], "m", "trailing-edge x"),
+        "te_y": var(t, rec.te[:, 1], "m", "trailing-edge y"),
+        "bound_circulation": var(t, rec.bound_circulation, "m^2/s", "circulation about the foil"),
+        "wake_circulation": var(t, rec.wake_circulation, "m^2/s", "circulation of the shed wake"),
+        "fsi_iterations": var(t, rec.fsi_iterations, "1",
+                              "fluid-structure coupling iterations of the step"),
     }
 
 
-def history_dataset(rec, body, wake, attrs: Mapping[str, Any]) -> xr.Dataset:
+def history_dataset(rec, body, wake, attrs: Mapping[str, Any],
+                    breakpoints=None) -> xr.Dataset:
     """The Dataset of a run: the record's histories, the final body outline
     (``body_node``) and wake (``wake_node``, ``wake_panel``), and ``attrs``
-    (chord, frequency, speed, density, steps_per_cycle, n_elements,
-    case_toml) with ``flexfin_version`` added."""
+    (chord, frequency, speed, density (the fluid's), steps_per_cycle,
+    n_elements, case_toml) with ``flexfin_version`` and CF-style
+    ``Conventions``, ``title`` and ``history`` added. ``breakpoints``: the
+    elements' ends in x/c, [0, lambda_1, ..., 1], for the ``element`` and
+    ``hinge`` coordinates."""
+    import datetime
+
     import xarray as xr
 
     data = _history_variables(rec)
     if body is not None:
-        data["body_x"] = ("body_node", body.nodes[:, 0], {"units": "m"})
-        data["body_y"] = ("body_node", body.nodes[:, 1], {"units": "m"})
+        data["body_x"] = ("body_node", body.nodes[:, 0], {"units": "m", "long_name": "final body outline x"})
+        data["body_y"] = ("body_node", body.nodes[:, 1], {"units": "m", "long_name": "final body outline y"})
     if wake is not None:
         m = wake.n_nodes
-        data["wake_x"] = ("wake_node", wake.nodes[:m, 0], {"units": "m"})
-        data["wake_y"] = ("wake_node", wake.nodes[:m, 1], {"units": "m"})
-        data["wake_mu"] = ("wake_panel", wake.mu[: m - 1], {"units": "m^2/s"})
-    return xr.Dataset(data, coords={"time": rec.time},
-                      attrs={"flexfin_version": __version__, **attrs})
+        data["wake_x"] = ("wake_node", wake.nodes[:m, 0], {"units": "m", "long_name": "final wake node x"})
+        data["wake_y"] = ("wake_node", wake.nodes[:m, 1], {"units": "m", "long_name": "final wake node y"})
+        data["wake_mu"] = ("wake_panel", wake.mu[: m - 1],
+                           {"units": "m^2/s", "long_name": "wake panel doublet strength"})
+    coords = {"time": ("time", rec.time, {"units": "s", "long_name": "time", "axis": "T"})}
+    if breakpoints is not None:
+        coords["element"] = ("element", breakpoints[:-1],
+                             {"units": "1", "long_name": "x/c of the element's leading joint"})
+        coords["hinge"] = ("hinge", breakpoints[1:-1], {"units": "1", "long_name": "x/c of the hinge"})
+    stamp = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    meta = {"Conventions": "CF-1.10", "title": "flexfin run: a flapping foil in potential flow",
+            "history": f"{stamp}: flexfin {__version__}", "flexfin_version": __version__}
+    return xr.Dataset(data, coords=coords, attrs={**meta, **attrs})

@@ -398,15 +398,16 @@ class Simulation:
         info = {"cycles": n / self.steps_per_cycle, "steps": n,
                 "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
                 "fsi_fallback_steps": self.coupler.fallback_steps,
+                "periodic": bool(n) and self._finished(rec, n),
                 "wall_time_s": wall_time}
         return Result(metrics=metrics, info=info, dataset=self._dataset(rec, body, wake))
 
     def _dataset(self, rec: Record, body, wake) -> xr.Dataset:
         return history_dataset(rec, body, wake, {
             "chord": self.case.foil.chord, "frequency": self.motion.frequency,
-            "speed": self.speed, "density": self.density,
-            "steps_per_cycle": self.steps_per_cycle, "n_elements": self.geometry.n_elements,
-            "case_toml": self.case.to_toml()})
+            "speed": self.speed, "density": self.density, "fluid_density": self.density,
+            "structure_density": self.case.foil.density, "steps_per_cycle": self.steps_per_cycle, "n_elements": self.geometry.n_elements,
+            "case_toml": self.case.to_toml()}, breakpoints=self.geometry.breakpoints)
 
 
 def make_chain(case, geometry) -> Chain:

@@ -307,3 +307,15 @@ def test_the_console_script_runs_a_case(tiny_case):
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout.strip().splitlines()[-1])
     assert math.isfinite(data["Ct"])
+
+
+def test_a_run_that_is_not_periodic_warns(tmp_path):
+    path = tmp_path / "short.toml"
+    path.write_text("[motion]\nfrequency = 2.87\n[foil]\npanels = 40\n"
+                    "[solver]\nsteps_per_cycle = 20\nmax_cycles = 2\nmin_cycles = 2\n"
+                    "periodic_tolerance = 1e-9\n")
+    result = invoke("run", path, "--json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout.strip().splitlines()[-1])
+    assert any(w.startswith("not periodic") for w in data["warnings"])
+    assert "warning: not periodic" in result.stderr

@@ -72,3 +72,30 @@ def test_the_last_cycles_are_full_cycles(n_time, cycles, expected):
 def test_the_period_comes_from_the_frequency():
     assert period(_result().dataset) == pytest.approx(0.5)
     assert period(xr.Dataset()) is None
+
+
+def test_a_run_file_describes_itself(tmp_path):
+    """CF-style: units and long names on every variable and coordinate, the
+    metrics as 0-d variables, hinge positions as coordinates."""
+    from flexfin.case import case_from_dict
+    from flexfin.simulation import simulate
+
+    case = case_from_dict({"foil": {"panels": 40}, "hinge": [{"position": 0.5, "pi_k": 0.3}],
+                           "solver": {"steps_per_cycle": 20, "max_cycles": 1, "min_cycles": 1}})
+    result = simulate(case, progress=False)
+    with xr.open_dataset(result.to_netcdf(tmp_path / "r.nc"), engine="h5netcdf") as ds:
+        assert ds.attrs["Conventions"] == "CF-1.10" and "flexfin" in ds.attrs["history"]
+        for name in list(ds.data_vars) + list(ds.coords):
+            assert ds[name].attrs.get("units") and ds[name].attrs.get("long_name"), name
+        assert float(ds["Ct"]) == pytest.approx(result.metrics["Ct"])
+        assert ds["hinge"].values.tolist() == [0.5]
+        assert ds.attrs["structure_density"] == 1000.0
+
+
+def test_a_run_that_hit_its_cycle_limit_says_it_is_not_periodic():
+    from flexfin.case import case_from_dict
+    from flexfin.simulation import simulate
+
+    short = case_from_dict({"foil": {"panels": 40}, "solver": {
+        "steps_per_cycle": 20, "max_cycles": 2, "min_cycles": 2, "periodic_tolerance": 1e-9}})
+    assert simulate(short, progress=False).info["periodic"] is False

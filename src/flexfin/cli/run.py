@@ -54,8 +54,16 @@ def run(
         if not quiet:
             typer.echo(f"figure written to {figure}", err=True)
     summary, undefined = printed_summary(result.summary())
+    warnings = [f"{key}: {why}" for key, why in undefined.items()]
+    if result.info.get("periodic") is False:
+        warnings.append(f"not periodic: the run reached max_cycles = "
+                        f"{the_case.solver.max_cycles} before Ct and Cp changed by less than "
+                        f"periodic_tolerance = {the_case.solver.periodic_tolerance:g} from one "
+                        "cycle to the next; the metrics are of its last cycle")
+        if not quiet:
+            typer.echo(f"warning: {warnings[-1]}", err=True)
     if as_json:
-        emit_json({**summary, "warnings": [f"{key}: {why}" for key, why in undefined.items()]})
+        emit_json({**summary, "warnings": warnings})
     elif not quiet:
         print_table(summary, undefined)
 

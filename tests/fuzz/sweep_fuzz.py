@@ -167,8 +167,13 @@ def judge(sweep: SweepInput, max_cases: int = 2000) -> str:
             else "refused"
     except Exception as err:  # noqa: BLE001  (that is what we look for)
         return f"traceback: {type(err).__name__}: {err}"
-    if len({c.id for c in plan.cases}) != len(plan.cases):
-        return "duplicate cases"
+    # Two grid points may be one case only if they set the same values (a
+    # labelled axis may repeat a value); else one point's values were lost.
+    seen: dict[str, str] = {}
+    for c in plan.cases:
+        updates = json.dumps(c.updates, sort_keys=True, default=str)
+        if seen.setdefault(c.id, updates) != updates:
+            return "duplicate cases"
     for point in plan.cases:
         case = point.case()
         for axis, i in zip(plan.axes, point.index):

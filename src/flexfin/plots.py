@@ -242,6 +242,18 @@ def plot_moore(data: dict, path) -> Path:
     return _save(fig, path)
 
 
+def _actuator_efficiency(data: dict, row: int | None = None):
+    """Ct / Cp_actuator (the energy efficiency) of a curve, or of one row
+    of a grid; None where either is missing."""
+    if "Cp_actuator" not in data or "Ct" not in data:
+        return None
+    ct, cp = np.asarray(data["Ct"], dtype=float), np.asarray(data["Cp_actuator"], dtype=float)
+    if row is not None:
+        ct, cp = ct[row], cp[row]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(cp > 0, ct / cp, np.nan)
+
+
 def _curves_panel(ax, pi_k, lambdas, grid, rigid_value, label_rigid=True, legend_title=None):
     colors = _lambda_colors(lambdas)
     for i, lam in enumerate(lambdas):
@@ -265,6 +277,13 @@ def plot_one_hinge(data: dict, path) -> Path:
         _curves_panel(ax, data["pi_k"], data["lambda"], data[key], rigid.get(key), key == "A_star")
         ax.set_ylabel(_LABELS[key])
         _panel_tag(ax, tag)
+    if "Cp_actuator" in data:
+        colors = _lambda_colors(data["lambda"])
+        for i, _ in enumerate(data["lambda"]):
+            x, y = _with_rigid(data["pi_k"], _actuator_efficiency(data, i),
+                               _actuator_efficiency(rigid) if rigid else None)
+            axes[1][1].plot(x, y, "--", color=colors[i], linewidth=1.0)
+        axes[1][1].set_ylabel(r"$\eta$ (solid), $\eta_{actuator}$ (dashed)")
     axes[0][0].legend(fontsize=8)
     fig.suptitle("One flexible hinge at $x/c = \\lambda$")
     return _save(fig, path)
@@ -363,6 +382,13 @@ def plot_two_hinges(data: dict, path) -> Path:
             x, y = _with_rigid(data["pi_k"], data[prime], rigid.get(prime))
             right.plot(x, y, "s--", color="tab:red", markersize=4, linewidth=1.2)
             right.set_ylabel(f"{_LABELS[prime]} (two hinges, dashed)", color="tab:red")
+    if "Cp_actuator" in data:
+        x, y = _with_rigid(data["pi_k"], _actuator_efficiency(data),
+                           _actuator_efficiency(rigid) if rigid else None)
+        axes[1][1].plot(x, y, "--", color="black", linewidth=1.5,
+                        label=r"two hinges, $\eta_{actuator}$")
+        axes[1][1].set_ylabel(r"$\eta$ (solid), $\eta_{actuator}$ (dashed)")
+        axes[1][1].legend(fontsize=7)
     axes[0][0].legend(fontsize=7)
     fig.suptitle(f"Two flexible hinges at $x/c$ = {where}, equal $\\Pi_k$")
     return _save(fig, path)

@@ -179,3 +179,16 @@ class ConvergenceError(SimulationError):
 def _rebuild_convergence_error(message, step, time, quantity, iterations, residual):
     return ConvergenceError(message, step=step, time=time, quantity=quantity,
                             iterations=iterations, residual=residual)
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run: a KeyboardInterrupt (it stops whatever runs the
+    case, a sweep included) that carries what was computed.
+
+    Attributes: ``step`` (steps completed), ``time`` [s], ``partial`` (a
+    Result of the steps so far, or None).
+    """
+
+    def __init__(self, step: int, time: float, partial=None):
+        self.step, self.time, self.partial = step, time, partial
+        super().__init__(f"run interrupted after {step} steps (t = {time:.6g} s)")

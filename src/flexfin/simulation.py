@@ -19,7 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from .beam import uniform_mass_properties
 from .body import BodyState, body_state, generalized_forces, make_layout
-from .errors import SimulationError
+from .errors import RunInterrupted, SimulationError
 from .coupling import Coupler
 from .fluid import FluidSolution, FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
 from .geometry import build_foil, section_area_properties
@@ -272,6 +272,9 @@ class Simulation:
                 bar.update(1)
                 if self._finished(rec, n_done):
                     break
+        except KeyboardInterrupt:
+            partial = self._result(rec.trimmed(n_done), None, None, math.nan) if n_done else None
+            raise RunInterrupted(n_done, n_done * self.dt, partial) from None
         finally:
             bar.close()
         body = step.body if step is not None else body

@@ -319,3 +319,29 @@ def test_a_run_that_is_not_periodic_warns(tmp_path):
     data = json.loads(result.stdout.strip().splitlines()[-1])
     assert any(w.startswith("not periodic") for w in data["warnings"])
     assert "warning: not periodic" in result.stderr
+
+
+def test_ctrl_c_during_a_run_keeps_what_was_computed(tmp_path, monkeypatch):
+    """The solver's loop is interrupted in its 30th step (as Ctrl-C would):
+    one line, exit 130, the 29 steps completed in OUT.partial.nc."""
+    import flexfin.simulation as simulation
+
+    calls = {"n": 0}
+    original = simulation.Simulation._record
+
+    def record_then_interrupt(self, rec, step):
+        original(self, rec, step)
+        calls["n"] += 1
+        if calls["n"] == 30:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(simulation.Simulation, "_record", record_then_interrupt)
+    path = tmp_path / "case.toml"
+    path.write_text("[motion]\nfrequency = 2.87\n[foil]\npanels = 40\n"
+                    "[solver]\nsteps_per_cycle = 20\nmax_cycles = 3\n")
+    result = invoke("run", path, "-o", tmp_path / "out.nc")
+    assert result.exit_code == 130
+    assert result.stderr.strip().startswith("run interrupted after 29 steps")
+    assert len(result.stderr.strip().splitlines()) == 1
+    from flexfin.results import open_result
+    assert open_result(tmp_path / "out.partial.nc").dataset.sizes["time"] == 29

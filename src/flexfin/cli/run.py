@@ -7,11 +7,11 @@ from typing import Annotated, Optional
 
 import typer
 
-from flexfin.errors import SimulationError
+from flexfin.errors import RunInterrupted, SimulationError
 
 from .app import app
-from .common import (_report_failure, emit_json, load_case_or_exit, print_table,
-                     printed_summary, write_figure, write_result)
+from .common import (EXIT_INTERRUPTED, _report_failure, emit_json, fail, load_case_or_exit,
+                     partial_path, print_table, printed_summary, write_figure, write_result)
 
 
 @app.command()
@@ -41,6 +41,8 @@ def run(
         result = simulate(the_case, progress=False if quiet else None)
     except SimulationError as err:
         _report_failure(err, output, quiet)
+    except RunInterrupted as stop:
+        _report_interrupt(stop, output)
     fallbacks = result.info.get("fsi_fallback_steps", 0)
     if fallbacks and not quiet:
         typer.echo(f"note: in {fallbacks} step(s) the IQN coupling did not converge and the "
@@ -69,3 +71,17 @@ def run(
 
 
 # --------------------------------------------------------------------------
+
+
+def _report_interrupt(stop: RunInterrupted, output: Optional[Path]) -> None:
+    """Ctrl-C: one line, what was computed saved as OUTPUT.partial.nc, exit 130."""
+    where = ""
+    if output is not None and stop.partial is not None:
+        target = partial_path(output)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            stop.partial.to_netcdf(target)
+            where = f"; the {stop.step} steps computed are in {target}"
+        except Exception as err:  # interrupted already: say so, keep the exit code
+            where = f"; could not save the partial result to {target}: {err}"
+    fail(f"{stop}{where}", EXIT_INTERRUPTED)

@@ -93,3 +93,11 @@ def test_a_beam_of_one_hinge_is_the_hinged_foil_it_stands_for():
     for key in ("Ct", "Cp", "eta", "A_star"):
         assert beam.metrics[key] == hinge.metrics[key]
 
+
+
+@pytest.mark.parametrize("beam, key", [({"S": 1e-9}, "beam.S"), ({"EI": 1e9}, "beam.EI"),
+                                       ({"S": 60.0, "damping": 1e6}, "beam.damping")])
+def test_a_beam_outside_the_model_limits_is_refused_by_its_own_key(beam, key):
+    with pytest.raises(CaseError) as info:
+        case_from_dict(TINY | {"beam": beam})
+    assert str(info.value).startswith(f"case error: {key} = ") and "\n" not in str(info.value)

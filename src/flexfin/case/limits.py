@@ -89,7 +89,29 @@ def _check_motion(case) -> None:
                       "outruns the stream many times over and the wake folds back onto the foil")
 
 
+def _check_beam(case) -> None:
+    """A [beam]'s springs and dampers, hinge by hinge, under the same limits
+    as [[hinge]] tables (named by the beam's keys)."""
+    args = case._pi_k_args()
+    scale = case.fluid.density * case.motion.frequency * case.foil.chord**4
+    key = "beam.S" if case.beam.S is not None else "beam.EI"
+    value = case.beam.S if case.beam.S is not None else case.beam.EI
+    low, high = PI_K_LIMITS
+    for h in case.hinges:
+        pi_k = pi_k_from_stiffness(h.stiffness, h.position, **args)
+        if not low <= pi_k <= high:
+            raise _refuse(key, value, f"gives the hinge at x/c = {h.position:.4g} Pi_k = "
+                          f"{pi_k:.3g}, which must be in {_range(low, high)} "
+                          "(from nearly rigid to nearly free)")
+        if h.damping / scale > DAMPING_MAX:
+            raise _refuse("beam.damping", case.beam.damping,
+                          f"gives the hinge at x/c = {h.position:.4g} c / (rho f c^4) = "
+                          f"{h.damping / scale:.3g}, which must be <= {DAMPING_MAX:g}")
+
+
 def _check_hinges(case) -> None:
+    if getattr(case, "beam", None) is not None:
+        _check_beam(case)
     args = case._pi_k_args()
     scale = case.fluid.density * case.motion.frequency * case.foil.chord**4
     for i, h in enumerate(case.hinge):

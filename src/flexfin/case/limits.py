@@ -90,23 +90,26 @@ def _check_motion(case) -> None:
 
 
 def _check_beam(case) -> None:
-    """A [beam]'s springs and dampers, hinge by hinge, under the same limits
-    as [[hinge]] tables (named by the beam's keys)."""
-    args = case._pi_k_args()
-    scale = case.fluid.density * case.motion.frequency * case.foil.chord**4
-    key = "beam.S" if case.beam.S is not None else "beam.EI"
-    value = case.beam.S if case.beam.S is not None else case.beam.EI
+    """A [beam] under the limits of a hinge: its equivalent Pi_k (the
+    cantilever's spring, flexfin.beam.equivalent_pi_k; a single hinge's Pi_k
+    means nothing for an element of a fine chain) and its damping as a
+    retardation time per period."""
+    from flexfin.beam import dimensionless_stiffness, equivalent_pi_k
+
+    beam, fluid = case.beam, case.fluid
+    key, value = ("beam.S", beam.S) if beam.S is not None else ("beam.EI", beam.EI)
+    S = dimensionless_stiffness(beam.ei_start(fluid.density, fluid.speed, case.foil.chord),
+                                fluid.density, fluid.speed, case.foil.chord)
+    pi_k = equivalent_pi_k(S, case.reduced_frequency, beam.start)
     low, high = PI_K_LIMITS
-    for h in case.hinges:
-        pi_k = pi_k_from_stiffness(h.stiffness, h.position, **args)
-        if not low <= pi_k <= high:
-            raise _refuse(key, value, f"gives the hinge at x/c = {h.position:.4g} Pi_k = "
-                          f"{pi_k:.3g}, which must be in {_range(low, high)} "
-                          "(from nearly rigid to nearly free)")
-        if h.damping / scale > DAMPING_MAX:
-            raise _refuse("beam.damping", case.beam.damping,
-                          f"gives the hinge at x/c = {h.position:.4g} c / (rho f c^4) = "
-                          f"{h.damping / scale:.3g}, which must be <= {DAMPING_MAX:g}")
+    if not low <= pi_k <= high:
+        raise _refuse(key, value, f"gives the equivalent Pi_k = {pi_k:.3g} (docs/cases.md, "
+                      f"[beam]), which must be in {_range(low, high)} "
+                      "(from nearly rigid to nearly free)")
+    if beam.damping * case.motion.frequency > DAMPING_MAX:
+        raise _refuse("beam.damping", beam.damping,
+                      f"tau f = {beam.damping * case.motion.frequency:.3g} must be <= "
+                      f"{DAMPING_MAX:g} (a damper that stiff locks the plate)")
 
 
 def _check_hinges(case) -> None:

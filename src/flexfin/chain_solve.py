@@ -199,6 +199,25 @@ def _ldl_solve(a, b):
 
 
 @njit(cache=True)
+def _begin_substep(m, ns, h, th, dth, ddth, th_old, dth_old, ddth_old, drv_th, drv_dth,
+                   drv_ddth, q_start, q_end, q):
+    """Start sub-step m of ns: the load interpolated to its end, the state
+    saved, the driven element placed, the passive angles predicted at
+    constant acceleration."""
+    frac = (m + 1) / ns
+    for p in range(q.size):
+        q[p] = (1.0 - frac) * q_start[p] + frac * q_end[p]
+    th_old[:] = th
+    dth_old[:] = dth
+    ddth_old[:] = ddth
+    th[0] = drv_th[m + 1]
+    dth[0] = drv_dth[m + 1]
+    ddth[0] = drv_ddth[m + 1]
+    for e in range(1, th.size):
+        th[e] = th_old[e] + h * dth_old[e] + 0.5 * h * h * ddth_old[e]
+
+
+@njit(cache=True)
 def integrate(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_start, q_end,
               lengths, mass, static, inertia, stiff, damp, dt, tol, max_iter):
     """Advance the chain over one fluid step of ``dt`` in ``ns`` sub-steps.
@@ -220,14 +239,9 @@ def integrate(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_start, q_end,
     zero, dd = np.zeros(max(n, 2)), np.empty(n)
     worst = 0
     for m in range(ns):
-        frac = (m + 1) / ns
-        for p in range(n - 1):
-            q[p] = (1.0 - frac) * q_start[p] + frac * q_end[p]
-        th_old[:], dth_old[:], ddth_old[:] = th, dth, ddth
-        th[0], dth[0], ddth[0] = drv_th[m + 1], drv_dth[m + 1], drv_ddth[m + 1]
+        _begin_substep(m, ns, h, th, dth, ddth, th_old, dth_old, ddth_old, drv_th, drv_dth,
+                       drv_ddth, q_start, q_end, q)
         a0 = drv_a0[m + 1]
-        for e in range(1, n):  # predictor: constant acceleration
-            th[e] = th_old[e] + h * dth_old[e] + 0.5 * h * h * ddth_old[e]
         _step_matrix(th, h, lengths, mass, static, inertia, stiff, damp, zero, dd, ap, r, res, a)
         _ldl_factor(a)
         count = 0
@@ -278,19 +292,9 @@ def integrate_gauss_seidel(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_s
     dd = np.empty(n)
     worst = 0
     for m in range(ns):
-        frac = (m + 1) / ns
-        for p in range(n - 1):
-            q[p] = (1.0 - frac) * q_start[p] + frac * q_end[p]
-        th_old[:] = th
-        dth_old[:] = dth
-        ddth_old[:] = ddth
-        th[0] = drv_th[m + 1]
-        dth[0] = drv_dth[m + 1]
-        ddth[0] = drv_ddth[m + 1]
+        _begin_substep(m, ns, h, th, dth, ddth, th_old, dth_old, ddth_old, drv_th, drv_dth,
+                       drv_ddth, q_start, q_end, q)
         a0 = drv_a0[m + 1]
-        # Predictor: constant acceleration.
-        for e in range(1, n):
-            th[e] = th_old[e] + h * dth_old[e] + 0.5 * h * h * ddth_old[e]
         _mass_diagonal_into(th, lengths, mass, static, inertia, zero, dd, ap, r, res, diag)
         for p in range(n - 1):
             e = p + 1
@@ -303,9 +307,7 @@ def integrate_gauss_seidel(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_s
             change = 0.0
             for p in range(n - 1):
                 e = p + 1
-                for f in range(1, n):  # Newmark relations, Eqs. (8)-(9)
-                    ddth[f] = (2.0 / h) ** 2 * (th[f] - th_old[f]) - (4.0 / h) * dth_old[f] - ddth_old[f]
-                    dth[f] = (2.0 / h) * (th[f] - th_old[f]) - dth_old[f]
+                _newmark(th, th_old, dth_old, ddth_old, h, dth, ddth)  # Eqs. (8)-(9)
                 _residual_into(th, dth, ddth, a0, q, lengths, mass, static, inertia, stiff, damp,
                                ap, r, res)
                 step = -res[p] / diag[p]
@@ -314,7 +316,5 @@ def integrate_gauss_seidel(th, dth, ddth, drv_th, drv_dth, drv_ddth, drv_a0, q_s
             if change < tol or sweeps >= max_sweeps:
                 break
         worst = max(worst, sweeps)
-        for f in range(1, n):
-            ddth[f] = (2.0 / h) ** 2 * (th[f] - th_old[f]) - (4.0 / h) * dth_old[f] - ddth_old[f]
-            dth[f] = (2.0 / h) * (th[f] - th_old[f]) - dth_old[f]
+        _newmark(th, th_old, dth_old, ddth_old, h, dth, ddth)
     return th, dth, ddth, worst

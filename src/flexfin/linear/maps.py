@@ -141,12 +141,13 @@ def _linear_map(case, pi_k, stiffness, frequency, reduced_frequency, wake, metri
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def linear_metrics(case) -> dict:
+def linear_metrics(case, result=None) -> dict:
     """Metrics of one case from the linear model (the keys of
     ``flexfin run`` plus Cp_damping, Ce_wake and the hinge deflections
     ``deflection_amplitude_<i>`` [rad], ``deflection_phase_deg_<i>``): the
-    entry point for a sweep's ``solver = "linear"`` mode."""
-    res = solve_linear(case)
+    metrics of a sweep's ``solver = "linear"`` mode. ``result``: the case's
+    :class:`LinearResult`, if already solved."""
+    res = solve_linear(case) if result is None else result
     out = dict(res.metrics)
     for i, h in enumerate(res.hinges):
         out[f"deflection_amplitude_{i}"] = h.amplitude

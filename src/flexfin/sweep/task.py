@@ -74,15 +74,12 @@ def run_linear(case):
     :class:`~flexfin.results.Result` (a sweep's ``solver = "linear"``): the
     metrics of ``flexfin run`` plus each hinge's ``deflection_amplitude_<i>``
     [rad] and ``deflection_phase_deg_<i>``; info ``steps = 0``."""
-    from flexfin.linear import solve_linear
+    from flexfin.linear import linear_metrics, solve_linear
     from flexfin.results import Result
 
     start = time.perf_counter()
     result = solve_linear(case)
-    metrics = dict(result.metrics)
-    for i, hinge in enumerate(result.hinges):
-        metrics |= {f"deflection_amplitude_{i}": hinge.amplitude,
-                    f"deflection_phase_deg_{i}": hinge.phase_deg}
+    metrics = linear_metrics(case, result)
     info = {"cycles": 0.0, "steps": 0, "fsi_iterations_mean": 0.0,
             "wall_time_s": time.perf_counter() - start, "solver": "linear"}
     return Result(metrics=metrics, info=info, dataset=result.to_dataset())

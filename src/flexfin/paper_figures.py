@@ -47,7 +47,7 @@ from flexfin.results import last_cycles
 from flexfin.studies import (StudyConfig, StudyRunner, cycle_phase, examples_dir, full_config,
                              provenance, write_json)
 
-__all__ = ["make_figures", "FIGURE_FILES"]
+__all__ = ["make_figures", "FIGURE_FILES", "resonance_peak", "paper_claims"]
 
 FIGURE_FILES = ("fig2_convergence.png", "fig3_moore.png", "fig4_one_hinge.png",
                 "fig5_one_hinge_prime.png", "fig6_two_hinges.png", "fig7_deflections.png",
@@ -409,9 +409,12 @@ def _any_result(sweeps):
     return None
 
 
-def _resonance(pi_k: np.ndarray, a_star: np.ndarray) -> dict[str, float | None]:
+def resonance_peak(pi_k: np.ndarray, a_star: np.ndarray) -> dict[str, float | None]:
     """argmax of A* on the grid, and the vertex of a parabola through it
-    and its neighbours (when the maximum is interior)."""
+    and its neighbours (when the maximum is interior): ``{"grid": Pi_k of
+    the maximum, "parabolic": the vertex or None, "A_star_max": the
+    maximum}``. Any curve on any grid will do (``benchmarks/study_report.py``
+    takes Ct's peaks and a two-hinge curve's single peaks with it)."""
     a_star = np.asarray(a_star, dtype=float)
     if not np.any(np.isfinite(a_star)):
         return {"grid": None, "parabolic": None, "A_star_max": None}
@@ -432,8 +435,8 @@ def _figures_data(cfg, one, two, deflections, conv, moore, runner) -> dict[str, 
     lambdas, pi_k = one["lambda"], one["pi_k"]
     curves = {f"{lam:g}": {key: one[key][i] for key in _CURVE_KEYS}
               for i, lam in enumerate(lambdas)}
-    resonance = {f"{lam:g}": _resonance(pi_k, one["A_star"][i]) for i, lam in enumerate(lambdas)}
-    two_res = _resonance(two["pi_k"], two["A_star"])
+    resonance = {f"{lam:g}": resonance_peak(pi_k, one["A_star"][i]) for i, lam in enumerate(lambdas)}
+    two_res = resonance_peak(two["pi_k"], two["A_star"])
     return {
         **provenance(cfg),
         "resolution": dict(cfg.resolution) or "examples' default",
@@ -449,7 +452,7 @@ def _figures_data(cfg, one, two, deflections, conv, moore, runner) -> dict[str, 
             for d in deflections],
         "convergence": _convergence_data(conv),
         "moore": _moore_data(moore),
-        "claims": _claims(one, two, resonance, two_res),
+        "claims": paper_claims(one, two, resonance, two_res),
         "failed_cases": runner.failed,
         "coupling_fallbacks": runner.fallbacks,
         "cases_run": runner.cases_run,
@@ -458,9 +461,12 @@ def _figures_data(cfg, one, two, deflections, conv, moore, runner) -> dict[str, 
     }
 
 
-def _claims(one, two, resonance, two_res) -> dict[str, Any]:
+def paper_claims(one, two, resonance, two_res) -> dict[str, Any]:
     """The paper's claims (docs/results.md, "The paper's claims"), evaluated
-    on this grid."""
+    on this grid. ``one``: "lambda", "pi_k", "rigid" (a dict, may be empty)
+    and (lambda x Pi_k) arrays "Ct", "eta"; ``two``: "pi_k" and "Ct";
+    ``resonance`` / ``two_res``: :func:`resonance_peak` per lambda (keys
+    ``f"{lambda:g}"``) and of the two-hinge curve."""
     lambdas, pi_k, rigid = one["lambda"], one["pi_k"], one["rigid"]
     claims: dict[str, Any] = {}
     grid_res = [r["grid"] for r in resonance.values() if r["grid"] is not None]

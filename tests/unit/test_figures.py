@@ -136,10 +136,10 @@ def test_validate_quick_writes_the_report(tmp_path, monkeypatch):
 def test_resonance_estimate():
     pi_k = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
     a_star = 2.0 - (pi_k - 0.32) ** 2
-    res = paper_figures._resonance(pi_k, a_star)
+    res = paper_figures.resonance_peak(pi_k, a_star)
     assert res["grid"] == pytest.approx(0.3)
     assert res["parabolic"] == pytest.approx(0.32)
-    assert paper_figures._resonance(pi_k, np.full(5, np.nan))["grid"] is None
+    assert paper_figures.resonance_peak(pi_k, np.full(5, np.nan))["grid"] is None
 
 
 def test_json_ready_is_strict_json():

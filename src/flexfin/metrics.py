@@ -101,8 +101,13 @@ def coefficients(*, thrust, power, power_fluid, power_actuator, power_damping, t
 def rigid_te_amplitude(motion, chord: float, samples: int = 2048) -> float:
     """Peak-to-peak vertical excursion [m] of the trailing edge of the same
     foil made rigid, from the prescribed motion (sampled over one period)."""
-    t = np.arange(samples) / (samples * motion.frequency)
-    y = [motion.pose(ti).le[1] + chord * math.sin(motion.pose(ti).angle) for ti in t]
+    # The pose's LE height (PitchHeave.pose: X_LE = X_p - x_p e, the pivot
+    # heaving) plus the chord's rise, vectorized over the samples:
+    # y_TE = h(t) + (c - x_p) sin theta(t).
+    w_t = 2.0 * math.pi * motion.frequency * (np.arange(samples) / (samples * motion.frequency))
+    theta = motion.pitch_amplitude * np.sin(w_t)
+    y = motion.heave_amplitude * np.sin(w_t + motion.heave_phase) \
+        + (chord - motion.pivot) * np.sin(theta)
     return float(np.max(y) - np.min(y))
 
 

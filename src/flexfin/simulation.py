@@ -375,14 +375,14 @@ class Simulation:
         """Stop with a clear message (and the record so far) on divergence."""
         speed = np.max(np.hypot(sol.velocity[:, 0], sol.velocity[:, 1]))
         problem = None
-        if not np.all(np.isfinite(sol.mu)):
+        if not np.isfinite(sol.mu).all():
             problem = ("surface potential", "is not finite (NaN or inf)")
         elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self.speed:
             problem = ("surface velocity", f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} U")
-        elif not np.all(np.isfinite(sol.force)):
+        elif not np.isfinite(sol.force).all():
             problem = ("fluid force", "is not finite (NaN or inf)")
-        elif chain is not None and not (np.all(np.isfinite(chain.th))
-                                        and np.all(np.isfinite(chain.dth))):
+        elif chain is not None and not (np.isfinite(chain.th).all()
+                                        and np.isfinite(chain.dth).all()):
             problem = ("hinge angles", "are not finite (NaN or inf)")
         elif chain is not None and largest_hinge_deflection(chain.th)[1] > FOLD_LIMIT_DEG:
             hinge, deg = largest_hinge_deflection(chain.th)

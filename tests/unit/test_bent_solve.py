@@ -41,6 +41,23 @@ def test_gmres_with_a_nearby_preconditioner_meets_the_direct_solve():
     assert np.max(np.abs(x - exact)) < BOUND * np.max(np.abs(exact))
 
 
+def test_gmres_converged_means_the_true_residual_is_under_the_tolerance():
+    """The stopping residual is built from the kept products A d_k, not a
+    fresh product: recomputed afresh it must still meet the tolerance, over
+    many systems and preconditioners of different quality."""
+    rng = np.random.default_rng(4)
+    n = 120
+    for trial in range(20):
+        a_old = 0.5 * np.eye(n) + rng.normal(size=(n, n)) / n
+        a_new = a_old + 10.0 ** -(1 + trial % 4) * rng.normal(size=(n, n)) / n
+        b = rng.normal(size=n) * 10.0 ** (trial % 5 - 2)
+        x0 = None if trial % 2 else np.linalg.solve(a_old, b)
+        x, _, converged = preconditioned_gmres(
+            lambda v: a_new @ v, _lu_preconditioner(a_old), b, RESIDUAL, 30, x0)
+        assert converged
+        assert np.linalg.norm(b - a_new @ x) <= 1.01 * RESIDUAL * np.linalg.norm(b)
+
+
 def test_gmres_reports_failure_when_the_preconditioner_is_far_off():
     rng = np.random.default_rng(2)
     n = 200

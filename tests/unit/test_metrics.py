@@ -68,6 +68,19 @@ def test_the_rigid_te_amplitude_of_pitch_about_the_le_is_2c_sin_theta0(theta_deg
         2 * 0.1 * math.sin(math.radians(theta_deg)), rel=1e-5)
 
 
+def test_the_rigid_te_amplitude_follows_the_pose_with_heave_and_a_pivot():
+    """Pitch about a pivot behind the LE plus heave out of phase: the
+    vectorized TE height equals the pose's LE height + c sin(theta) sampled
+    at the same instants (and heave alone gives 2 h0)."""
+    motion = PitchHeave(frequency=1.3, pitch_amplitude=0.3, heave_amplitude=0.02,
+                        heave_phase=1.2, pivot=0.03)
+    t = np.arange(2048) / (2048 * motion.frequency)
+    y = [motion.pose(ti).le[1] + 0.1 * math.sin(motion.pose(ti).angle) for ti in t]
+    assert rigid_te_amplitude(motion, 0.1) == pytest.approx(max(y) - min(y), rel=1e-12)
+    heave = PitchHeave(frequency=0.7, pitch_amplitude=0.0, heave_amplitude=0.05)
+    assert rigid_te_amplitude(heave, 0.1) == pytest.approx(0.1, rel=1e-6)
+
+
 def test_periodicity_needs_two_cycles_whose_means_agree():
     t = _cycles(3)
     steady = {"thrust": 1.0 + np.sin(2 * math.pi * 2.0 * t)}

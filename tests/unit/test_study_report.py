@@ -1,0 +1,235 @@
+"""benchmarks/study_report.py on tiny synthetic sweeps (no simulation): the
+peaks and parabolas, the per-case relative changes, partial studies, the
+sweep folder read back, the study's log and the docs' marked regions."""
+
+from __future__ import annotations
+
+import datetime as dt
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def sr():
+    spec = importlib.util.spec_from_file_location("study_report",
+                                                  ROOT / "benchmarks" / "study_report.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["study_report"] = module  # its dataclass looks its module up by name
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        sys.modules.pop("study_report", None)
+
+
+PI_K = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+LAMBDAS = np.array([0.0, 0.8])
+VERTEX = (0.32, 0.24)  # the A* parabola's vertex per lambda, off the grid
+
+
+def one_hinge(sr, scale=1.0, status=None, periodic=None):
+    """A* = 2 - 3 (Pi_k - vertex)^2 per lambda (a true parabola: the
+    three-point fit returns the vertex exactly); Ct = scale x (1 + Pi_k)
+    x (1 + lambda); eta rising for lambda 0.8, with one dip for lambda 0."""
+    a_star = np.array([2.0 - 3.0 * (PI_K - v) ** 2 for v in VERTEX])
+    ct = scale * np.outer(1.0 + LAMBDAS, 1.0 + PI_K)
+    eta = np.array([[0.2, 0.15, 0.3, 0.4, 0.5], [0.2, 0.25, 0.3, 0.35, 0.4]])
+    status = np.full(a_star.shape, "done") if status is None else status
+    nan = np.where(status == "done", 1.0, np.nan)
+    data = {"A_star": a_star * nan, "Ct": ct * nan, "eta": eta * nan, "Cp": 2 * ct * nan,
+            "periodic": (np.ones(a_star.shape) if periodic is None else periodic) * nan,
+            "cycles": 6.0 * nan, "wall_time_s": 100.0 * nan}
+    return sr.Sweep("one", sr.ONE_DIMS, {"lambda": LAMBDAS, "pi_k": PI_K}, data, status,
+                    np.full(status.shape, ""), "test", "synthetic", max_cycles=10)
+
+
+def test_one_hinge_peaks_are_the_grid_maximum_and_the_parabola_vertex(sr):
+    rows = sr.one_hinge_summary(one_hinge(sr))["per_lambda"]
+    assert rows["0"]["A_star_peak"]["grid"] == pytest.approx(0.3)
+    assert rows["0"]["A_star_peak"]["parabolic"] == pytest.approx(0.32, abs=1e-12)
+    assert rows["0"]["A_star_peak"]["value"] == pytest.approx(2.0 - 3.0 * 0.02 ** 2)
+    assert rows["0.8"]["A_star_peak"]["grid"] == pytest.approx(0.2)
+    assert rows["0.8"]["A_star_peak"]["parabolic"] == pytest.approx(0.24, abs=1e-12)
+    # Ct rises with Pi_k: its peak is the grid's end, where no parabola goes
+    assert rows["0.8"]["Ct_peak"]["grid"] == pytest.approx(0.5)
+    assert rows["0.8"]["Ct_peak"]["parabolic"] is None
+    assert rows["0.8"]["Ct_peak"]["value"] == pytest.approx(1.8 * 1.5)
+    assert rows["0"]["eta_monotonic"] is False and rows["0.8"]["eta_monotonic"] is True
+    assert rows["0"]["eta_first"] == 0.2 and rows["0.8"]["eta_last"] == 0.4
+
+
+def test_relative_changes_median_largest_and_where(sr):
+    default = one_hinge(sr)
+    paper = one_hinge(sr)
+    change = np.array([[0.01, -0.02, 0.03, 0.0, 0.0], [0.0, 0.0, -0.10, 0.0, 0.05]])
+    paper.data["Ct"] = default.data["Ct"] * (1.0 + change)
+    paper.data["periodic"][1, 2] = 0.0  # the largest change is an unsettled case
+    ct = sr.relative_changes(paper, default)["Ct"]
+    assert ct["cases"] == 10
+    assert ct["median_abs"] == pytest.approx(np.median(np.abs(change)))
+    assert ct["max_signed"] == pytest.approx(-0.10)
+    assert ct["where"] == "lambda 0.8, Pi_k 0.3"
+    assert ct["settled_cases"] == 9
+    assert ct["median_abs_settled"] == pytest.approx(np.median(np.delete(np.abs(change), 7)))
+    assert sr.relative_changes(paper, default)["A_star"]["max_signed"] == 0.0
+
+
+def test_a_partial_row_has_no_peak_and_its_cases_are_listed(sr):
+    status = np.full((2, 5), "done", dtype="<U7")
+    status[0, 4] = "missing"
+    status[1, 2] = "failed"
+    paper = one_hinge(sr, scale=1.1, status=status)
+    summary = sr.one_hinge_summary(paper)
+    assert summary["complete"] is False and summary["eta_max"] is None
+    row0, row1 = summary["per_lambda"]["0"], summary["per_lambda"]["0.8"]
+    assert row0["A_star_peak"]["grid"] is None and row1["Ct_peak"]["value"] is None
+    assert row0["cases"] == 4 and row0["missing_pi_k"] == [0.5]
+    assert row0["eta_monotonic"] is False  # 0.2 -> 0.15 among the cases in decides it
+    assert row1["eta_monotonic"] is None   # rising so far: undecided
+    assert sr.missing_cases(paper) == ["lambda 0: Pi_k 0.5", "lambda 0.8: Pi_k 0.3"]
+    changes = sr.relative_changes(paper, one_hinge(sr))["Ct"]
+    assert changes["cases"] == 8
+    assert changes["median_abs"] == pytest.approx(0.1)
+    facts = sr.run_facts(paper)
+    assert facts["done"] == 8 and facts["missing"] == 1 and len(facts["failed"]) == 1
+    assert facts["wall_s"]["sum"] == pytest.approx(800.0)
+
+
+def test_unsettled_counts_at_each_resolution(sr):
+    periodic = np.array([[0.0, 1.0, 0.0, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0, 0.0]])
+    sweep = one_hinge(sr, periodic=periodic)
+    assert sr.unsettled(sweep, ()) == 3
+    assert sr.unsettled(sweep, (0,)) == 2
+    among = np.zeros((2, 5), dtype=bool)
+    among[0, :2] = True
+    assert sr.unsettled(sweep, (0,), among) == 1
+    assert sr.one_hinge_summary(sweep, among=among)["per_lambda"]["0"]["unsettled_among"] == 1
+
+
+def test_two_peaks_and_the_dip_between_them(sr):
+    x = np.round(np.arange(0.05, 1.0001, 0.05), 10)
+    y = 3.0 + np.maximum(2.0 - 50.0 * (x - 0.22) ** 2, 3.0 - 50.0 * (x - 0.68) ** 2)
+    peaks, dips = sr.curve_peaks(x, y)
+    assert [p["grid"] for p in peaks] == pytest.approx([0.2, 0.7])
+    assert [p["parabolic"] for p in peaks] == pytest.approx([0.22, 0.68], abs=1e-9)
+    assert [p["value"] for p in peaks] == pytest.approx([5.0 - 50 * 0.02 ** 2,
+                                                         6.0 - 50 * 0.02 ** 2])
+    assert len(dips) == 1 and dips[0]["grid"] == pytest.approx(0.45)
+    assert dips[0]["value"] == pytest.approx(3.0 + 3.0 - 50.0 * 0.23 ** 2)
+    # a wobble shallower than DIP_DEPTH does not split a curve
+    flat = np.array([1.0, 1.2, 1.19, 1.21, 1.0])
+    assert len(sr.curve_peaks(np.arange(5.0), flat)[0]) == 1
+
+
+def test_the_twelve_equally_spaced_pi_k_on_the_refined_grid(sr):
+    grid = np.sort(np.concatenate([np.linspace(0.05, 1.0, 12), [0.16, 0.18, 0.2, 0.24]]))
+    idx = sr.equal_grid_index(grid)
+    assert np.allclose(grid[idx], np.linspace(0.05, 1.0, 12))
+    assert sr.equal_grid_index(PI_K) is None
+
+
+def _fake_sweep_folder(folder: Path, done: dict[tuple[int, int], dict[str, float]]) -> None:
+    """A sweep folder as flexfin.sweep writes one: manifest, and a result
+    file (metrics and info as attributes) for each case in ``done``."""
+    import h5py
+
+    cases = []
+    for i, lam in enumerate(LAMBDAS):
+        for j, pk in enumerate(PI_K):
+            cid = f"case-{i}{j}"
+            cases.append({"index": [i, j], "id": cid, "file": f"{cid}.nc",
+                          "values": {"lambda": lam, "pi_k": pk}})
+            if (i, j) in done:
+                with h5py.File(folder / f"{cid}.nc", "w") as f:
+                    for key, value in done[(i, j)].items():
+                        f.attrs[f"metric_{key}"] = value
+                    f.attrs["info_json"] = json.dumps({"cycles": 7.0, "periodic": False,
+                                                       "wall_time_s": 42.0,
+                                                       "fsi_fallback_steps": 3})
+    axes = [{"name": n, "size": len(v), "labels": None,
+             "keys": [{"key": k, "name": n, "values": list(map(float, v))}]}
+            for n, k, v in (("lambda", "hinge[0].position", LAMBDAS),
+                            ("pi_k", "hinge[0].pi_k", PI_K))]
+    toml = ("[foil]\npanels = 700\n[solver]\nsteps_per_cycle = 800\nmax_cycles = 7\n"
+            "coupling = \"iqn\"\n")
+    (folder / "cases.json").write_text(json.dumps({
+        "format": "flexfin-sweep-1", "name": "fake", "axes": axes, "cases": cases,
+        "base_case_toml": toml}))
+
+
+def test_a_sweep_folder_read_back(sr, tmp_path):
+    _fake_sweep_folder(tmp_path, {(0, 1): {"Ct": 1.5, "Cp": 3.0, "eta": 0.5, "A_star": 1.2},
+                                  (1, 4): {"Ct": 0.5, "Cp": 2.0, "eta": 0.25, "A_star": 1.1}})
+    sweep = sr.read_sweep(tmp_path, sr.ONE_DIMS, "fake")
+    assert sweep.done.sum() == 2 and sweep.done[0, 1] and sweep.done[1, 4]
+    assert sweep.get("Ct")[1, 4] == 0.5 and np.isnan(sweep.get("Ct")[0, 0])
+    assert sweep.resolution == "700 panels, 800 steps per cycle, coupling `iqn`"
+    facts = sr.run_facts(sweep)
+    assert facts["unsettled"] == 2 and facts["at_max_cycles"] == 2
+    assert facts["fallback_cases"] == 2 and facts["fallback_steps"] == 6
+    assert facts["wall_s"]["median"] == 42.0
+    assert sr.read_sweep(tmp_path / "absent", sr.ONE_DIMS, "x") is None
+
+
+def test_the_log_gives_each_sweeps_wall_and_the_running_one(sr, tmp_path):
+    log = tmp_path / "study.log"
+    log.write_text(
+        "start one-hinge pool 2026-12-15T08:00:00 load 0.05 0.43 0.73 commit abc\n"
+        "end one-hinge pool rc=0 wall=3600.5 s 2026-12-15T09:00:00 load 2.0 2.0 1.9\n")
+    now = dt.datetime(2026, 12, 15, 9, 10, tzinfo=dt.timezone.utc)
+    walls = sr.read_log(log, now)
+    assert walls["one-hinge pool"]["wall_s"] == 3600.5
+    assert walls["one-hinge pool"]["load_start"] == "0.05 0.43 0.73"
+    # the two-hinge sweep started when the one-hinge one ended and is not logged yet
+    assert sr.sweep_wall(walls, "two-hinge pool", "one-hinge pool") is None
+    with log.open("a") as f:
+        f.write("end two-hinge pool rc=0 wall=300 s 2026-12-15T09:05:00 load 2.0 2.0 2.0\n")
+    walls = sr.read_log(log, now)
+    assert walls["two-hinge pool"]["start"] == dt.datetime(2026, 12, 15, 9, 0,
+                                                           tzinfo=dt.timezone.utc)
+    log.write_text("start one-hinge pool 2026-12-15T08:00:00 load 0.05 0.43 0.73 commit abc\n")
+    running = sr.sweep_wall(sr.read_log(log, now), "one-hinge pool")
+    assert running["running"] and running["wall_s"] == pytest.approx(4200.0)
+
+
+def test_docs_regions_replace_only_their_own_text(sr):
+    text = ("# R\n\n## Two hinges\n\nold two\n\n## The paper's claims\n\n| claim |\n\n"
+            "### The paper's whole study at its resolution (item 5)\n\nold body\nmore\n\n"
+            "## Sweeps\n\nkeep\n")
+    once = sr.replace_region(text, sr.RESULTS_START, sr.RESULTS_END, "new A", sr.CLAIMS_HEADING,
+                             before=True)
+    assert once.index(sr.RESULTS_START) < once.index(sr.CLAIMS_HEADING)
+    assert "old two" in once and "new A" in once
+    twice = sr.replace_region(once, sr.RESULTS_START, sr.RESULTS_END, "newer A",
+                              sr.CLAIMS_HEADING, before=True)
+    assert "new A\n" not in twice and twice.count(sr.RESULTS_START) == 1
+    assert twice.replace("newer A", "new A") == once
+    cost = sr.replace_region(twice, sr.COST_START, sr.COST_END, "cost", sr.COST_HEADING,
+                             before=False)
+    assert "old body" not in cost and "more" not in cost and "## Sweeps\n\nkeep" in cost
+    assert cost.index(sr.COST_START) > cost.index(sr.COST_HEADING)
+    pointed = sr.with_claims_pointer(cost)
+    assert pointed.count(sr.CLAIMS_POINTER) == 1
+    assert sr.with_claims_pointer(pointed) == pointed
+
+
+def test_the_report_renders_on_a_partial_study(sr):
+    status = np.full((2, 5), "done", dtype="<U7")
+    status[1, :] = "missing"
+    sweeps = {"default_one": one_hinge(sr), "default_two": None,
+              "paper_one": one_hinge(sr, scale=1.05, status=status), "paper_two": None}
+    report = sr.build_report(sweeps, {}, commit="abc", created="now")
+    text = sr.render_results(report)
+    assert report["partial"] and "**Partial" in text
+    assert "one hinge: 5 of 10 cases in; not yet in: lambda 0.8: all 5" in text
+    assert "| 0 | 5 / 5 | 0.30 (2) / 0.30 (2) | 0.32 / 0.32 |" in text
+    assert "two hinges: not started" in text
+    assert "| Ct | 5 | 5.0 % |" in text.replace("| one hinge ", "")
+    assert "cost" in report and sr.render_cost(report).count("\n") > 2

@@ -275,8 +275,8 @@ def two_hinge_summary(sweep: Sweep, one: Sweep | None) -> dict[str, Any]:
     if np.all(sweep.done):  # a case not in may hold a peak
         a_peaks, a_dips = curve_peaks(pi_k, sweep.get("A_star"))
         ct_peaks, _ = curve_peaks(pi_k, sweep.get("Ct"))
-    beats = {}
-    if one is not None:
+    beats = None
+    if one is not None and np.all(one.done):  # a one-hinge case not in may beat it
         ones = {"lambda": one.coords["lambda"], "pi_k": one.coords["pi_k"], "Ct": one.get("Ct"),
                 "eta": one.get("eta"), "rigid": {}}
         claims = paper_claims(ones, {"pi_k": pi_k, "Ct": sweep.get("Ct")}, {}, {"grid": None})
@@ -286,8 +286,9 @@ def two_hinge_summary(sweep: Sweep, one: Sweep | None) -> dict[str, Any]:
             "missing_pi_k": [float(p) for p, d in zip(pi_k, sweep.done) if not d],
             "A_star_peaks": a_peaks, "A_star_dips": a_dips, "Ct_peaks": ct_peaks,
             "eta_first": _finite(eta[0]), "eta_last": _finite(eta[-1]),
-            "beats_every_one_hinge_at": [k for k, v in beats.items() if v["two_beats_all"]],
-            "compared_with_one_hinge_at": list(beats),
+            "beats_every_one_hinge_at": (None if beats is None else
+                                         [k for k, v in beats.items() if v["two_beats_all"]]),
+            "compared_with_one_hinge_at": None if beats is None else list(beats),
             "unsettled": unsettled(sweep, ())}
 
 
@@ -511,7 +512,22 @@ def render_results(report: Mapping[str, Any]) -> str:
     lines += _settling_table(report) + [""]
     lines += ["**How much the resolution changes each claim.**", "",
               *_prose(report)]
-    return "\n".join(lines)
+    return _wrap(lines)
+
+
+def _wrap(lines: Sequence[str], width: int = 78) -> str:
+    """Markdown lines with the prose wrapped (tables and headings as they are)."""
+    import textwrap
+
+    out = []
+    for line in lines:
+        if not line or line.startswith(("|", "#", "<!--")):
+            out.append(line)
+        else:
+            indent = "  " if line.startswith("* ") else ""
+            out.append(textwrap.fill(line, width, subsequent_indent=indent,
+                                     break_long_words=False, break_on_hyphens=False))
+    return "\n".join(out)
 
 
 def _one_hinge_tables(d: Mapping[str, Any], p: Mapping[str, Any]) -> list[str]:
@@ -578,14 +594,21 @@ def _two_hinge_table(d: Mapping[str, Any], p: Mapping[str, Any]) -> list[str]:
                          _peak_text(dk), _peak_text(pk)))
     rows += [("eta at Pi_k 0.05 / 1", _pair(d["eta_first"], d["eta_last"]),
               _pair(p["eta_first"], p["eta_last"])),
-             ("beats every one-hinge foil in Ct at Pi_k",
-              ", ".join(d["beats_every_one_hinge_at"]) or "-",
-              ", ".join(p["beats_every_one_hinge_at"]) or "-"),
+             ("beats every one-hinge foil in Ct at Pi_k (of those > 0.3)",
+              _beats(d), _beats(p)),
              ("unsettled", _int(d["unsettled"]), _int(p["unsettled"]))]
     lines = ["Two hinges (0.2, 0.7, equal Pi_k): the peaks of A* and Ct on either side of "
              "the A* dip.", "", "| quantity | default | paper resolution |",
              "| --- | --- | --- |"]
     return lines + [f"| {a} | {b} | {c} |" for a, b, c in rows]
+
+
+def _beats(summary: Mapping[str, Any] | None) -> str:
+    """Where two hinges beat every one-hinge foil ('-' until both are in)."""
+    if not summary or summary["beats_every_one_hinge_at"] is None:
+        return "-"
+    return (", ".join(summary["beats_every_one_hinge_at"]) or "none") \
+        + f" (of {len(summary['compared_with_one_hinge_at'])})"
 
 
 def _peak_text(p: Mapping[str, Any] | None) -> str:
@@ -634,12 +657,22 @@ def _claims_table(report: Mapping[str, Any]) -> list[str]:
     row("two hinges: A* peaks at Pi_k (parabola)", lambda o, t: (
         None if t is None or not t["A_star_peaks"] else
         ", ".join(_f(pk["parabolic"] or pk["grid"]) for pk in t["A_star_peaks"])))
+    row("two hinges beat every one-hinge foil in Ct at Pi_k > 0.3",
+        lambda o, t: None if t is None or t["beats_every_one_hinge_at"] is None else _beats(t))
     return rows
 
 
 def _all_or_none(values: Sequence[Any], fmt: Callable[[Any], str] = _f) -> str | None:
-    """The values joined, or None when one is missing (a row not complete)."""
-    return None if any(v is None for v in values) else ", ".join(fmt(v) for v in values)
+    """The values joined ('-' for one missing: a row not complete), None
+    when all are missing."""
+    if all(v is None for v in values):
+        return None
+    return ", ".join("-" if v is None else fmt(v) for v in values)
+
+
+def _decided(cell: str | None) -> bool:
+    """A claims cell with every value in."""
+    return cell is not None and "-" not in cell.split(", ")
 
 
 def _claims_lines(report: Mapping[str, Any]) -> list[str]:
@@ -721,7 +754,7 @@ def _prose(report: Mapping[str, Any]) -> list[str]:
         if parts:
             out.append(f"* Per case, {study}, median size of the change: " + "; ".join(parts)
                        + ".")
-    decided = [(c, d, p) for c, d, p in _claims_table(report) if d is not None and p is not None]
+    decided = [(c, d, p) for c, d, p in _claims_table(report) if _decided(d) and _decided(p)]
     trends = [(c, d, p) for c, d, p in decided if d in ("yes", "no") or ", " in d
               and set(d.split(", ")) <= {"yes", "no"}]
     differ = [f"{c} ({d} -> {p})" for c, d, p in trends if d != p]
@@ -756,7 +789,7 @@ def render_cost(report: Mapping[str, Any]) -> str:
     for row in cost["rows"]:
         lines.append(row)
     lines += [""] + [f"* {s}" for s in cost["notes"]]
-    return "\n".join(lines)
+    return _wrap(lines)
 
 
 def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],

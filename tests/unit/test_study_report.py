@@ -227,9 +227,10 @@ def test_the_report_renders_on_a_partial_study(sr):
               "paper_one": one_hinge(sr, scale=1.05, status=status), "paper_two": None}
     report = sr.build_report(sweeps, {}, commit="abc", created="now")
     text = sr.render_results(report)
+    prose = " ".join(text.split())  # the prose is wrapped, the tables are not
     assert report["partial"] and "**Partial" in text
-    assert "one hinge: 5 of 10 cases in; not yet in: lambda 0.8: all 5" in text
+    assert "one hinge: 5 of 10 cases in; not yet in: lambda 0.8: all 5" in prose
     assert "| 0 | 5 / 5 | 0.30 (2) / 0.30 (2) | 0.32 / 0.32 |" in text
-    assert "two hinges: not started" in text
+    assert "two hinges: not started" in prose
     assert "| Ct | 5 | 5.0 % |" in text.replace("| one hinge ", "")
     assert "cost" in report and sr.render_cost(report).count("\n") > 2

@@ -106,6 +106,13 @@ class Sweep:
         """A variable on the grid (all NaN when the source lacks it)."""
         return self.data.get(key, np.full(self.status.shape, np.nan))
 
+    def row(self, i: int) -> Sweep:
+        """Row ``i`` of a one-hinge grid (one lambda) as a sweep over Pi_k."""
+        return Sweep(f"{self.label}, lambda {self.coords['lambda'][i]:g}", TWO_DIMS,
+                     {"pi_k": self.coords["pi_k"]}, {k: v[i] for k, v in self.data.items()},
+                     self.status[i], self.errors[i], self.resolution, self.source,
+                     self.max_cycles)
+
     def where(self, index) -> str:
         """A grid point as text, ``lambda 0.2, Pi_k 0.26``."""
         index = np.atleast_1d(index)
@@ -504,7 +511,7 @@ def render_results(report: Mapping[str, Any]) -> str:
                   "neighbours are not in yet is left out or may move; rerun the script when "
                   "the study completes.", ""]
     if p1 is not None:
-        lines += _one_hinge_tables(d1, p1) + [""]
+        lines += _one_hinge_tables(d1, p1, report.get("changes_one_per_lambda") or {}) + [""]
     if p2 is not None and d2 is not None:
         lines += _two_hinge_table(d2, p2) + [""]
     lines += _claims_lines(report) + [""]
@@ -525,12 +532,16 @@ def _wrap(lines: Sequence[str], width: int = 78) -> str:
             out.append(line)
         else:
             indent = "  " if line.startswith("* ") else ""
-            out.append(textwrap.fill(line, width, subsequent_indent=indent,
-                                     break_long_words=False, break_on_hyphens=False))
+            # a number keeps its unit: no break before " %" or " s"
+            kept = re.sub(r"(\d) (%|s\b|min\b|h\b)", "\\1\u00a0\\2", line)
+            out.append(textwrap.fill(kept, width, subsequent_indent=indent,
+                                     break_long_words=False,
+                                     break_on_hyphens=False).replace("\u00a0", " "))
     return "\n".join(out)
 
 
-def _one_hinge_tables(d: Mapping[str, Any], p: Mapping[str, Any]) -> list[str]:
+def _one_hinge_tables(d: Mapping[str, Any], p: Mapping[str, Any],
+                      changes: Mapping[str, Any]) -> list[str]:
     lines = ["One hinge, per lambda: A* peak on the grid (its value), the parabola's vertex, "
              "and the peak's height; unsettled = cases that reached `max_cycles` with "
              "`periodic` false (the default's count in brackets: among the cases in at the "
@@ -551,19 +562,31 @@ def _one_hinge_tables(d: Mapping[str, Any], p: Mapping[str, Any]) -> list[str]:
             f" / {_int(pr['unsettled'])} |")
     lines += ["", "Thrust and efficiency over the grid: Ct averaged over the twelve equally "
               "spaced Pi_k (0.05-1), eta at Pi_k = 0.05 and 1, whether eta rises with Pi_k "
-              "throughout (on the cases in), A* at Pi_k = 1 and Ct at 0.05.", "",
+              "throughout (on the cases in), A* at Pi_k = 1 and Ct at 0.05; the last two "
+              "columns: the per-case change (paper - default) / |default| of this lambda's "
+              "cases in, median size (largest).", "",
               "| lambda | Ct mean (12 Pi_k) | eta at 0.05 | eta at 1 | eta rises throughout | "
-              "A* at 1 | Ct at 0.05 |", "| --- | --- | --- | --- | --- | --- | --- |"]
+              "A* at 1 | Ct at 0.05 | Ct per case | eta per case |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for lam, pr in p["per_lambda"].items():
         dr = d["per_lambda"].get(lam, {})
+        ch = changes.get(lam, {})
         lines.append(
             f"| {lam} | {_pair(dr.get('Ct_mean_equal_12'), pr['Ct_mean_equal_12'])} | "
             f"{_pair(dr.get('eta_first'), pr['eta_first'])} | "
             f"{_pair(dr.get('eta_last'), pr['eta_last'])} | "
             f"{_pair(dr.get('eta_monotonic'), pr['eta_monotonic'], _yes)} | "
             f"{_pair(dr.get('A_star_last'), pr['A_star_last'])} | "
-            f"{_pair(dr.get('Ct_first'), pr['Ct_first'])} |")
+            f"{_pair(dr.get('Ct_first'), pr['Ct_first'])} | {_change(ch.get('Ct'))} | "
+            f"{_change(ch.get('eta'))} |")
     return lines
+
+
+def _change(c: Mapping[str, Any] | None) -> str:
+    """``median size (largest)`` of a relative_changes entry."""
+    if not c or not c["cases"]:
+        return "-"
+    return f"{_size(c['median_abs'])} ({_pct(c['max_signed'])})"
 
 
 def _median_max(stats: Mapping[str, float] | None, fmt: str) -> str:
@@ -729,24 +752,58 @@ def _settling_table(report: Mapping[str, Any]) -> list[str]:
 
 
 def _prose(report: Mapping[str, Any]) -> list[str]:
-    """Sentences from the numbers: the shifts of each claim's quantity."""
+    """Sentences from the numbers: per claim, how far its quantity moved."""
+    return [*_one_hinge_prose(report), *_two_hinge_prose(report), *_per_case_prose(report),
+            _trend_prose(report), *_settling_prose(report)]
+
+
+def _moves(report: Mapping[str, Any], get: Callable[[Mapping[str, Any]], Any],
+           relative: bool) -> str | None:
+    """``lambda L: default -> paper (change)`` for every lambda with both."""
     d1, p1 = report["default_one"], report["paper_one"]
+    parts = []
+    for lam, pr in (p1 or {}).get("per_lambda", {}).items():
+        a, b = get(d1["per_lambda"].get(lam, {})), get(pr)
+        if a is None or b is None:
+            continue
+        change = _pct(_rel(a, b)) if relative else f"{b - a:+.3f}"
+        parts.append(f"lambda {lam}: {_f(a)} -> {_f(b)} ({change})")
+    return "; ".join(parts) or None
+
+
+def _one_hinge_prose(report: Mapping[str, Any]) -> list[str]:
+    def peak(name, sub):
+        return lambda r: (r.get(name) or {}).get(sub)
+
+    items = (("Resonance (A* peak, parabola's Pi_k)", peak("A_star_peak", "parabolic"), False),
+             ("A* peak height", peak("A_star_peak", "value"), True),
+             ("Peak Ct", peak("Ct_peak", "value"), True),
+             ("Peak Ct's Pi_k (grid)", peak("Ct_peak", "grid"), False),
+             ("Ct over the twelve equally spaced Pi_k", lambda r: r.get("Ct_mean_equal_12"),
+              True),
+             ("eta at Pi_k = 1", lambda r: r.get("eta_last"), True))
     out = []
-    if p1 is not None:
-        shifts = [(lam, _sub(pr["A_star_peak"]["parabolic"],
-                             d1["per_lambda"][lam]["A_star_peak"]["parabolic"]))
-                  for lam, pr in p1["per_lambda"].items() if lam in d1["per_lambda"]]
-        shifts = [(lam, s) for lam, s in shifts if s is not None]
-        heights = [_rel(d1["per_lambda"][lam]["A_star_peak"]["value"], pr["A_star_peak"]["value"])
-                   for lam, pr in p1["per_lambda"].items() if pr["A_star_peak"]["value"]]
-        cts = [_rel(d1["per_lambda"][lam]["Ct_peak"]["value"], pr["Ct_peak"]["value"])
-               for lam, pr in p1["per_lambda"].items() if pr["Ct_peak"]["value"]]
-        if shifts:
-            out.append("* Resonance (A* peak, parabola): moves by "
-                       + ", ".join(f"{s:+.3f} (lambda {lam})" for lam, s in shifts)
-                       + " in Pi_k.")
-        if heights:
-            out.append(f"* A* peak height: {_span(heights)}; peak Ct: {_span(cts)}.")
+    for name, get, relative in items:
+        moves = _moves(report, get, relative)
+        if moves:
+            out.append(f"* {name}: {moves}.")
+    return out
+
+
+def _two_hinge_prose(report: Mapping[str, Any]) -> list[str]:
+    d, p = report.get("default_two"), report.get("paper_two")
+    if not d or not p or not p["A_star_peaks"]:
+        return []
+    pairs = [f"{_peak_text(a)} -> {_peak_text(b)}" for a, b in
+             zip(d["A_star_peaks"] + d["A_star_dips"], p["A_star_peaks"] + p["A_star_dips"])]
+    counts = (f"{len(d['A_star_peaks'])} -> {len(p['A_star_peaks'])} A* peaks, "
+              f"{len(d['A_star_dips'])} -> {len(p['A_star_dips'])} dips")
+    return [f"* Two hinges: {counts}; peaks then dips, Pi_k (A*); parabola: "
+            + "; ".join(pairs) + "."]
+
+
+def _per_case_prose(report: Mapping[str, Any]) -> list[str]:
+    out = []
     for study, key in (("one hinge", "changes_one"), ("two hinges", "changes_two")):
         ch = report.get(key) or {}
         parts = [f"{m} {_size(c['median_abs'])} (largest {_pct(c['max_signed'])}, "
@@ -754,15 +811,30 @@ def _prose(report: Mapping[str, Any]) -> list[str]:
         if parts:
             out.append(f"* Per case, {study}, median size of the change: " + "; ".join(parts)
                        + ".")
-    decided = [(c, d, p) for c, d, p in _claims_table(report) if _decided(d) and _decided(p)]
-    trends = [(c, d, p) for c, d, p in decided if d in ("yes", "no") or ", " in d
-              and set(d.split(", ")) <= {"yes", "no"}]
-    differ = [f"{c} ({d} -> {p})" for c, d, p in trends if d != p]
-    out.append(f"* Claim rows decided at both resolutions: {len(decided)} of "
-               f"{len(_claims_table(report))}; of their {len(trends)} yes/no trends "
-               + (f"these read differently: {'; '.join(differ)}." if differ
-                  else ("every one reads the same." if trends else "none decided yet.")))
     return out
+
+
+def _trend_prose(report: Mapping[str, Any]) -> str:
+    rows = _claims_table(report)
+    decided = [(c, d, p) for c, d, p in rows if _decided(d) and _decided(p)]
+    trends = [(c, d, p) for c, d, p in decided if set(d.split(", ")) <= {"yes", "no"}]
+    differ = [f"{c} ({d} -> {p})" for c, d, p in trends if d != p]
+    return (f"* Claim rows decided at both resolutions: {len(decided)} of {len(rows)}; of "
+            f"their {len(trends)} yes/no trends "
+            + (f"these read differently: {'; '.join(differ)}." if differ
+               else ("every one reads the same." if trends else "none decided yet.")))
+
+
+def _settling_prose(report: Mapping[str, Any]) -> list[str]:
+    out = []
+    for study, key in (("one hinge", "one"), ("two hinges", "two")):
+        d, p = report["facts"].get(f"default_{key}"), report["facts"].get(f"paper_{key}")
+        if not d or not p or d["unsettled"] is None or p["unsettled"] is None:
+            continue
+        out.append(f"* Unsettled at max_cycles, {study}: {d['unsettled']} of {d['done']} at "
+                   f"the default resolution, {p['unsettled']} of {p['done']} at the paper's.")
+    return out
+
 
 def _sub(a, b):
     return None if a is None or b is None else a - b
@@ -917,6 +989,10 @@ def build_report(sweeps: Mapping[str, Sweep | None], log: Mapping[str, Any],
         "paper_two": two_hinge_summary(p2, p1) if p2 is not None else None,
         "changes_one": relative_changes(p1, d1) if p1 is not None else None,
         "changes_two": relative_changes(p2, d2) if p2 is not None and d2 is not None else None,
+        "changes_one_per_lambda": (
+            {f"{lam:g}": relative_changes(p1.row(i), d1.row(i))
+             for i, lam in enumerate(d1.coords["lambda"])}
+            if p1 is not None and p1.done.shape == d1.done.shape else {}),
         "facts": {k: run_facts(s) if s is not None else None for k, s in sweeps.items()},
         "coverage_one": _coverage(p1, "one hinge"),
         "coverage_two": _coverage(p2, "two hinges"),

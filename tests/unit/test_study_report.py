@@ -232,5 +232,7 @@ def test_the_report_renders_on_a_partial_study(sr):
     assert "one hinge: 5 of 10 cases in; not yet in: lambda 0.8: all 5" in prose
     assert "| 0 | 5 / 5 | 0.30 (2) / 0.30 (2) | 0.32 / 0.32 |" in text
     assert "two hinges: not started" in prose
+    assert "* Resonance (A* peak, parabola's Pi_k): lambda 0: 0.32 -> 0.32 (+0.000)." in prose
+    assert "* Peak Ct: lambda 0: 1.5 -> 1.58 (+5.0 %)." in prose
     assert "| Ct | 5 | 5.0 % |" in text.replace("| one hinge ", "")
     assert "cost" in report and sr.render_cost(report).count("\n") > 2

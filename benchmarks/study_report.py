@@ -836,15 +836,6 @@ def _settling_prose(report: Mapping[str, Any]) -> list[str]:
     return out
 
 
-def _sub(a, b):
-    return None if a is None or b is None else a - b
-
-
-def _span(values: Sequence[float | None]) -> str:
-    v = [x for x in values if x is not None]
-    return "-" if not v else f"{100 * min(v):+.1f} to {100 * max(v):+.1f} %"
-
-
 def render_cost(report: Mapping[str, Any]) -> str:
     """The body of docs/performance.md's item-5 section (markdown)."""
     cost = report["cost"]
@@ -874,13 +865,15 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
     entries = (("one hinge, pool (2 workers)", "paper_one", "one-hinge pool", None),
                ("two hinges, pool (2 workers)", "paper_two", "two-hinge pool", "one-hinge pool"),
                ("two hinges, Dask (2 workers)", "paper_two_dask", "two-hinge dask",
-                "two-hinge pool"))
+                "two-hinge pool"),
+               ("for comparison: one hinge, default resolution", "default_one", None, None),
+               ("for comparison: two hinges, default resolution", "default_two", None, None))
     rows, notes, walls = [], [], {}
     for label, key, what, after in entries:
         f = facts.get(key)
-        entry = sweep_wall(log, what, after)
+        entry = sweep_wall(log, what, after) if what else None
         walls[key] = entry
-        if f is None and entry is None:
+        if (f is None or not f["wall_s"]) and entry is None:
             continue
         w, c = (f or {}).get("wall_s"), (f or {}).get("cycles")
         wall_text = "-" if entry is None else (
@@ -903,6 +896,16 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
                          f"cycle times the default's cycles of each case left, to the "
                          f"median case time each). The cases in flight are not in the sum "
                          f"of case walls, so the speed-up so far is low.")
+    short = {"paper_one": "one hinge, paper resolution", "paper_two": "two hinges, paper "
+             "resolution (pool)", "paper_two_dask": "the same on Dask",
+             "default_one": "one hinge, default", "default_two": "two hinges, default"}
+    its = [f"{name}: {f['iterations_per_step']['median']:.2f} "
+           f"({f['iterations_per_step']['min']:.2f}-{f['iterations_per_step']['max']:.2f})"
+           for key, name in short.items()
+           if (f := facts.get(key)) and f.get("iterations_per_step")]
+    if its:
+        notes.append("Coupling iterations per step, median over the cases (range): "
+                     + "; ".join(its) + ".")
     notes += _dask_notes(sweeps, walls)
     notes += _resolution_cost_notes(sweeps)
     if not notes:
@@ -978,6 +981,8 @@ def build_report(sweeps: Mapping[str, Sweep | None], log: Mapping[str, Any],
     """Every number of the two docs sections, from the studies read."""
     d1, p1 = sweeps["default_one"], sweeps.get("paper_one")
     d2, p2 = sweeps.get("default_two"), sweeps.get("paper_two")
+    for a, b in ((p1, d1), (p2, d2), (sweeps.get("paper_two_dask"), p2)):
+        _check_same_grid(a, b)
     report: dict[str, Any] = {
         "created": created, "commit": commit,
         "default_resolution": d1.resolution, "default_source": _source_text(d1, d2),
@@ -1002,6 +1007,19 @@ def build_report(sweeps: Mapping[str, Sweep | None], log: Mapping[str, Any],
                             for k, s in sweeps.items() if k.startswith("paper_"))
     report["cost"] = cost_summary(report, log, sweeps)
     return report
+
+
+def _check_same_grid(a: Sweep | None, b: Sweep | None) -> None:
+    """Two studies compared case by case must share their grid."""
+    if a is None or b is None:
+        return
+    same = a.dims == b.dims and all(a.coords[d].shape == b.coords[d].shape
+                                    and np.allclose(a.coords[d], b.coords[d]) for d in a.dims)
+    if not same:
+        raise SystemExit(f"error: {a.source} and {b.source}: different grids "
+                         f"({', '.join(f'{d} {len(a.coords[d])}' for d in a.dims)} against "
+                         f"{', '.join(f'{d} {len(b.coords[d])}' for d in b.dims)} values); "
+                         "both must be the refined grids of examples/paper_*.toml")
 
 
 def _source_text(d1: Sweep, d2: Sweep | None) -> str:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import FoilGeometry
+from .kernels.body_kernels import element_loads, place_body
 
 
 @dataclass(frozen=True)
@@ -74,47 +75,19 @@ class BodyState:
         return b / np.hypot(b[0], b[1])
 
 
-def chain_points(le, le_vel, angles, rates, lengths):
-    """Positions and velocities of the chain points P_e (LE, then hinges)."""
-    n_el = angles.size
-    pts = np.empty((n_el, 2))
-    vel = np.empty((n_el, 2))
-    pts[0] = le
-    vel[0] = le_vel
-    for e in range(1, n_el):
-        c, s = np.cos(angles[e - 1]), np.sin(angles[e - 1])
-        pts[e] = pts[e - 1] + lengths[e - 1] * np.array([c, s])
-        vel[e] = vel[e - 1] + lengths[e - 1] * rates[e - 1] * np.array([-s, c])
-    return pts, vel
-
-
 def body_state(layout: BodyLayout, le: np.ndarray, le_vel: np.ndarray,
                angles: np.ndarray, rates: np.ndarray) -> BodyState:
-    """Place the panels for element orientations ``angles`` and rates."""
-    pts, pvel = chain_points(le, le_vel, angles, rates, layout.element_lengths)
-    ref = layout.ref_point
-    # Chord part along the node's own element, thickness part turned by the
-    # (near a hinge, blended) angle of the layout's weights.
-    c, s = np.cos(angles[ref]), np.sin(angles[ref])
-    ax, ay = c * layout.rel[:, 0], s * layout.rel[:, 0]
-    node_angle = layout.angle_weights @ angles
-    node_rate = layout.angle_weights @ rates
-    bx, by = -np.sin(node_angle) * layout.rel[:, 1], np.cos(node_angle) * layout.rel[:, 1]
-    nodes = pts[ref] + np.column_stack([ax + bx, ay + by])
-    node_vel = pvel[ref] + rates[ref][:, None] * np.column_stack([-ay, ax]) \
-        + node_rate[:, None] * np.column_stack([-by, bx])
-    nodes[-1] = nodes[0]  # the trailing edge is one point
-    node_vel[-1] = node_vel[0]
-    seg = nodes[1:] - nodes[:-1]
-    length = np.hypot(seg[:, 0], seg[:, 1])
-    tangent = seg / length[:, None]
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    mid = 0.5 * (nodes[1:] + nodes[:-1])
-    panel_vel = 0.5 * (node_vel[1:] + node_vel[:-1])
-    colloc = mid - layout.collocation_shift[:, None] * normal
+    """Place the panels for element orientations ``angles`` and rates (the
+    module docstring's equations; compiled, :func:`flexfin.kernels.body_kernels.place_body`)."""
+    angles = np.ascontiguousarray(angles, dtype=float)
+    rates = np.ascontiguousarray(rates, dtype=float)
+    pts, pvel, nodes, node_vel, mid, tangent, normal, length, panel_vel, colloc = place_body(
+        np.asarray(le, dtype=float), np.asarray(le_vel, dtype=float), angles, rates,
+        layout.element_lengths, layout.ref_point, layout.rel, layout.angle_weights,
+        layout.collocation_shift)
     return BodyState(nodes=nodes, node_vel=node_vel, mid=mid, tangent=tangent, normal=normal,
                      length=length, panel_vel=panel_vel, colloc=colloc, chain_points=pts,
-                     chain_vel=pvel, angles=np.asarray(angles, float), rates=np.asarray(rates, float))
+                     chain_vel=pvel, angles=angles, rates=rates)
 
 
 def generalized_forces(body: BodyState, layout: BodyLayout, panel_force: np.ndarray):
@@ -136,22 +109,9 @@ def generalized_forces(body: BodyState, layout: BodyLayout, panel_force: np.ndar
     sum_e Q_e theta_e' + (sum_e F_e) . V_LE is exactly the power of the
     panel forces on the body, blended hinge zones included.
 
-    Returns Q for the passive elements (n_el - 1,), F (n_el, 2), M (n_el,).
+    Returns Q for the passive elements (n_el - 1,), F (n_el, 2), M (n_el,)
+    (compiled: :func:`flexfin.kernels.body_kernels.element_loads`).
     """
-    n_el = body.angles.size
-    g = np.zeros((body.nodes.shape[0], 2))
-    half = 0.5 * panel_force
-    g[:-1] += half
-    g[1:] += half
-    ref = layout.ref_point
-    u = np.column_stack([np.cos(body.angles), np.sin(body.angles)])
-    a = layout.rel[:, 0][:, None] * u[ref]
-    b = body.nodes - body.chain_points[ref] - a
-    a_x_g = a[:, 0] * g[:, 1] - a[:, 1] * g[:, 0]
-    b_x_g = b[:, 0] * g[:, 1] - b[:, 1] * g[:, 0]
-    forces = np.column_stack([np.bincount(ref, g[:, 0], n_el), np.bincount(ref, g[:, 1], n_el)])
-    moments = np.bincount(ref, a_x_g, n_el) + layout.angle_weights.T @ b_x_g
-    # behind[e] = fluid force on the elements after e
-    behind = np.vstack([np.cumsum(forces[::-1], axis=0)[::-1][1:], np.zeros((1, 2))])
-    q = moments + layout.element_lengths * (u[:, 0] * behind[:, 1] - u[:, 1] * behind[:, 0])
-    return q[1:], forces, moments
+    return element_loads(body.nodes, body.chain_points, body.angles, layout.element_lengths,
+                         layout.ref_point, layout.rel, layout.angle_weights,
+                         np.ascontiguousarray(panel_force, dtype=float))

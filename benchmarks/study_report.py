@@ -97,6 +97,7 @@ class Sweep:
     resolution: str
     source: str
     max_cycles: int | None = None
+    code: dict[str, int] | None = None  # "commit[ (dirty)]" -> cases run with it
 
     @property
     def done(self) -> np.ndarray:
@@ -134,7 +135,32 @@ def read_sweep(folder: Path, dims: Sequence[str], label: str) -> Sweep | None:
                  data, np.asarray(ds["status"].values, dtype=str),
                  np.asarray(ds["error"].values, dtype=str),
                  _resolution(ds.attrs.get("base_case_toml", "")), str(folder),
-                 _max_cycles(ds.attrs.get("base_case_toml", "")))
+                 _max_cycles(ds.attrs.get("base_case_toml", "")),
+                 _code_versions(Path(folder), ds["file"].values[ds["status"].values == "done"]))
+
+
+def _code_versions(folder: Path, files: Sequence[str]) -> dict[str, int]:
+    """How many case files each code version wrote: the ``git_commit`` and
+    ``git_dirty`` attributes a sweep worker stamps on its results (the
+    worker's checkout when it first wrote one; "dirty": uncommitted edits
+    in the working tree it imported from)."""
+    import h5py
+
+    counts: dict[str, int] = {}
+    for name in files:
+        try:
+            with h5py.File(folder / str(name), "r") as f:
+                commit, dirty = (_text(f.attrs.get("git_commit", "unknown")),
+                                 _text(f.attrs.get("git_dirty", "unknown")))
+        except OSError:
+            continue
+        key = commit[:7] + (" (dirty)" if dirty == "true" else "")
+        counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def _text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
 
 
 def _max_cycles(case_toml: str) -> int | None:
@@ -353,7 +379,7 @@ def run_facts(sweep: Sweep) -> dict[str, Any]:
                               if sweep.max_cycles else None),
             "fallback_cases": int(np.sum(fallback > 0)) if np.any(np.isfinite(fallback)) else None,
             "fallback_steps": int(np.nansum(fallback)) if np.any(np.isfinite(fallback)) else None,
-            "cycles": _stats(cycles), "wall_s": _stats(wall),
+            "cycles": _stats(cycles), "wall_s": _stats(wall), "code": sweep.code,
             "steps_per_case": _stats(sweep.get("steps")[done]),
             "iterations_per_step": _stats(sweep.get("fsi_iterations_mean")[done])}
 
@@ -594,6 +620,10 @@ def _median_max(stats: Mapping[str, float] | None, fmt: str) -> str:
     return "-" if not stats else f"{fmt.format(stats['median'])}, {fmt.format(stats['max'])}"
 
 
+def _code(code: Mapping[str, int] | None) -> str:
+    return "-" if not code else ", ".join(f"{k}: {n}" for k, n in code.items())
+
+
 def _bracket(value) -> str:
     return "" if value is None else f" ({value})"
 
@@ -728,8 +758,8 @@ def _settling_table(report: Mapping[str, Any]) -> list[str]:
              "coupling fallback steps (IQN handing a step to Aitken; steps in all), cycles "
              "per case (median, max).", "",
              "| study | resolution | done / failed / not in | at max_cycles | unsettled | "
-             "fallback cases (steps) | cycles median, max |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "fallback cases (steps) | cycles median, max | code (commit: cases) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for label, key in (("one hinge", "one"), ("two hinges", "two"),
                        ("two hinges, Dask", "two_dask")):
         for res, facts in (("default", report["facts"].get(f"default_{key}")),
@@ -743,7 +773,7 @@ def _settling_table(report: Mapping[str, Any]) -> list[str]:
                 f"({'-' if facts['max_cycles'] is None else facts['max_cycles']}) | "
                 f"{_int(facts['unsettled'])} | "
                 f"{_int(facts['fallback_cases'])} ({_int(facts['fallback_steps'])}) | "
-                f"{_median_max(cyc, '{:g}')} |")
+                f"{_median_max(cyc, '{:g}')} | {_code(facts['code'])} |")
     failed = [f"{k}: {f['where']}: {f['error']}" for k, v in report["facts"].items()
               if v is not None for f in v["failed"]]
     if failed:

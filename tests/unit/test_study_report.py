@@ -150,6 +150,7 @@ def _fake_sweep_folder(folder: Path, done: dict[tuple[int, int], dict[str, float
                 with h5py.File(folder / f"{cid}.nc", "w") as f:
                     for key, value in done[(i, j)].items():
                         f.attrs[f"metric_{key}"] = value
+                    f.attrs["git_commit"], f.attrs["git_dirty"] = "abcdef0123", str(j > 2).lower()
                     f.attrs["info_json"] = json.dumps({"cycles": 7.0, "periodic": False,
                                                        "wall_time_s": 42.0,
                                                        "fsi_fallback_steps": 3})
@@ -175,6 +176,7 @@ def test_a_sweep_folder_read_back(sr, tmp_path):
     assert facts["unsettled"] == 2 and facts["at_max_cycles"] == 2
     assert facts["fallback_cases"] == 2 and facts["fallback_steps"] == 6
     assert facts["wall_s"]["median"] == 42.0
+    assert facts["code"] == {"abcdef0": 1, "abcdef0 (dirty)": 1}
     assert sr.read_sweep(tmp_path / "absent", sr.ONE_DIMS, "x") is None
 
 

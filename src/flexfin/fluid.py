@@ -266,20 +266,23 @@ class PanelMethod:
     @staticmethod
     def wake_potential(colloc: np.ndarray, wake) -> np.ndarray:
         """Potential of the free wake panels at the collocation points (the
-        cut of a panel across the body moved off it, :func:`cut_correction`)."""
+        cut of a panel across the body moved off it, :func:`cut_correction`);
+        the panels in the wake's kept order (:meth:`Wake.free_panel_order`)."""
         q1, q2, mu = wake.free_panels()
         if mu.size == 0:
             return np.zeros(colloc.shape[0])
-        return kernels.doublet_potential_sum(colloc, q1, q2, mu) + cut_correction(colloc, q1, q2, mu)
+        return (kernels.doublet_potential_sum(colloc, q1, q2, mu, wake.free_panel_order())
+                + cut_correction(colloc, q1, q2, mu))
 
     @staticmethod
     def wake_gradient(colloc: np.ndarray, wake) -> np.ndarray:
         """Gradient of :meth:`wake_potential` at ``colloc`` (the velocity of
-        the free panels' end vortices, exact: no core)."""
+        the free panels' end vortices, exact: no core; the nodes in the
+        wake's kept order)."""
         positions, gamma = wake.free_node_vortices()
         if gamma.size == 0:
             return np.zeros_like(colloc)
-        return kernels.vortex_velocity_sum(colloc, positions, gamma, 0.0)
+        return kernels.vortex_velocity_sum(colloc, positions, gamma, 0.0, wake.free_node_order())
 
     def frozen_wake(self, colloc: np.ndarray, wake) -> "FrozenWake":
         """The free wake's potential near the points ``colloc``, frozen for a
@@ -315,14 +318,15 @@ class PanelMethod:
             return FrozenWake(colloc=colloc, potential=self.wake_potential(colloc, wake),
                               gradient=self.wake_gradient(colloc, wake))
         far_mu = np.where(near, 0.0, mu)
-        potential = (kernels.doublet_potential_sum(colloc, q1, q2, far_mu)
+        potential = (kernels.doublet_potential_sum(colloc, q1, q2, far_mu, wake.free_panel_order())
                      + cut_correction(colloc, q1, q2, far_mu))
         # The far panels' end vortices: +mu_k at node k, -mu_k at node k + 1.
         m = wake.n_nodes
         gamma = np.zeros(m - 1)
         gamma[: m - 2] += far_mu
         gamma[1:] -= far_mu
-        gradient = kernels.vortex_velocity_sum(colloc, wake.nodes[: m - 1], gamma, 0.0)
+        gradient = kernels.vortex_velocity_sum(colloc, wake.nodes[: m - 1], gamma, 0.0,
+                                               wake.free_node_order())
         return FrozenWake(colloc=colloc, potential=potential, gradient=gradient,
                           near=(wake, np.flatnonzero(near)))
 
@@ -433,7 +437,8 @@ class PanelMethod:
         doublet panels (exact; a doublet panel's velocity is that of its two
         end vortices, no core; both in one walk of the body's tree) and the
         wake panels' end vortices, each with a Rankine core of radius
-        ``core_radius`` [m]."""
+        ``core_radius`` [m] (the nodes in the wake's kept order,
+        :meth:`Wake.free_node_order`)."""
         vel = np.broadcast_to(self.freestream, points.shape).copy()
         positions, gamma = self.body_vortices(body, sol, wake)
         # body_vortices puts node k's vortex at panel k's first end, q1_k
@@ -442,9 +447,10 @@ class PanelMethod:
         nodes, gamma = wake.nodes[: m - 1], wake.node_vortices()[: m - 1]
         if core_radius > 0.0 and points.shape == nodes.shape and np.array_equal(points, nodes):
             # the roll-up: the wake's own nodes, each (target, vortex) pair once
-            vel += kernels.vortex_self_sum(nodes, gamma, core_radius)
+            vel += kernels.vortex_self_sum(nodes, gamma, core_radius, wake.free_node_order())
         else:
-            vel += kernels.vortex_velocity_sum(points, nodes, gamma, core_radius)
+            vel += kernels.vortex_velocity_sum(points, nodes, gamma, core_radius,
+                                               wake.free_node_order())
         return vel
 
     @staticmethod

@@ -10,13 +10,49 @@ edge: it is the Kutta panel, whose strength the explicit Kutta condition
 sets at each step, mu_K = mu_upper_TE - mu_lower_TE (zero vorticity at the
 trailing edge).  All other panels are free and keep the strength they were
 shed with (Kelvin's theorem: circulation is carried, never created).
+
+The wake also keeps the k-d orders of its free nodes and of its free
+panels (by mid-point) for the fast multipole sums (``kernels.fmm``): the
+roll-up and the wake's velocity on the body sum the nodes' vortices, its
+potential on the body the panels, and each order is made once a step, at
+the step's first sum, for all of them (``KeptOrder``, keyed by the count;
+measured in docs/performance.md, "Wake sums: one order per step ...").
+Two things measured there were not kept: panels ordered as one of their
+end nodes (one order for all: a stretched panel, up to 3.6 chords long in
+a rolled-up wake, widens its node's cluster by its whole length; the
+potential 4x slower), and an order kept from step to step with the new
+node inserted next to its neighbour (each insertion moves the index
+halving of the FMM's trees against the order's medians, and a shifted
+boundary puts far-apart nodes into one cluster; slower than ordering
+afresh).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class KeptOrder:
+    """A k-d order (``kernels.fmm.kd_order``) of a wake's first
+    ``order.size`` free nodes or panels, made at the first sum of a step."""
+
+    order: np.ndarray  # (count,) a permutation of 0 .. count - 1
+
+
+def _kept_order(kept: KeptOrder | None, count: int, points) -> KeptOrder:
+    """``kept`` while it orders ``count`` elements (the wake has not grown
+    since: the same step), else the k-d order of ``points()`` (count, 2).
+    Any permutation gives the sums within the FMM's bound, so positions
+    moved since the order was made (a coupled step's Kutta panel end)
+    only cost a little speed."""
+    if kept is not None and kept.order.size == count:
+        return kept
+    from .kernels.fmm import kd_order  # numba: not for a wake's plain uses
+
+    return KeptOrder(kd_order(np.ascontiguousarray(points())))
 
 
 @dataclass
@@ -29,6 +65,10 @@ class Wake:
     # Length [m] of the Kutta panel for the current step, or None before the
     # first shedding (then the starting node stays where it was put).
     kutta_length: float | None = None
+    # The free nodes' and free panels' k-d orders of this step
+    # (free_node_order, free_panel_order).
+    node_order: KeptOrder | None = field(default=None, repr=False, compare=False)
+    panel_order: KeptOrder | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def start(cls, capacity: int, first_free_node: np.ndarray, te: np.ndarray) -> "Wake":
@@ -67,6 +107,22 @@ class Wake:
         gamma[: m - 2] += self.mu[: m - 2]
         gamma[1:] -= self.mu[: m - 2]
         return self.nodes[: m - 1], gamma
+
+    def free_node_order(self) -> np.ndarray:
+        """(m - 1,) the k-d order of the free nodes 0 .. m - 2 for the fast
+        sums, made at the step's first call (module docstring)."""
+        count = self.n_nodes - 1
+        self.node_order = _kept_order(self.node_order, count, lambda: self.nodes[:count])
+        return self.node_order.order
+
+    def free_panel_order(self) -> np.ndarray:
+        """(m - 2,) the k-d order of the free panels by mid-point, made at
+        the step's first call (module docstring)."""
+        count = self.n_nodes - 2
+        self.panel_order = _kept_order(
+            self.panel_order, count,
+            lambda: 0.5 * (self.nodes[1:count + 1] + self.nodes[:count]))
+        return self.panel_order.order
 
     def free_circulation(self) -> float:
         """Counterclockwise circulation of all shed (free) vorticity."""

@@ -63,7 +63,9 @@ Modules
 ``vortices``: sums of desingularized point vortices (direct; a wake on
 itself taking each pair once; by a tree of clusters, exact, as a reference);
 ``fmm``: the fast multipole method for all of these sums, with a stated
-error bound (``FMM_TOL``, relative to the sum of the terms' sizes);
+error bound (``FMM_TOL``, relative to the sum of the terms' sizes), a wake
+panels' potential and gradient in one pass, and entry points that take the
+k-d order of their sources from the caller (``*_in_order``, ``kd_order``);
 ``dispatch``: the public sums, which pick the exact or the fast method by
 the call's size (switches measured on real wakes).
 
@@ -97,10 +99,13 @@ from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,
 from .tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
                    source_velocity_tree)
 from .vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402
-from .fmm import (FMM_TOL, doublet_potential_fmm, source_velocity_fmm, vortex_self_fmm,  # noqa: E402
-                  vortex_velocity_fmm)
-from .dispatch import (body_velocity_sum, doublet_potential_sum, source_velocity_sum,  # noqa: E402
-                       vortex_self_sum, vortex_velocity_sum)
+from .fmm import (FMM_TOL, doublet_potential_fmm, doublet_potential_fmm_in_order,  # noqa: E402
+                  doublet_potential_gradient_fmm, doublet_potential_gradient_fmm_in_order,
+                  kd_order, source_velocity_fmm, vortex_self_fmm, vortex_self_fmm_in_order,
+                  vortex_velocity_fmm, vortex_velocity_fmm_in_order)
+from .dispatch import (body_velocity_sum, doublet_potential_gradient_sum,  # noqa: E402
+                       doublet_potential_sum, source_velocity_sum, vortex_self_sum,
+                       vortex_velocity_sum)
 
 __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "update_panel_potentials", "doublet_potential_sum", "source_velocity_sum",
@@ -108,4 +113,7 @@ __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "vortex_self_sum", "vortex_self_velocity", "doublet_potential_tree",
            "source_velocity_tree", "FMM_TOL", "vortex_velocity_fmm", "vortex_self_fmm",
            "doublet_potential_fmm", "source_velocity_fmm", "body_velocity_sum",
-           "body_velocity_tree"]
+           "body_velocity_tree", "kd_order", "vortex_self_fmm_in_order",
+           "vortex_velocity_fmm_in_order", "doublet_potential_fmm_in_order",
+           "doublet_potential_gradient_fmm", "doublet_potential_gradient_fmm_in_order",
+           "doublet_potential_gradient_sum"]

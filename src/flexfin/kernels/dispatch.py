@@ -6,6 +6,11 @@ The switches were measured on real wakes (the rigid baseline at 800 steps
 per cycle, the newest M nodes; ``benchmarks/bench_wake.py --wake``), where
 the two methods cost the same; docs/performance.md, "Fast multipole sums".
 They are read at each call, so a test or a benchmark may move them.
+
+The sums of a wake take an ``order`` of its vortices or panels (a k-d
+order, ``fmm.kd_order``, kept by the wake from step to step:
+``Wake.free_node_order``): the FMM then skips ordering them itself (a
+tenth of the roll-up's call at 6400 nodes).  The exact sums ignore it.
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ from __future__ import annotations
 from . import fmm
 from .tree import body_velocity_tree, doublet_potential_tree, source_velocity_tree
 from .vortices import vortex_self_velocity, vortex_velocity_direct
+
+import numpy as np
 
 # The roll-up (a wake on itself) takes the FMM from this many nodes (on
 # the real wake, FMM / pairs-once direct: 1.33 at M = 1000, 0.88 at 2000).
@@ -31,35 +38,63 @@ DOUBLET_FMM_PAIRS = 200_000
 SOURCE_FMM_PAIRS = 10**18
 
 
-def vortex_velocity_sum(targets, positions, gamma, core_radius):
+def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
     """(P, 2) velocity [m/s] induced at each target by point vortices of
     circulation ``gamma`` [m^2/s] at ``positions``, each with a Rankine core
     of radius ``core_radius`` [m] (solid-body rotation inside the core):
     :func:`vortex_velocity_direct` up to ``VORTEX_FMM_PAIRS`` (target,
-    vortex) pairs, the FMM (:func:`fmm.vortex_velocity_fmm`) beyond."""
+    vortex) pairs, the FMM (:func:`fmm.vortex_velocity_fmm`) beyond, with
+    the vortices in ``order`` where one is given."""
     if targets.shape[0] * positions.shape[0] >= VORTEX_FMM_PAIRS:
-        return fmm.vortex_velocity_fmm(targets, positions, gamma, core_radius, fmm.FMM_TOL)
+        if order is None:
+            return fmm.vortex_velocity_fmm(targets, positions, gamma, core_radius, fmm.FMM_TOL)
+        return fmm.vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius,
+                                                fmm.FMM_TOL, order)
     return vortex_velocity_direct(targets, positions, gamma, core_radius)
 
 
-def vortex_self_sum(positions, gamma, core_radius):
+def vortex_self_sum(positions, gamma, core_radius, order=None):
     """(M, 2) velocity [m/s] at each of M vortices (Rankine core of radius
     ``core_radius`` [m]) induced by all of them: a wake's roll-up.
     :func:`vortex_self_velocity` (each pair once) below ``SELF_FMM_NODES``
-    vortices, the FMM (:func:`fmm.vortex_self_fmm`) from there on."""
+    vortices, the FMM (:func:`fmm.vortex_self_fmm`) from there on, with
+    the vortices in ``order`` where one is given."""
     if positions.shape[0] >= SELF_FMM_NODES:
-        return fmm.vortex_self_fmm(positions, gamma, core_radius, fmm.FMM_TOL)
+        if order is None:
+            return fmm.vortex_self_fmm(positions, gamma, core_radius, fmm.FMM_TOL)
+        return fmm.vortex_self_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL, order)
     return vortex_self_velocity(positions, gamma, core_radius)
 
 
-def doublet_potential_sum(targets, q1, q2, mu):
+def doublet_potential_sum(targets, q1, q2, mu, order=None):
     """(P,) potential at each target of doublet panels of strengths ``mu``
     [m^2/s]: the wake-on-body term of the Dirichlet condition, once per
     step.  The cluster tree (:func:`tree.doublet_potential_tree`, summed
-    to rounding) below ``DOUBLET_FMM_PAIRS`` pairs, the FMM beyond."""
+    to rounding) below ``DOUBLET_FMM_PAIRS`` pairs, the FMM beyond (the
+    panels in ``order`` where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
-        return fmm.doublet_potential_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
+        if order is None:
+            return fmm.doublet_potential_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
+        return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL, order)
     return doublet_potential_tree(targets, q1, q2, mu)
+
+
+def doublet_potential_gradient_sum(targets, q1, q2, mu, order=None):
+    """((P,) potential, (P, 2) its gradient [m/s]) at each target of doublet
+    panels of strengths ``mu`` [m^2/s] (the gradient: the panels' end
+    vortices, +mu_j at q2_j and -mu_j at q1_j, no core): the frozen wake of
+    a coupled step.  Below ``DOUBLET_FMM_PAIRS`` pairs the cluster tree and
+    the direct vortex sum (exact), beyond one FMM pass for both
+    (:func:`fmm.doublet_potential_gradient_fmm`, the panels in ``order``
+    where one is given)."""
+    if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
+        if order is None:
+            return fmm.doublet_potential_gradient_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
+        return fmm.doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL,
+                                                           order)
+    ends = np.concatenate([q2, q1])
+    return (doublet_potential_tree(targets, q1, q2, mu),
+            vortex_velocity_direct(targets, ends, np.concatenate([mu, -mu]), 0.0))
 
 
 def source_velocity_sum(targets, q1, q2, sigma):

@@ -67,6 +67,37 @@ w_j = 1 (points) or l_j (panels): ``tol`` is relative to the sum of the
 sizes of the terms.  ``FMM_TOL`` is the default (chosen in
 docs/performance.md, "Fast multipole sums", from the paper-resolution run).
 
+The gradient (``doublet_potential_gradient_fmm``)
+-------------------------------------------------
+A doublet panel's velocity is that of its end vortices: with W = -i F the
+complex potential (Re W = Im F = phi), u - i v = W' = -i F'.  The far
+field of F' is the derivative of the same local series,
+sum_l l b_l u^(l-1) (one pass gives both), the near field the end
+vortices' exact velocities (no core).  Differentiating the two tails
+above term by term (|beta_l| <= A_S / (d - r_s)^(l+1) for the exact
+field's Taylor coefficients; sum_l l C(k+l-1, l) x^(l-1) = k (1 - x)^-(k+1)):
+
+    |F_S'(z) - (L_p M_p F_S)'(z)| <= A_S [ q_t^(p-1) (p (1 - q_t) + q_t) / ((1 - q_t)^2 (d - r_s)^2)
+                       + q_s^p ((p + 1)(1 - q_s) + q_s) / ((1 - q_s)^2 (d - r_t)^2) ],
+
+and a far pair takes the fewest p that bring both this bracket under
+``tol / d^2`` and the potential's under ``tol / d`` (the gradient's needs
+one term more, mostly).  With |z - z_j| < 2 d as above, at every target
+
+    |grad_fast(z) - grad_direct(z)| <= 4 tol sum_j |c_j| l_j / |z - z_j|^2   (+ rounding).
+
+The order of the sources
+------------------------
+The clusters are the halves of index ranges of the sources in k-d order
+(:func:`kd_order`).  Any permutation gives sums within the bound (each
+cluster's centre and radius come from its members' positions); an order
+that no longer matches the positions only gives wider clusters, fewer far
+pairs and a slower call.  The ``*_in_order`` entry points take the order
+of their sources from the caller: a wake keeps one order of its nodes for
+the roll-up, its potential and its gradient on the body, and from step to
+step (``flexfin.wake``, ``Wake.free_node_order``); the other entry points
+order their sources themselves.
+
 Cost: p^2 per far pair, a leaf's pairs in the near field.  From
 ``_PARALLEL_FMM_PAIRS`` (target, source) pairs on the walk runs in two
 threads: the target tree's two halves (disjoint outputs), or for the
@@ -90,6 +121,8 @@ from .tree import (_add_panel_series, _add_point_series, _add_shifted_series, _p
 KIND_VORTEX = 0
 KIND_SOURCE = 1
 KIND_DOUBLET = 2
+# Doublet panels' potential and its gradient in one pass (F and F').
+KIND_DOUBLET_GRADIENT = 3
 
 # Default bound ``tol`` (relative to the sum of the terms' sizes, above).
 # At 1e-6 the rigid paper-resolution run's eta moved by 1.6e-6 relative
@@ -158,6 +191,26 @@ def _terms_needed(d, rs, rt, tol, p_max):
     ps = qs
     for p in range(1, p_max + 1):
         if pt * ft + ps * fs <= tol:
+            return p
+        pt *= qt
+        ps *= qs
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def _gradient_terms_needed(d, rs, rt, tol, p_max):
+    """Fewest p <= p_max with the far pair's gradient bound (module
+    docstring, "The gradient") under tol / d^2, else 0."""
+    if d <= rs + rt:
+        return 0
+    qt = rt / (d - rs)
+    qs = rs / (d - rt)
+    ft = 1.0 / ((1.0 - qt) * (1.0 - rs / d)) ** 2  # times d^2: relative to A_S / d^2
+    fs = 1.0 / ((1.0 - qs) * (1.0 - rt / d)) ** 2
+    pt = 1.0  # qt^(p - 1)
+    ps = qs  # qs^p
+    for p in range(1, p_max + 1):
+        if (pt * (p * (1.0 - qt) + qt) * ft + ps * ((p + 1) * (1.0 - qs) + qs) * fs) <= tol:
             return p
         pt *= qt
         ps *= qs
@@ -277,10 +330,41 @@ def _near_panels(kind, targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _downward(targets, tree, local, terms, out):
+def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, out, dout):
+    """Doublet panels j0 <= j < j1 at targets i0 <= i < i1, one by one:
+    i phi into ``out`` (the exact subtended angles, as ``_near_panels``),
+    and F' = sum_j c_j [1 / (z - Q1_j) - 1 / (z - Q2_j)], c_j = -mu_j /
+    (2 pi), into ``dout`` (the panel's end vortices, exact: no core)."""
+    for i in range(i0, i1):
+        px = targets[i, 0]
+        py = targets[i, 1]
+        phi = 0.0
+        fr = 0.0  # sum_j mu_j [1 / (z - Q1_j) - 1 / (z - Q2_j)], real and imaginary parts
+        fi = 0.0
+        for j in range(j0, j1):
+            ax = q1[j, 0]
+            ay = q1[j, 1]
+            bx = q2[j, 0]
+            by = q2[j, 1]
+            phi += strength[j] * _subtended_angle(px, py, ax, ay, bx, by)
+            dax = px - ax
+            day = py - ay
+            dbx = px - bx
+            dby = py - by
+            r1 = dax * dax + day * day
+            r2 = dbx * dbx + dby * dby
+            fr += strength[j] * (dax / r1 - dbx / r2)
+            fi -= strength[j] * (day / r1 - dby / r2)
+        out[i] += complex(0.0, phi / TWO_PI)
+        dout[i] -= complex(fr, fi) / TWO_PI
+
+
+@njit(cache=True, error_model="numpy")
+def _downward(targets, tree, local, terms, out, dout):
     """Shift the local series down the target tree (parents, of lower
     preorder index, before their children) and add them at the leaves'
-    targets (L2L, L2P)."""
+    targets (L2L, L2P); where ``dout`` is not empty, their derivatives
+    there too (F', the same polynomial differentiated)."""
     start, stop, skip, centre, radius = tree
     for c in range(start.shape[0]):
         p = terms[c]
@@ -296,8 +380,15 @@ def _downward(targets, tree, local, terms, out):
             for i in range(start[c], stop[c]):
                 u = complex(targets[i, 0] - centre[c, 0], targets[i, 1] - centre[c, 1])
                 acc = local[c, p - 1]
-                for l in range(p - 2, -1, -1):
-                    acc = acc * u + local[c, l]
+                if dout.shape[0] == 0:
+                    for l in range(p - 2, -1, -1):
+                        acc = acc * u + local[c, l]
+                else:
+                    dacc = complex(0.0, 0.0)
+                    for l in range(p - 2, -1, -1):
+                        dacc = dacc * u + acc  # Horner for the derivative, before acc moves on
+                        acc = acc * u + local[c, l]
+                    dout[i] += dacc
                 out[i] += acc
 
 
@@ -318,10 +409,11 @@ def _far_terms(tree_t, t, tree_s, s, eps, tol):
 
 @njit(cache=True, error_model="numpy")
 def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
-          m2l, local, terms, out):
+          m2l, local, terms, out, dout):
     """The dual walk from (target cluster root_t, source root): far pairs
-    into ``local`` (M2L), leaf pairs into ``out`` one by one.  Writes only
-    to root_t's subtree (its clusters and targets)."""
+    into ``local`` (M2L), leaf pairs into ``out`` (and, for
+    ``KIND_DOUBLET_GRADIENT``, ``dout``) one by one.  Writes only to
+    root_t's subtree (its clusters and targets)."""
     points = kind == KIND_VORTEX
     s_start, s_stop, s_skip = stree[0], stree[1], stree[2]
     t_start, t_stop, t_skip = ttree[0], ttree[1], ttree[2]
@@ -339,6 +431,11 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
         if weight[s] == 0.0:
             continue  # no strength: nothing to add (a wake's zero panels)
         p, dx, dy = _far_terms(ttree, t, stree, s, eps, tol)
+        if p > 0 and kind == KIND_DOUBLET_GRADIENT:
+            # enough terms for the gradient's bound too (one more, mostly)
+            pg = _gradient_terms_needed(math.sqrt(dx * dx + dy * dy), stree[4][s], ttree[4][t],
+                                        tol, _P_MAX)
+            p = max(p, pg) if pg > 0 else 0
         if p > 0:
             _m2l(mult[s], dx, dy, p, m2l, work, local[t])
             terms[t] = max(terms[t], p)
@@ -349,6 +446,9 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
             if points:
                 _near_vortices(targets, t_start[t], t_stop[t], q1, strength,
                                s_start[s], s_stop[s], eps * eps, buf, out)
+            elif kind == KIND_DOUBLET_GRADIENT:
+                _near_doublets_gradient(targets, t_start[t], t_stop[t], q1, q2, strength,
+                                        s_start[s], s_stop[s], out, dout)
             else:
                 _near_panels(kind, targets, t_start[t], t_stop[t], q1, q2, strength, tx, ty,
                              s_start[s], s_stop[s], out)
@@ -370,12 +470,14 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
-    """F at every target (targets and sources already in k-d order):
-    upward pass, dual walk, downward pass (module docstring).  Large calls
-    walk the target tree's two halves in two threads (they write to
-    disjoint targets and clusters)."""
+    """F at every target (targets and sources already in k-d order), and
+    F' for ``KIND_DOUBLET_GRADIENT`` (else an empty array): upward pass,
+    dual walk, downward pass (module docstring).  Large calls walk the
+    target tree's two halves in two threads (they write to disjoint
+    targets and clusters)."""
     n_t = targets.shape[0]
     out = np.zeros(n_t, dtype=np.complex128)
+    dout = np.zeros(n_t if kind == KIND_DOUBLET_GRADIENT else 0, dtype=np.complex128)
     m2l = _m2l_matrix(_P_MAX)
     stree = _panel_tree(q1, q2, _FMM_LEAF)
     ttree = _panel_tree(targets, targets, _FMM_LEAF)
@@ -386,14 +488,14 @@ def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     terms = np.zeros(n_ct, dtype=np.int64)
     if n_ct == 1 or n_t * q1.shape[0] < _PARALLEL_FMM_PAIRS:
         _walk(kind, 0, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
-              m2l, local, terms, out)
+              m2l, local, terms, out, dout)
     else:
         roots = np.array([1, ttree[2][1]])
         for part in prange(2):
             _walk(kind, roots[part], targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree,
-                  mult, weight, m2l, local, terms, out)
-    _downward(targets, ttree, local, terms, out)
-    return out
+                  mult, weight, m2l, local, terms, out, dout)
+    _downward(targets, ttree, local, terms, out, dout)
+    return out, dout
 
 
 @njit(cache=True, error_model="numpy")
@@ -596,15 +698,20 @@ def _fmm_self(pos, gamma, coef, size, eps, tol):
     out = np.empty(n, dtype=np.complex128)
     for i in range(n):
         out[i] = complex(acc[0, i, 0], -acc[0, i, 1]) / TWO_PI
-    _downward(pos, tree, local[0], terms[0], out)
+    _downward(pos, tree, local[0], terms[0], out, np.empty(0, dtype=np.complex128))
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def _ordered(points):
-    """k-d order of points (a permutation) and the points in it."""
-    order = _spatial_order(points[:, 0], points[:, 1], _FMM_LEAF)
-    return order, points[order]
+def kd_order(points):
+    """(n,) the k-d order of ``points`` (n, 2), a permutation: each index
+    range of the FMM's trees halved at its median along the wider side of
+    its box (:func:`tree._spatial_order`, leaves of ``_FMM_LEAF``).  The
+    ``*_in_order`` sums take such an order of their sources (computed once
+    for all the sums of a step, or kept from the last step: any permutation
+    gives the same sums to within the bound, since every cluster's centre
+    and radius come from the positions; a worse one is only slower)."""
+    return _spatial_order(points[:, 0], points[:, 1], _FMM_LEAF)
 
 
 @njit(cache=True, error_model="numpy")
@@ -616,28 +723,42 @@ def _unorder(order, values):
 
 
 @njit(cache=True, error_model="numpy")
+def _velocity(f):
+    """(n, 2) (u, v) from F = u - i v."""
+    res = np.empty((f.shape[0], 2))
+    for i in range(f.shape[0]):
+        res[i, 0] = f[i].real
+        res[i, 1] = -f[i].imag
+    return res
+
+
+@njit(cache=True, error_model="numpy")
 def vortex_velocity_fmm(targets, positions, gamma, core_radius, tol=FMM_TOL):
     """(P, 2) velocity [m/s] at ``targets`` of point vortices (circulation
     ``gamma`` [m^2/s], Rankine core ``core_radius`` [m]) by the FMM: within
     2 tol sum_j |Gamma_j| / (2 pi |z - z_j|) of the direct sum at each target."""
+    return vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol,
+                                        kd_order(positions))
+
+
+@njit(cache=True, error_model="numpy")
+def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, order):
+    """:func:`vortex_velocity_fmm` with the vortices taken in ``order`` (a
+    permutation of them, :func:`kd_order`)."""
     n_t = targets.shape[0]
-    res = np.zeros((n_t, 2))
     if n_t == 0 or positions.shape[0] == 0:
-        return res
-    t_order, t_sorted = _ordered(targets)
-    s_order, s_sorted = _ordered(positions)
-    g = gamma[s_order]
+        return np.zeros((n_t, 2))
+    t_order = kd_order(targets)
+    g = gamma[order]
     coef = np.empty(g.shape[0], dtype=np.complex128)
     for j in range(g.shape[0]):
         coef[j] = complex(0.0, -g[j] / TWO_PI)
     size = np.abs(g) / TWO_PI
     dummy = np.empty(0)
-    f = _unorder(t_order, _fmm(KIND_VORTEX, t_sorted, s_sorted, s_sorted, g, dummy, dummy,
-                               coef, size, core_radius, tol))
-    for i in range(n_t):
-        res[i, 0] = f[i].real
-        res[i, 1] = -f[i].imag
-    return res
+    s_sorted = positions[order]
+    f, _ = _fmm(KIND_VORTEX, targets[t_order], s_sorted, s_sorted, g, dummy, dummy, coef, size,
+                core_radius, tol)
+    return _velocity(_unorder(t_order, f))
 
 
 @njit(cache=True, error_model="numpy")
@@ -646,28 +767,29 @@ def vortex_self_fmm(positions, gamma, core_radius, tol=FMM_TOL):
     of them (the roll-up; a vortex induces nothing on itself) by the FMM,
     with one k-d order and one tree for targets and sources: within
     2 tol sum_j |Gamma_j| / (2 pi |z - z_j|) of the direct sum."""
+    return vortex_self_fmm_in_order(positions, gamma, core_radius, tol, kd_order(positions))
+
+
+@njit(cache=True, error_model="numpy")
+def vortex_self_fmm_in_order(positions, gamma, core_radius, tol, order):
+    """:func:`vortex_self_fmm` with the vortices taken in ``order`` (a
+    permutation of them, :func:`kd_order`)."""
     n = positions.shape[0]
-    res = np.zeros((n, 2))
     if n == 0:
-        return res
-    order, p = _ordered(positions)
+        return np.zeros((n, 2))
+    p = positions[order]
     g = gamma[order]
     coef = np.empty(n, dtype=np.complex128)
     for j in range(n):
         coef[j] = complex(0.0, -g[j] / TWO_PI)
     size = np.abs(g) / TWO_PI
-    f = _unorder(order, _fmm_self(p, g, coef, size, core_radius, tol))
-    for i in range(n):
-        res[i, 0] = f[i].real
-        res[i, 1] = -f[i].imag
-    return res
+    return _velocity(_unorder(order, _fmm_self(p, g, coef, size, core_radius, tol)))
 
 
 @njit(cache=True, error_model="numpy")
-def _panels_ordered(q1, q2):
-    """k-d order of panels by mid-point, and the panels in it."""
-    order = _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]), _FMM_LEAF)
-    return order, q1[order], q2[order]
+def _panel_order(q1, q2):
+    """k-d order of panels by mid-point."""
+    return _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]), _FMM_LEAF)
 
 
 @njit(cache=True, error_model="numpy")
@@ -676,22 +798,20 @@ def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
     ``sigma`` [m/s]) by the FMM: within 2 tol sum_j |sigma_j| l_j /
     (2 pi |z - z_j|) of the panel-by-panel sum at each target."""
     n_t = targets.shape[0]
-    res = np.zeros((n_t, 2))
     if n_t == 0 or q1.shape[0] == 0:
-        return res
-    t_order, t_sorted = _ordered(targets)
-    s_order, a, b = _panels_ordered(q1, q2)
+        return np.zeros((n_t, 2))
+    t_order = kd_order(targets)
+    s_order = _panel_order(q1, q2)
+    a = q1[s_order]
+    b = q2[s_order]
     s = sigma[s_order]
     length, tx, ty = _panel_frames(a, b)
     coef = np.empty(s.shape[0], dtype=np.complex128)
     for j in range(s.shape[0]):
         coef[j] = complex(s[j] * tx[j], -s[j] * ty[j]) / TWO_PI
     size = np.abs(s) * length / TWO_PI
-    f = _unorder(t_order, _fmm(KIND_SOURCE, t_sorted, a, b, s, tx, ty, coef, size, 0.0, tol))
-    for i in range(n_t):
-        res[i, 0] = f[i].real
-        res[i, 1] = -f[i].imag
-    return res
+    f, _ = _fmm(KIND_SOURCE, targets[t_order], a, b, s, tx, ty, coef, size, 0.0, tol)
+    return _velocity(_unorder(t_order, f))
 
 
 @njit(cache=True, error_model="numpy")
@@ -699,16 +819,61 @@ def doublet_potential_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """(P,) potential at ``targets`` of doublet panels (strengths ``mu``
     [m^2/s]) by the FMM: within 2 tol sum_j |mu_j| l_j / (2 pi |z - z_j|)
     of the panel-by-panel sum at each target."""
-    n_t = targets.shape[0]
-    if n_t == 0 or q1.shape[0] == 0:
-        return np.zeros(n_t)
-    t_order, t_sorted = _ordered(targets)
-    s_order, a, b = _panels_ordered(q1, q2)
-    m = mu[s_order]
+    return doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, _panel_order(q1, q2))
+
+
+@njit(cache=True, error_model="numpy")
+def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
+    """F (and F' for ``KIND_DOUBLET_GRADIENT``) of doublet panels taken in
+    ``order``, at the targets in their own order."""
+    t_order = kd_order(targets)
+    a = q1[order]
+    b = q2[order]
+    m = mu[order]
     length, tx, ty = _panel_frames(a, b)
     coef = np.empty(m.shape[0], dtype=np.complex128)
     for j in range(m.shape[0]):
         coef[j] = complex(-m[j] / TWO_PI, 0.0)
     size = np.abs(m) * length / TWO_PI
-    f = _unorder(t_order, _fmm(KIND_DOUBLET, t_sorted, a, b, m, tx, ty, coef, size, 0.0, tol))
+    f, df = _fmm(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
+    return _unorder(t_order, f), (_unorder(t_order, df) if df.shape[0] > 0 else df)
+
+
+@njit(cache=True, error_model="numpy")
+def doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, order):
+    """:func:`doublet_potential_fmm` with the panels taken in ``order`` (a
+    permutation of them: :func:`kd_order` of their mid-points or of one end
+    each, as a wake's panels share the order of its nodes)."""
+    n_t = targets.shape[0]
+    if n_t == 0 or q1.shape[0] == 0:
+        return np.zeros(n_t)
+    f, _ = _doublet_fmm(KIND_DOUBLET, targets, q1, q2, mu, tol, order)
     return f.imag.copy()
+
+
+@njit(cache=True, error_model="numpy")
+def doublet_potential_gradient_fmm(targets, q1, q2, mu, tol=FMM_TOL):
+    """((P,) potential, (P, 2) its gradient [m/s]) at ``targets`` of doublet
+    panels (strengths ``mu`` [m^2/s]) in one FMM pass: the potential within
+    2 tol sum_j |mu_j| l_j / (2 pi |z - z_j|) of the panel-by-panel sum,
+    the gradient (the panels' end vortices, +mu_j at Q2_j, -mu_j at Q1_j,
+    no core) within 4 tol sum_j |mu_j| l_j / (2 pi |z - z_j|^2) of their
+    direct sum, at each target (module docstring, "The gradient")."""
+    return doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol,
+                                                   _panel_order(q1, q2))
+
+
+@njit(cache=True, error_model="numpy")
+def doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol, order):
+    """:func:`doublet_potential_gradient_fmm` with the panels taken in
+    ``order`` (as :func:`doublet_potential_fmm_in_order`)."""
+    n_t = targets.shape[0]
+    if n_t == 0 or q1.shape[0] == 0:
+        return np.zeros(n_t), np.zeros((n_t, 2))
+    f, df = _doublet_fmm(KIND_DOUBLET_GRADIENT, targets, q1, q2, mu, tol, order)
+    # W = -i F is the complex potential (Re W = Im F = phi): u - i v = W' = -i F'
+    grad = np.empty((n_t, 2))
+    for i in range(n_t):
+        grad[i, 0] = df[i].imag
+        grad[i, 1] = df[i].real
+    return f.imag.copy(), grad

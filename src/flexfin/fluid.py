@@ -309,7 +309,10 @@ class PanelMethod:
         and always the newest one (its first end is the Kutta panel's far
         end, which :meth:`Wake.attach` lays afresh from each iterate's TE),
         are therefore summed exactly at each call, as they lie then (a few
-        panels: O(N) each)."""
+        panels: O(N) each).  The other panels' potential and gradient are
+        summed in one pass (``kernels.doublet_potential_gradient_sum``: by
+        the FMM, the gradient within 4 ``FMM_TOL`` sum_j |mu_j| l_j /
+        (2 pi |c - z_j|^2) of the end vortices' direct sum)."""
         q1, q2, mu = wake.free_panels()
         near = _near_panels(colloc, q1, q2, _EXACT_WAKE_REACH * _extent(colloc))
         if near.size:
@@ -318,15 +321,12 @@ class PanelMethod:
             return FrozenWake(colloc=colloc, potential=self.wake_potential(colloc, wake),
                               gradient=self.wake_gradient(colloc, wake))
         far_mu = np.where(near, 0.0, mu)
-        potential = (kernels.doublet_potential_sum(colloc, q1, q2, far_mu, wake.free_panel_order())
-                     + cut_correction(colloc, q1, q2, far_mu))
-        # The far panels' end vortices: +mu_k at node k, -mu_k at node k + 1.
-        m = wake.n_nodes
-        gamma = np.zeros(m - 1)
-        gamma[: m - 2] += far_mu
-        gamma[1:] -= far_mu
-        gradient = kernels.vortex_velocity_sum(colloc, wake.nodes[: m - 1], gamma, 0.0,
-                                               wake.free_node_order())
+        # The potential and its gradient (the far panels' end vortices) in
+        # one pass: the gradient's far field is the derivative of the
+        # potential's local series (kernels.fmm, "The gradient").
+        potential, gradient = kernels.doublet_potential_gradient_sum(colloc, q1, q2, far_mu,
+                                                                     wake.free_panel_order())
+        potential = potential + cut_correction(colloc, q1, q2, far_mu)
         return FrozenWake(colloc=colloc, potential=potential, gradient=gradient,
                           near=(wake, np.flatnonzero(near)))
 

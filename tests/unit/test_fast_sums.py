@@ -241,3 +241,110 @@ def test_the_kd_order_splits_at_medians():
     xl = nodes[order[:1500], 0]
     key = y if np.ptp(y) > np.ptp(xl) else xl
     assert np.max(key[:750]) <= np.min(key[750:])
+
+
+def _gradient_scales(targets, q1, q2, mu):
+    """sum_j |mu_j| l_j / (2 pi |z - z_j|^2) (the gradient's bound, z_j the
+    panel's nearer end) and sum_j |mu_j| (1/|z - Q1_j| + 1/|z - Q2_j|) / (2 pi)
+    (the end vortices' sizes, for rounding) at each target."""
+    length = np.hypot(*(q2 - q1).T)
+    r1 = np.hypot(targets[:, None, 0] - q1[None, :, 0], targets[:, None, 1] - q1[None, :, 1])
+    r2 = np.hypot(targets[:, None, 0] - q2[None, :, 0], targets[:, None, 1] - q2[None, :, 1])
+    near = np.minimum(r1, r2)
+    bound = (np.abs(mu * length)[None, :] / (TWO_PI * near ** 2)).sum(axis=1)
+    sizes = (np.abs(mu)[None, :] * (1.0 / r1 + 1.0 / r2) / TWO_PI).sum(axis=1)
+    return bound, sizes
+
+
+def _end_vortex_velocity(targets, q1, q2, mu):
+    """The doublet panels' velocity: +mu_j at Q2_j, -mu_j at Q1_j, no core."""
+    return kernels.vortex_velocity_direct(targets, np.concatenate([q2, q1]),
+                                          np.concatenate([mu, -mu]), 0.0)
+
+
+def _assert_gradient_within_bound(fast, exact, bound, sizes, tol):
+    """4 tol sum_j |mu_j| l_j / (2 pi |z - z_j|^2) at every target (fmm
+    docstring, "The gradient"), and the largest difference relative to the
+    largest value under tol."""
+    diff = np.hypot(*(fast - exact).T)
+    limit = 4.0 * tol * bound + ROUNDING * (sizes + np.max(np.abs(exact)))
+    assert np.all(diff <= limit), np.max(diff / limit)
+    relative = np.max(diff) / np.max(np.abs(exact))
+    assert relative <= tol, relative
+    return relative
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-10])
+def test_potential_and_gradient_in_one_pass_on_a_spiral_sheet(tol):
+    """The frozen wake's one pass (doublet_potential_gradient_fmm): the
+    potential as doublet_potential_fmm's bound, the gradient within its own
+    bound of the panels' end vortices, at a body-like circle inside the
+    spiral and just off the sheet's panels."""
+    nodes = _spiral_sheet(2500)
+    q1, q2 = nodes[1:], nodes[:-1]
+    mu = np.random.default_rng(9).normal(size=q1.shape[0])
+    ang = np.linspace(0.0, 2 * np.pi, 300, endpoint=False)
+    targets = np.concatenate([0.01 * np.column_stack([np.cos(ang), np.sin(ang)]),
+                              0.5 * (q1[::5] + q2[::5]) + 1e-5])
+    phi, grad = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, tol)
+    exact = kernels.doublet_potential_matrix(targets, q1, q2) @ mu
+    _assert_within_bound(phi, exact, _panel_scale(targets, q1, q2, mu), tol)
+    # the potential is the same series as doublet_potential_fmm's, with as
+    # many terms or more (the gradient's bound may want one more)
+    alone = kernels.doublet_potential_fmm(targets, q1, q2, mu, tol)
+    assert np.max(np.abs(phi - alone)) <= 2.0 * tol * np.max(_panel_scale(targets, q1, q2, mu))
+    _assert_gradient_within_bound(grad, _end_vortex_velocity(targets, q1, q2, mu),
+                                  *_gradient_scales(targets, q1, q2, mu), tol)
+
+
+def test_the_gradient_approximates_and_follows_the_tolerance():
+    nodes = _spiral_sheet(2500, turns=2.0)
+    q1, q2 = nodes[1:], nodes[:-1]
+    mu = np.random.default_rng(4).normal(size=q1.shape[0])
+    targets = np.random.default_rng(5).uniform(-0.12, 0.12, size=(400, 2))
+    exact = _end_vortex_velocity(targets, q1, q2, mu)
+    scales = _gradient_scales(targets, q1, q2, mu)
+    loose = _assert_gradient_within_bound(
+        kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, 1e-4)[1], exact, *scales, 1e-4)
+    tight = _assert_gradient_within_bound(
+        kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, 1e-10)[1], exact, *scales,
+        1e-10)
+    assert loose > 1e-10
+    assert tight < 1e-3 * loose
+
+
+def test_the_frozen_wake_sums_of_a_real_rolled_up_wake(rolled_up_wake):
+    """The potential and the gradient of the real wake's panels at a body,
+    in one pass, against the exact sums; the gradient is the wake's node
+    vortices' velocity (the panels' end vortices merged at the nodes)."""
+    case, nodes, mu, gamma = rolled_up_wake
+    chord = case.foil.chord
+    x = np.linspace(0.0, chord, 200)
+    body = np.concatenate([np.column_stack([x, 0.005 * np.sin(np.pi * x / chord)]),
+                           np.column_stack([x[::-1], -0.005 * np.sin(np.pi * x[::-1] / chord)])])
+    colloc = 0.5 * (body[1:] + body[:-1])
+    q1, q2 = nodes[1:], nodes[:-1]
+    tol = fmm.FMM_TOL
+    order = kernels.kd_order(0.5 * (q1 + q2))
+    phi, grad = kernels.doublet_potential_gradient_fmm_in_order(colloc, q1, q2, mu, tol, order)
+    _assert_within_bound(phi, kernels.doublet_potential_tree(colloc, q1, q2, mu),
+                         _panel_scale(colloc, q1, q2, mu), tol)
+    exact = kernels.vortex_velocity_direct(colloc, nodes, gamma, 0.0)
+    np.testing.assert_allclose(exact, _end_vortex_velocity(colloc, q1, q2, mu), rtol=0,
+                               atol=1e-12 * np.max(np.abs(exact)))
+    _assert_gradient_within_bound(grad, exact, *_gradient_scales(colloc, q1, q2, mu), tol)
+    assert np.array_equal(grad, kernels.doublet_potential_gradient_fmm(colloc, q1, q2, mu, tol)[1])
+
+
+def test_the_frozen_wake_sum_switches_to_the_fmm_by_size(monkeypatch):
+    nodes = _spiral_sheet(301)
+    q1, q2 = nodes[1:], nodes[:-1]
+    mu = np.random.default_rng(6).normal(size=300)
+    targets = np.random.default_rng(7).uniform(-0.2, 0.2, size=(50, 2))
+    phi, grad = kernels.doublet_potential_gradient_sum(targets, q1, q2, mu)
+    assert np.array_equal(phi, kernels.doublet_potential_tree(targets, q1, q2, mu))
+    assert np.array_equal(grad, _end_vortex_velocity(targets, q1, q2, mu))
+    monkeypatch.setattr(dispatch, "DOUBLET_FMM_PAIRS", 50 * 300)
+    phi, grad = kernels.doublet_potential_gradient_sum(targets, q1, q2, mu)
+    fast = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
+    assert np.array_equal(phi, fast[0]) and np.array_equal(grad, fast[1])

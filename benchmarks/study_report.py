@@ -533,9 +533,11 @@ def render_results(report: Mapping[str, Any]) -> str:
              f"{report['default_source']}). Each cell: **default / paper resolution**.",
              "", f"Cases: {report['coverage_one']}; {report['coverage_two']}.", ""]
     if report.get("partial"):
-        lines += ["**Partial: the study was still running.** A peak whose grid point or "
-                  "neighbours are not in yet is left out or may move; rerun the script when "
-                  "the study completes.", ""]
+        lines += ["**Partial: the study was still running.** A lambda (or the two-hinge "
+                  "curve) with a case not in shows no peak (the missing case may hold it), "
+                  "a claim that needs every lambda reads \"-\", and the per-case changes "
+                  "rest on the cases in at both resolutions; rerun the script when the study "
+                  "completes.", ""]
     if p1 is not None:
         lines += _one_hinge_tables(d1, p1, report.get("changes_one_per_lambda") or {}) + [""]
     if p2 is not None and d2 is not None:

@@ -437,20 +437,27 @@ class PanelMethod:
         doublet panels (exact; a doublet panel's velocity is that of its two
         end vortices, no core; both in one walk of the body's tree) and the
         wake panels' end vortices, each with a Rankine core of radius
-        ``core_radius`` [m] (the nodes in the wake's kept order,
-        :meth:`Wake.free_node_order`)."""
+        ``core_radius`` [m] (the nodes in the wake's order of the step,
+        :meth:`Wake.free_node_order`).  At the wake's own nodes (the
+        roll-up) the body's and the wake's sums share one parallel region
+        (``kernels.rollup_sums``)."""
         vel = np.broadcast_to(self.freestream, points.shape).copy()
-        positions, gamma = self.body_vortices(body, sol, wake)
         # body_vortices puts node k's vortex at panel k's first end, q1_k
-        vel += kernels.body_velocity_sum(points, positions, body.nodes[1:], sol.sigma, gamma)
+        positions, body_gamma = self.body_vortices(body, sol, wake)
         m = wake.n_nodes
         nodes, gamma = wake.nodes[: m - 1], wake.node_vortices()[: m - 1]
         if core_radius > 0.0 and points.shape == nodes.shape and np.array_equal(points, nodes):
-            # the roll-up: the wake's own nodes, each (target, vortex) pair once
-            vel += kernels.vortex_self_sum(nodes, gamma, core_radius, wake.free_node_order())
-        else:
-            vel += kernels.vortex_velocity_sum(points, nodes, gamma, core_radius,
-                                               wake.free_node_order())
+            # the roll-up: the wake's own nodes, each (target, vortex) pair
+            # once, and the body's terms, the two sums sharing two threads
+            from_body, from_wake = kernels.rollup_sums(nodes, gamma, core_radius,
+                                                       wake.free_node_order(), positions,
+                                                       body.nodes[1:], sol.sigma, body_gamma)
+            vel += from_body
+            vel += from_wake
+            return vel
+        vel += kernels.body_velocity_sum(points, positions, body.nodes[1:], sol.sigma, body_gamma)
+        vel += kernels.vortex_velocity_sum(points, nodes, gamma, core_radius,
+                                           wake.free_node_order())
         return vel
 
     @staticmethod

@@ -348,3 +348,31 @@ def test_the_frozen_wake_sum_switches_to_the_fmm_by_size(monkeypatch):
     phi, grad = kernels.doublet_potential_gradient_sum(targets, q1, q2, mu)
     fast = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
     assert np.array_equal(phi, fast[0]) and np.array_equal(grad, fast[1])
+
+
+def test_the_rollup_in_one_parallel_region_gives_the_two_sums_bit_for_bit(monkeypatch):
+    """rollup_sums (the body's terms and the wake's self FMM sharing two
+    threads) against the two sums apart, with one thread and with two."""
+    import numba
+
+    positions, gamma = _wavy_sheet(2400, seed=13)
+    positions = 0.05 * positions
+    body = np.column_stack([np.linspace(-0.02, 0.0, 120), 0.002 * np.sin(np.arange(120))])
+    q1, q2 = body[:-1], body[1:]
+    rng = np.random.default_rng(14)
+    sigma, body_gamma = rng.normal(size=119), 1e-3 * rng.normal(size=119)
+    order = kernels.kd_order(positions)
+    apart = (kernels.body_velocity_sum(positions, q1, q2, sigma, body_gamma),
+             kernels.vortex_self_fmm_in_order(positions, gamma, 1e-3, fmm.FMM_TOL, order))
+    threads = numba.get_num_threads()
+    try:
+        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+            numba.set_num_threads(n)
+            together = kernels.rollup_sums(positions, gamma, 1e-3, order, q1, q2, sigma, body_gamma)
+            assert np.array_equal(together[0], apart[0]) and np.array_equal(together[1], apart[1])
+    finally:
+        numba.set_num_threads(threads)
+    # below the switch: the two sums apart
+    monkeypatch.setattr(dispatch, "SELF_FMM_NODES", 2401)
+    small = kernels.rollup_sums(positions, gamma, 1e-3, order, q1, q2, sigma, body_gamma)
+    assert np.array_equal(small[1], kernels.vortex_self_velocity(positions, gamma, 1e-3))

@@ -107,6 +107,22 @@ def source_velocity_sum(targets, q1, q2, sigma):
     return source_velocity_tree(targets, q1, q2, sigma)
 
 
+def rollup_sums(positions, gamma, core_radius, order, q1, q2, sigma, body_gamma):
+    """((M, 2) the body's velocity, (M, 2) the wake's own velocity) [m/s]
+    at the wake's M vortices ``positions`` (circulation ``gamma``, Rankine
+    core ``core_radius``, k-d ``order``): :func:`body_velocity_sum` of the
+    body's source panels (q1, q2, ``sigma``) and end vortices
+    ``body_gamma``, and :func:`vortex_self_sum`.  From ``SELF_FMM_NODES``
+    both in one parallel region (:func:`fmm.rollup_velocity_fmm_in_order`,
+    the same numbers, two threads shared by the two sums), else apart."""
+    if positions.shape[0] >= SELF_FMM_NODES and q1.shape[0] > 0:
+        wake, body = fmm.rollup_velocity_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
+                                                      order, q1, q2, sigma, body_gamma)
+        return body, wake
+    return (body_velocity_sum(positions, q1, q2, sigma, body_gamma),
+            vortex_self_sum(positions, gamma, core_radius, order))
+
+
 def body_velocity_sum(targets, q1, q2, sigma, gamma):
     """(P, 2) velocity [m/s] at each target of a body's source panels
     (strengths ``sigma`` [m/s]) and its doublet panels' end vortices

@@ -99,12 +99,14 @@ step (``flexfin.wake``, ``Wake.free_node_order``); the other entry points
 order their sources themselves.
 
 Cost: p^2 per far pair, a leaf's pairs in the near field.  From
-``_PARALLEL_FMM_PAIRS`` (target, source) pairs on the walk runs in two
-threads: the target tree's two halves (disjoint outputs), or for the
-roll-up's symmetric walk two shares of seed pairs, each thread with its own
-accumulators, summed before the downward pass.  The ordering, tree
-building, upward and downward passes are serial (for the wake's potential
-on the body the upward pass over the wake's panels is a third of a call).
+``_PARALLEL_FMM_PAIRS`` (target, source) pairs and ``_PARALLEL_FMM_TARGETS``
+targets the walk runs in two threads: the target tree's two halves
+(disjoint outputs), or for the roll-up's symmetric walk two shares of seed
+pairs, each thread with its own accumulators, summed before the downward
+pass (``rollup_velocity_fmm_in_order`` gives each share half the body's
+sum on the wake too).  The ordering, tree building, upward and downward
+passes are serial (for the wake's potential on the body the upward pass
+over the wake's panels is a third of a call).
 """
 
 from __future__ import annotations
@@ -116,7 +118,7 @@ from numba import njit, prange
 
 from .panels import _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
 from .tree import (_add_panel_series, _add_point_series, _add_shifted_series, _panel_tree,
-                   _spatial_order)
+                   _panels_and_vortices_series, _source_velocity_at, _spatial_order)
 
 KIND_VORTEX = 0
 KIND_SOURCE = 1
@@ -133,8 +135,13 @@ FMM_TOL = 1.0e-8
 _P_MAX = 24
 # Clusters of at most this many points or panels are leaves.
 _FMM_LEAF = 48
-# Calls with fewer (target, source) pairs than this walk in one thread.
+# Calls with fewer (target, source) pairs than this walk in one thread, and
+# calls with fewer targets than _PARALLEL_FMM_TARGETS too: the body's 700
+# collocation points in two threads took longer than in one (the wake's
+# potential 2.4 against 2.1 ms, its gradient 1.81 against 1.45 ms at 6400
+# nodes: waking the second thread and the halves' imbalance).
 _PARALLEL_FMM_PAIRS = 1_000_000
+_PARALLEL_FMM_TARGETS = 2000
 # Depth-first stack of (target, source) cluster pairs: the walk holds at
 # most about (depth of both trees) x 2 pairs.
 _STACK = 4096
@@ -469,6 +476,20 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
+def _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
+                 m2l, local, terms, out, dout):
+    """The dual walk of the target tree's two halves, one per thread (they
+    write to disjoint targets and clusters).  Nothing else in this parallel
+    function: every array expression of a ``parallel=True`` function is a
+    parallel loop of its own, which wakes the threads (on a busy machine a
+    wait of milliseconds each)."""
+    for part in prange(2):
+        root = 1 if part == 0 else ttree[2][1]
+        _walk(kind, root, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
+              m2l, local, terms, out, dout)
+
+
+@njit(cache=True, error_model="numpy")
 def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     """F at every target (targets and sources already in k-d order), and
     F' for ``KIND_DOUBLET_GRADIENT`` (else an empty array): upward pass,
@@ -486,14 +507,12 @@ def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     n_ct = ttree[0].shape[0]
     local = np.zeros((n_ct, _P_MAX), dtype=np.complex128)
     terms = np.zeros(n_ct, dtype=np.int64)
-    if n_ct == 1 or n_t * q1.shape[0] < _PARALLEL_FMM_PAIRS:
+    if n_ct == 1 or n_t * q1.shape[0] < _PARALLEL_FMM_PAIRS or n_t < _PARALLEL_FMM_TARGETS:
         _walk(kind, 0, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
               m2l, local, terms, out, dout)
     else:
-        roots = np.array([1, ttree[2][1]])
-        for part in prange(2):
-            _walk(kind, roots[part], targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree,
-                  mult, weight, m2l, local, terms, out, dout)
+        _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
+                     weight, m2l, local, terms, out, dout)
     _downward(targets, ttree, local, terms, out, dout)
     return out, dout
 
@@ -669,37 +688,118 @@ def _self_seeds(tree, n_seeds):
     return sa[:count].copy(), sb[:count].copy(), share
 
 
+@njit(cache=True, error_model="numpy")
+def _seeds_by_share(tree, parts):
+    """The seed pairs of :func:`_self_seeds` (about 24 for two parts, the
+    root pair for one), those of share 0 first, each share in its own
+    order, and the number of share 0's."""
+    seed_a, seed_b, share = _self_seeds(tree, 24 if parts == 2 else 1)
+    first = np.argsort(share, kind="mergesort")  # stable: each share's walk as before
+    return seed_a[first], seed_b[first], int(np.sum(share == 0))
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
-def _fmm_self(pos, gamma, coef, size, eps, tol):
-    """u - i v at each vortex of all of them (k-d order): one tree, and a
-    symmetric walk that takes each pair of clusters once, both ways (the
-    bound is symmetric in r_s, r_t: one p serves the two M2L).  Large sums
-    split the walk into seed pairs shared by two threads, each with its
-    own accumulators (summed at the end)."""
+def _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, m2l,
+                      acc, local, terms):
+    """The symmetric walk's ``parts`` shares of seed pairs (share 0 the
+    first ``n0``), one per thread, each into its own accumulators.  Only
+    the loop over the shares in this parallel function (see
+    :func:`_walk_halves`)."""
+    for part in prange(parts):
+        lo = 0 if part == 0 else n0
+        hi = n0 if part == 0 else seed_a.shape[0]
+        _self_walk(seed_a[lo:hi], seed_b[lo:hi], pos, gamma, eps, tol, tree, mult, weight, m2l,
+                   acc[part], local[part], terms[part])
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _rollup_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, m2l,
+                   acc, local, terms, targets, b1, b2, sigma, gamma_b, tx, ty, btree, need,
+                   series, body):
+    """:func:`_self_walk_shares` in two shares (one of them empty where
+    ``parts`` is 1), each share also summing the body's velocity at every
+    other target (``tree.body_velocity_tree``'s walk, serial)."""
+    for part in prange(2):
+        if part < parts:
+            lo = 0 if part == 0 else n0
+            hi = n0 if part == 0 else seed_a.shape[0]
+            _self_walk(seed_a[lo:hi], seed_b[lo:hi], pos, gamma, eps, tol, tree, mult, weight,
+                       m2l, acc[part], local[part], terms[part])
+        for i in range(part, targets.shape[0], 2):
+            body[i, 0], body[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], b1, b2,
+                                                         sigma, tx, ty, gamma_b, btree, need,
+                                                         series)
+
+
+@njit(cache=True, error_model="numpy")
+def _self_setup(pos, coef, size):
+    """What the symmetric walk needs: the tree, the multipole series, the
+    share count (two from ``_PARALLEL_FMM_PAIRS`` pairs), the seed pairs
+    (:func:`_self_seeds`, share 0's first, each share in its own order)
+    and zeroed accumulators per share."""
     n = pos.shape[0]
-    m2l = _m2l_matrix(_P_MAX)
     tree = _panel_tree(pos, pos, _FMM_LEAF)
     mult, weight = _upward(True, pos, pos, coef, size, tree, _FMM_LEAF, _binomials(_P_MAX))
     n_c = tree[0].shape[0]
     parts = 2 if n * n >= _PARALLEL_FMM_PAIRS and n_c > 1 else 1
     seed_a, seed_b, share = _self_seeds(tree, 24 if parts == 2 else 1)
+    first = np.argsort(share, kind="mergesort")  # stable: each share's seeds as they came
+    n0 = 0
+    for k in range(share.shape[0]):
+        n0 += share[k] == 0
     acc = np.zeros((parts, n, 2))
     local = np.zeros((parts, n_c, _P_MAX), dtype=np.complex128)
     terms = np.zeros((parts, n_c), dtype=np.int64)
-    for part in prange(parts):
-        mine = share == part
-        _self_walk(seed_a[mine], seed_b[mine], pos, gamma, eps, tol, tree, mult, weight, m2l,
-                   acc[part], local[part], terms[part])
+    return tree, mult, weight, parts, seed_a[first], seed_b[first], n0, acc, local, terms
+
+
+@njit(cache=True, error_model="numpy")
+def _self_finish(pos, tree, parts, acc, local, terms):
+    """The shares' accumulators summed, and the downward pass: F = u - i v."""
+    n = pos.shape[0]
     for part in range(1, parts):
         acc[0] += acc[part]
         local[0] += local[part]
-        for c in range(n_c):
+        for c in range(tree[0].shape[0]):
             terms[0, c] = max(terms[0, c], terms[part, c])
     out = np.empty(n, dtype=np.complex128)
     for i in range(n):
         out[i] = complex(acc[0, i, 0], -acc[0, i, 1]) / TWO_PI
     _downward(pos, tree, local[0], terms[0], out, np.empty(0, dtype=np.complex128))
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _fmm_self(pos, gamma, coef, size, eps, tol):
+    """u - i v at each vortex of all of them (k-d order): one tree, and a
+    symmetric walk that takes each pair of clusters once, both ways (the
+    bound is symmetric in r_s, r_t: one p serves the two M2L).  Large sums
+    split the walk into seed pairs shared by two threads, each with its
+    own accumulators (summed at the end)."""
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size)
+    _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight,
+                      _m2l_matrix(_P_MAX), acc, local, terms)
+    return _self_finish(pos, tree, parts, acc, local, terms)
+
+
+@njit(cache=True, error_model="numpy")
+def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b):
+    """The roll-up's two sums in one parallel region: (F = u - i v at the
+    vortices ``pos`` (k-d order) of all of them, as :func:`_fmm_self`;
+    (n, 2) velocity at ``targets`` (the same vortices in the caller's
+    order) of the body's source panels and end vortices, as
+    ``tree.body_velocity_tree``).  Two shares, each in one thread and each
+    with serial kernels only (numba's workqueue layer aborts on nested
+    parallel regions): the self walk's seed pairs split by estimated work
+    (:func:`_self_seeds`) and every other target of the body's sum.  The
+    same arithmetic as the two calls apart, at any number of threads."""
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size)
+    tx, ty, btree, need, series = _panels_and_vortices_series(targets, b1, b2, sigma, gamma_b)
+    body = np.empty((targets.shape[0], 2))
+    _rollup_shares(parts, seed_a, seed_b, n0, pos, g, eps, tol, tree, mult, weight,
+                   _m2l_matrix(_P_MAX), acc, local, terms, targets, b1, b2, sigma, gamma_b, tx, ty,
+                   btree, need, series, body)
+    return _self_finish(pos, tree, parts, acc, local, terms), body
 
 
 @njit(cache=True, error_model="numpy")
@@ -784,6 +884,27 @@ def vortex_self_fmm_in_order(positions, gamma, core_radius, tol, order):
         coef[j] = complex(0.0, -g[j] / TWO_PI)
     size = np.abs(g) / TWO_PI
     return _velocity(_unorder(order, _fmm_self(p, g, coef, size, core_radius, tol)))
+
+
+@njit(cache=True, error_model="numpy")
+def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, q2, sigma,
+                                 body_gamma):
+    """((M, 2) the velocity [m/s] at each of M Rankine vortices of all of
+    them, as :func:`vortex_self_fmm_in_order`; (M, 2) the velocity there of
+    a body's source panels (q1, q2, ``sigma`` [m/s]) and its end vortices
+    ``body_gamma`` [m^2/s] at q1 (no core), as ``tree.body_velocity_tree``)
+    in one parallel region of two balanced shares (:func:`_rollup`): the
+    same numbers as the two calls, faster in two threads.  At least one
+    vortex and one body panel."""
+    n = positions.shape[0]
+    p = positions[order]
+    g = gamma[order]
+    coef = np.empty(n, dtype=np.complex128)
+    for j in range(n):
+        coef[j] = complex(0.0, -g[j] / TWO_PI)
+    size = np.abs(g) / TWO_PI
+    f, body = _rollup(p, g, coef, size, core_radius, tol, positions, q1, q2, sigma, body_gamma)
+    return _velocity(_unorder(order, f)), body
 
 
 @njit(cache=True, error_model="numpy")

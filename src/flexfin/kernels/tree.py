@@ -397,14 +397,11 @@ def body_velocity_tree(targets, q1, q2, sigma, gamma):
 
 
 @njit(cache=True, error_model="numpy")
-def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
-    """The tree walk of :func:`body_velocity_tree`; ``gamma`` empty: the
-    source panels alone."""
-    n_t = targets.shape[0]
+def _panels_and_vortices_series(targets, q1, q2, sigma, gamma):
+    """(tx, ty, tree, need, series): what the walks of
+    :func:`body_velocity_tree` at ``targets`` need (``gamma`` empty: the
+    source panels alone); at least one panel and one target."""
     n_p = q1.shape[0]
-    if n_p == 0 or n_t == 0:
-        return np.zeros((n_t, 2))
-    out = np.empty((n_t, 2))
     length, tx, ty = _panel_frames(q1, q2)
     tree = _panel_tree(q1, q2)
     need = _needed_terms(targets, *tree)
@@ -419,6 +416,19 @@ def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
         # the series are linear in the strengths: the two tables add
         series += _tree_series(q1, q2, vortex_coef, tree[0], tree[1], tree[2], tree[3], need,
                                True)
+    return tx, ty, tree, need, series
+
+
+@njit(cache=True, error_model="numpy")
+def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
+    """The tree walk of :func:`body_velocity_tree`; ``gamma`` empty: the
+    source panels alone."""
+    n_t = targets.shape[0]
+    n_p = q1.shape[0]
+    if n_p == 0 or n_t == 0:
+        return np.zeros((n_t, 2))
+    out = np.empty((n_t, 2))
+    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma)
     if n_t * n_p < _PARALLEL_PAIRS:
         for i in range(n_t):
             out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2, sigma,

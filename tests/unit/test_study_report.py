@@ -238,3 +238,39 @@ def test_the_report_renders_on_a_partial_study(sr):
     assert "* Peak Ct: lambda 0: 1.5 -> 1.58 (+5.0 %)." in prose
     assert "| Ct | 5 | 5.0 % |" in text.replace("| one hinge ", "")
     assert "cost" in report and sr.render_cost(report).count("\n") > 2
+
+
+def test_write_docs_stages_only_its_regions_on_top_of_head(sr, tmp_path, monkeypatch):
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        pytest.skip("needs git")
+
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=tmp_path, capture_output=True, text=True,
+                              check=True).stdout
+
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    results, performance = docs / "results.md", docs / "performance.md"
+    results.write_text("# R\n\n## Two\n\nt\n\n## The paper's claims\n\n| c |\n")
+    performance.write_text(f"# P\n\n{sr.COST_HEADING}\n\nold\n\n## Sweeps\n\nkeep\n")
+    git("init", "-q")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "docs")
+    # another engineer's uncommitted edit elsewhere in the same file
+    performance.write_text(performance.read_text() + "\n### Theirs\n\nnot mine\n")
+    monkeypatch.setattr(sr, "ROOT", tmp_path)
+    monkeypatch.setattr(sr, "RESULTS_MD", results)
+    monkeypatch.setattr(sr, "PERFORMANCE_MD", performance)
+    monkeypatch.setattr(sr, "render_results", lambda report: "RESULTS BODY")
+    monkeypatch.setattr(sr, "render_cost", lambda report: "COST BODY")
+    sr.write_docs({}, stage=True)
+    staged = git("show", ":docs/performance.md")
+    assert "COST BODY" in staged and "old" not in staged and "not mine" not in staged
+    assert "not mine" in performance.read_text() and "COST BODY" in performance.read_text()
+    staged_results = git("show", ":docs/results.md")
+    assert staged_results.index("RESULTS BODY") < staged_results.index(sr.CLAIMS_HEADING)
+    assert sr.CLAIMS_POINTER in staged_results
+    assert git("diff", "--stat").strip().endswith("1 file changed, 4 insertions(+)")

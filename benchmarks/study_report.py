@@ -125,10 +125,17 @@ def read_sweep(folder: Path, dims: Sequence[str], label: str) -> Sweep | None:
     """A sweep folder by :func:`flexfin.open_sweep` (None if it holds no
     manifest yet: the sweep has not started)."""
     from flexfin import open_sweep
+    from flexfin.sweep import SweepError
 
     if not (Path(folder) / "cases.json").is_file():
         return None
-    ds = open_sweep(folder).transpose(*dims)
+    try:
+        ds = open_sweep(folder).transpose(*dims)
+    except SweepError as err:
+        raise SystemExit(f"error: {label}: {err}") from None
+    except ValueError:  # transpose: not this study's axes
+        raise SystemExit(f"error: {label}: {folder} is not a sweep over "
+                         f"{' x '.join(dims)}") from None
     skip = {"status", "error", "file"}
     data = {k: np.asarray(ds[k].values, dtype=float) for k in ds.data_vars if k not in skip}
     return Sweep(label, tuple(dims), {d: np.asarray(ds[d].values, dtype=float) for d in dims},

@@ -5,6 +5,7 @@ Usage::
 
     python benchmarks/bench_wake.py --wake FILE.npz [--repeats N] [--no-docs] [--tol T]
     python benchmarks/bench_wake.py --make-wake FILE.npz [--cycles 8]
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_wake.py --wake FILE.npz --threads [--repeats N]
 
 ``--wake FILE.npz``: a saved wake (arrays ``x``, ``y``, ``mu`` as the run
 Dataset's ``wake_x``, ``wake_y``, ``wake_mu``); ``--make-wake`` writes one,
@@ -31,6 +32,15 @@ over the M >= 2000); and writes the table between the markers in
 docs/performance.md (unless ``--no-docs``).  Times are CPU times
 (``time.process_time``); run with ``NUMBA_NUM_THREADS=1`` for
 single-threaded figures.
+
+``--threads`` (run with ``NUMBA_NUM_THREADS=2``) prints instead, for the
+newest 6400 nodes (or all), the wall time of the sums of a step with 1 and
+2 numba threads (``numba.set_num_threads``, alternating, medians): the
+roll-up's self FMM and the body's terms apart and in one parallel region
+(``fmm.rollup_velocity_fmm_in_order``), the self FMM alone, and the
+wake's potential and gradient on the 700 collocation points in one pass.
+Wall times, so only on an idle machine (docs/performance.md, "Wake sums:
+one order per step ...").
 """
 
 from __future__ import annotations
@@ -197,6 +207,55 @@ def write_docs(block: str) -> None:
     DOCS.write_text(f"{head}{START}\n{block}\n{END}{tail}")
 
 
+def thread_timings(wake, repeats: int) -> None:
+    """Wall ms of each sum of a step with 1 and 2 threads (module docstring)."""
+    import numba
+
+    from flexfin.kernels import fmm
+
+    n_nodes = np.load(wake)["x"].size
+    positions, gamma = real_wake(wake, min(6400, n_nodes))
+    body, colloc = paper_body()
+    q1, q2 = positions[1:], positions[:-1]
+    mu = -np.cumsum(gamma)[:-1]
+    k = np.arange(PANELS)
+    sigma, g_body = np.sin(0.05 * k), np.cos(0.05 * k) * 1e-3
+    b1, b2 = body[:-1], body[1:]
+    nodes_order = kernels.kd_order(positions)
+    panels_order = kernels.kd_order(0.5 * (q1 + q2))
+    tol = kernels.FMM_TOL
+    sums = {
+        "roll-up: self FMM + body terms, apart": lambda: (
+            kernels.body_velocity_sum(positions, b1, b2, sigma, g_body),
+            fmm.vortex_self_fmm_in_order(positions, gamma, CORE, tol, nodes_order)),
+        "roll-up: one parallel region": lambda: fmm.rollup_velocity_fmm_in_order(
+            positions, gamma, CORE, tol, nodes_order, b1, b2, sigma, g_body),
+        "self FMM alone": lambda: fmm.vortex_self_fmm_in_order(positions, gamma, CORE, tol,
+                                                               nodes_order),
+        "wake potential + gradient on the body":
+            lambda: fmm.doublet_potential_gradient_fmm_in_order(colloc, q1, q2, mu, tol,
+                                                                panels_order),
+    }
+    times = {(name, n): [] for name in sums for n in (1, 2)}
+    for name, call in sums.items():
+        for n in (1, 2):
+            numba.set_num_threads(n)
+            call()
+    for _ in range(repeats):
+        for name, call in sums.items():
+            for n in (1, 2):
+                numba.set_num_threads(n)
+                t0 = time.perf_counter()
+                call()
+                times[(name, n)].append(time.perf_counter() - t0)
+    print(f"| sum (M = {positions.shape[0]}) | 1 thread [ms] | 2 threads [ms] | 2 / 1 |")
+    print("|---|---|---|---|")
+    for name in sums:
+        t1, t2 = (1e3 * statistics.median(times[(name, n)]) for n in (1, 2))
+        print(f"| {name} | {t1:.2f} | {t2:.2f} | {t2 / t1:.2f} |")
+    print(f"load average after: {tuple(round(x, 2) for x in os.getloadavg())}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -205,12 +264,17 @@ def main() -> None:
     parser.add_argument("--wake", help="a saved wake (.npz)")
     parser.add_argument("--make-wake", metavar="PATH", help="write a real wake to PATH and stop")
     parser.add_argument("--cycles", type=int, default=8, help="cycles of --make-wake")
+    parser.add_argument("--threads", action="store_true",
+                        help="1 against 2 numba threads for the sums of a step (wall times)")
     args = parser.parse_args()
     if args.make_wake:
         make_wake(args.make_wake, args.cycles)
         return
     if not args.wake:
         raise SystemExit("error: --wake FILE.npz is required (make one with --make-wake)")
+    if args.threads:
+        thread_timings(args.wake, args.repeats)
+        return
     block = render(measure(args.wake, args.repeats, args.tol), args.repeats, args.tol)
     print(block)
     if not args.no_docs:

@@ -11,6 +11,10 @@ The sums of a wake take an ``order`` of its vortices or panels (a k-d
 order, ``fmm.kd_order``, kept by the wake from step to step:
 ``Wake.free_node_order``): the FMM then skips ordering them itself (a
 tenth of the roll-up's call at 6400 nodes).  The exact sums ignore it.
+The roll-up's two sums (the body's terms and the wake's own) come together
+from ``rollup_sums``, which runs them in one parallel region of two shares
+once the wake takes the FMM; the frozen wake's potential and gradient from
+``doublet_potential_gradient_sum``, in one FMM pass.
 """
 
 from __future__ import annotations

@@ -43,6 +43,20 @@ def _vortex_block(targets, positions, gamma, eps2, i0, i1, out):
         out[i0 + k, 1] = vy[k] / TWO_PI
 
 
+@njit(cache=True, error_model="numpy")
+def _zeros_2d(a, b):
+    """np.zeros((a, b)) made in a serial function: inside a ``parallel=True``
+    function numba turns np.zeros into a parallel loop of its own, which
+    wakes the threads at every call, even on the serial path of a small sum."""
+    return np.zeros((a, b))
+
+
+@njit(cache=True, error_model="numpy")
+def _zeros_3d(a, b, c):
+    """np.zeros((a, b, c)) made in a serial function (see :func:`_zeros_2d`)."""
+    return np.zeros((a, b, c))
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def vortex_velocity_direct(targets, positions, gamma, core_radius):
     """(P, 2) velocity [m/s] induced at each target by point vortices of
@@ -146,7 +160,7 @@ def vortex_self_velocity(positions, gamma, core_radius):
     # Part 0 takes the first rows, which own the most pairs: equal areas of
     # the triangle split at 1 - 1/sqrt(2) of the rows.
     cut = min(n_blocks, max(1, int(round(n_blocks * (1.0 - 1.0 / math.sqrt(2.0))))))
-    acc = np.zeros((2, n, 2))
+    acc = _zeros_3d(2, n, 2)  # not np.zeros here: in a parallel function it is a parallel loop
     if n * n < 2 * _PARALLEL_VORTEX_PAIRS:
         _self_rows(positions, gamma, eps2, 0, n_blocks, n_blocks, acc[0])
     else:
@@ -215,7 +229,7 @@ def vortex_velocity_tree(targets, positions, gamma, core_radius):
     equals the direct sum to rounding."""
     n_t = targets.shape[0]
     n_v = positions.shape[0]
-    out = np.zeros((n_t, 2))
+    out = _zeros_2d(n_t, 2)  # (serial: see vortex_self_velocity)
     if n_v == 0 or n_t == 0:
         return out
     # Clusters by position, not along the sheet (see _spatial_order).

@@ -669,7 +669,8 @@ def _beats(summary: Mapping[str, Any] | None) -> str:
     """Where two hinges beat every one-hinge foil ('-' until both are in)."""
     if not summary or summary["beats_every_one_hinge_at"] is None:
         return "-"
-    return (", ".join(summary["beats_every_one_hinge_at"]) or "none") \
+    return (", ".join(f"{float(k):.2f}" for k in summary["beats_every_one_hinge_at"])
+            or "none") \
         + f" (of {len(summary['compared_with_one_hinge_at'])})"
 
 

@@ -271,7 +271,7 @@ class PanelMethod:
         q1, q2, mu = wake.free_panels()
         if mu.size == 0:
             return np.zeros(colloc.shape[0])
-        return (kernels.doublet_potential_sum(colloc, q1, q2, mu, wake.free_panel_order())
+        return (kernels.doublet_potential_sum(colloc, q1, q2, mu, wake.free_panel_order)
                 + cut_correction(colloc, q1, q2, mu))
 
     @staticmethod
@@ -282,7 +282,7 @@ class PanelMethod:
         positions, gamma = wake.free_node_vortices()
         if gamma.size == 0:
             return np.zeros_like(colloc)
-        return kernels.vortex_velocity_sum(colloc, positions, gamma, 0.0, wake.free_node_order())
+        return kernels.vortex_velocity_sum(colloc, positions, gamma, 0.0, wake.free_node_order)
 
     def frozen_wake(self, colloc: np.ndarray, wake) -> "FrozenWake":
         """The free wake's potential near the points ``colloc``, frozen for a
@@ -325,7 +325,7 @@ class PanelMethod:
         # one pass: the gradient's far field is the derivative of the
         # potential's local series (kernels.fmm, "The gradient").
         potential, gradient = kernels.doublet_potential_gradient_sum(colloc, q1, q2, far_mu,
-                                                                     wake.free_panel_order())
+                                                                     wake.free_panel_order)
         potential = potential + cut_correction(colloc, q1, q2, far_mu)
         return FrozenWake(colloc=colloc, potential=potential, gradient=gradient,
                           near=(wake, np.flatnonzero(near)))
@@ -450,14 +450,14 @@ class PanelMethod:
             # the roll-up: the wake's own nodes, each (target, vortex) pair
             # once, and the body's terms, the two sums sharing two threads
             from_body, from_wake = kernels.rollup_sums(nodes, gamma, core_radius,
-                                                       wake.free_node_order(), positions,
+                                                       wake.free_node_order, positions,
                                                        body.nodes[1:], sol.sigma, body_gamma)
             vel += from_body
             vel += from_wake
             return vel
         vel += kernels.body_velocity_sum(points, positions, body.nodes[1:], sol.sigma, body_gamma)
         vel += kernels.vortex_velocity_sum(points, nodes, gamma, core_radius,
-                                           wake.free_node_order())
+                                           wake.free_node_order)
         return vel
 
     @staticmethod

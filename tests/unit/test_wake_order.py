@@ -90,3 +90,39 @@ def test_the_sums_in_the_kd_order_equal_the_self_ordering_calls():
     targets = nodes[::7] + 1e-4
     fast = kernels.vortex_velocity_fmm_in_order(targets, nodes, gamma, 0.0, 1e-8, order)
     assert np.array_equal(fast, kernels.vortex_velocity_fmm(targets, nodes, gamma, 0.0, 1e-8))
+
+
+def _orders_made(monkeypatch, fmm_from_start: bool) -> int:
+    """How many k-d orders a short rigid run makes, with the dispatch
+    switches as shipped or moved so that every sum takes the FMM."""
+    from flexfin.case import load_case
+    from flexfin.kernels import dispatch
+    from flexfin.simulation import simulate
+    import flexfin.wake as wake_module
+
+    if fmm_from_start:
+        for name in ("SELF_FMM_NODES", "VORTEX_FMM_PAIRS", "DOUBLET_FMM_PAIRS"):
+            monkeypatch.setattr(dispatch, name, 1)
+    made = []
+    kept = wake_module._kept_order
+
+    def counting(kept_before, count, points):
+        new = kept(kept_before, count, points)
+        if new is not kept_before:
+            made.append(count)
+        return new
+
+    monkeypatch.setattr(wake_module, "_kept_order", counting)
+    case = load_case("examples/baseline.toml").with_updates(
+        {"foil.panels": 40, "solver.steps_per_cycle": 20, "solver.max_cycles": 1,
+         "solver.min_cycles": 1})
+    simulate(case, progress=False)
+    return len(made)
+
+
+def test_a_run_whose_sums_stay_exact_makes_no_order(monkeypatch):
+    """The orders are for the FMM only: made lazily, at the first sum of a
+    step that takes it; a small run's exact sums make none, and a run whose
+    sums all take the FMM makes a node and a panel order at most steps."""
+    assert _orders_made(monkeypatch, fmm_from_start=False) == 0
+    assert _orders_made(monkeypatch, fmm_from_start=True) >= 2 * 15

@@ -8,9 +8,11 @@ the two methods cost the same; docs/performance.md, "Fast multipole sums".
 They are read at each call, so a test or a benchmark may move them.
 
 The sums of a wake take an ``order`` of its vortices or panels (a k-d
-order, ``fmm.kd_order``, kept by the wake from step to step:
-``Wake.free_node_order``): the FMM then skips ordering them itself (a
-tenth of the roll-up's call at 6400 nodes).  The exact sums ignore it.
+order, ``fmm.kd_order``, made once a step by the wake:
+``Wake.free_node_order``), or a function that makes it (called only when
+the sum takes the FMM: a default-resolution run, whose sums stay exact,
+makes none): the FMM then skips ordering them itself (a tenth of the
+roll-up's call at 6400 nodes).  The exact sums ignore it.
 The roll-up's two sums (the body's terms and the wake's own) come together
 from ``rollup_sums``, which runs them in one parallel region of two shares
 once the wake takes the FMM; the frozen wake's potential and gradient from
@@ -42,6 +44,12 @@ DOUBLET_FMM_PAIRS = 200_000
 SOURCE_FMM_PAIRS = 10**18
 
 
+def _order_of(order):
+    """The k-d order an FMM call takes: ``order`` itself, or what it makes
+    when it is a function (the wake's, made at the step's first FMM sum)."""
+    return order() if callable(order) else order
+
+
 def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
     """(P, 2) velocity [m/s] induced at each target by point vortices of
     circulation ``gamma`` [m^2/s] at ``positions``, each with a Rankine core
@@ -53,7 +61,7 @@ def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
         if order is None:
             return fmm.vortex_velocity_fmm(targets, positions, gamma, core_radius, fmm.FMM_TOL)
         return fmm.vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius,
-                                                fmm.FMM_TOL, order)
+                                                fmm.FMM_TOL, _order_of(order))
     return vortex_velocity_direct(targets, positions, gamma, core_radius)
 
 
@@ -66,7 +74,8 @@ def vortex_self_sum(positions, gamma, core_radius, order=None):
     if positions.shape[0] >= SELF_FMM_NODES:
         if order is None:
             return fmm.vortex_self_fmm(positions, gamma, core_radius, fmm.FMM_TOL)
-        return fmm.vortex_self_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL, order)
+        return fmm.vortex_self_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
+                                            _order_of(order))
     return vortex_self_velocity(positions, gamma, core_radius)
 
 
@@ -79,7 +88,8 @@ def doublet_potential_sum(targets, q1, q2, mu, order=None):
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
         if order is None:
             return fmm.doublet_potential_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
-        return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL, order)
+        return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL,
+                                                  _order_of(order))
     return doublet_potential_tree(targets, q1, q2, mu)
 
 
@@ -95,7 +105,7 @@ def doublet_potential_gradient_sum(targets, q1, q2, mu, order=None):
         if order is None:
             return fmm.doublet_potential_gradient_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
         return fmm.doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL,
-                                                           order)
+                                                           _order_of(order))
     ends = np.concatenate([q2, q1])
     return (doublet_potential_tree(targets, q1, q2, mu),
             vortex_velocity_direct(targets, ends, np.concatenate([mu, -mu]), 0.0))
@@ -121,7 +131,8 @@ def rollup_sums(positions, gamma, core_radius, order, q1, q2, sigma, body_gamma)
     the same numbers, two threads shared by the two sums), else apart."""
     if positions.shape[0] >= SELF_FMM_NODES and q1.shape[0] > 0:
         wake, body = fmm.rollup_velocity_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
-                                                      order, q1, q2, sigma, body_gamma)
+                                                      _order_of(order), q1, q2, sigma,
+                                                      body_gamma)
         return body, wake
     return (body_velocity_sum(positions, q1, q2, sigma, body_gamma),
             vortex_self_sum(positions, gamma, core_radius, order))

@@ -935,7 +935,7 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
                          f"{low / 60:.0f}-{high / 60:.0f} min more (the cases in: wall per "
                          f"cycle times the default's cycles of each case left, to the "
                          f"median case time each). The cases in flight are not in the sum "
-                         f"of case walls, so the speed-up so far is low.")
+                         f"of case walls, so the speed-up so far reads low.")
     short = {"paper_one": "one hinge, paper resolution", "paper_two": "two hinges, paper "
              "resolution (pool)", "paper_two_dask": "the same on Dask",
              "default_one": "one hinge, default", "default_two": "two hinges, default"}

@@ -879,13 +879,21 @@ def _settling_prose(report: Mapping[str, Any]) -> list[str]:
 def render_cost(report: Mapping[str, Any]) -> str:
     """The body of docs/performance.md's item-5 section (markdown)."""
     cost = report["cost"]
+    if report.get("two_on") == "dask":
+        how = ("the sweeps `flexfin sweep examples/paper_one_hinge_fine.toml -w 2` (90 cases, "
+               "the local process pool), then `paper_two_hinges_fine.toml` (18 cases) on a "
+               "local Dask cluster (scheduler + 2 single-thread workers on 127.0.0.1, "
+               "`--scheduler tcp://127.0.0.1:8786`), one after the other on this 2-core "
+               f"machine. Cases: {report['coverage_one']}; {report['coverage_two']}.")
+    else:
+        how = ("the sweeps `flexfin sweep examples/paper_one_hinge_fine.toml -w 2` (90 cases) "
+               "and `paper_two_hinges_fine.toml -w 2` (18 cases), then the two-hinge file "
+               "again on a local Dask cluster (scheduler + 2 single-thread workers on "
+               "127.0.0.1, `--scheduler tcp://127.0.0.1:8786`), one after the other on this "
+               f"2-core machine. Cases: {report['coverage_one']}; {report['coverage_two']}; "
+               f"{report['coverage_dask']}.")
     lines = [f"`python benchmarks/study_report.py` ({report['created']}, flexfin "
-             f"{report['commit']}); the sweeps `flexfin sweep examples/paper_one_hinge_fine.toml"
-             f" -w 2` (90 cases) and `paper_two_hinges_fine.toml -w 2` (18 cases), then the "
-             f"two-hinge file again on a local Dask cluster (scheduler + 2 single-thread "
-             f"workers on 127.0.0.1, `--scheduler tcp://127.0.0.1:8786`), one after the other "
-             f"on this 2-core machine. Cases: {report['coverage_one']}; "
-             f"{report['coverage_two']}; {report['coverage_dask']}.", "",
+             f"{report['commit']}); {how}", "",
              "| sweep | cases in | cycles per case: median, max | wall per case: median, "
              "max | sum of case walls (one worker) | sweep wall (log) | speed-up (sum / "
              "wall) | load at start, end |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -902,8 +910,11 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
     the pool on the same cases; the paper resolution against the default
     per case; the time left on a partial study."""
     facts = report["facts"]
+    two_on_dask = report.get("two_on") == "dask"
     entries = (("one hinge, pool (2 workers)", "paper_one", "one-hinge pool", None),
-               ("two hinges, pool (2 workers)", "paper_two", "two-hinge pool", "one-hinge pool"),
+               ("two hinges, Dask (2 workers)" if two_on_dask else "two hinges, pool (2 workers)",
+                "paper_two", "two-hinge dask" if two_on_dask else "two-hinge pool",
+                "one-hinge pool"),
                ("two hinges, Dask (2 workers)", "paper_two_dask", "two-hinge dask",
                 "two-hinge pool"),
                ("for comparison: one hinge, default resolution", "default_one", None, None),
@@ -937,7 +948,8 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
                          f"median case time each). The cases in flight are not in the sum "
                          f"of case walls, so the speed-up so far reads low.")
     short = {"paper_one": "one hinge, paper resolution", "paper_two": "two hinges, paper "
-             "resolution (pool)", "paper_two_dask": "the same on Dask",
+             f"resolution ({'Dask' if two_on_dask else 'pool'})",
+             "paper_two_dask": "the same on Dask",
              "default_one": "one hinge, default", "default_two": "two hinges, default"}
     its = [f"{name}: {f['iterations_per_step']['median']:.2f} "
            f"({f['iterations_per_step']['min']:.2f}-{f['iterations_per_step']['max']:.2f})"
@@ -946,7 +958,10 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
     if its:
         notes.append("Coupling iterations per step, median over the cases (range): "
                      + "; ".join(its) + ".")
-    notes += _dask_notes(sweeps, walls)
+    notes += (["Dask against the pool on the same cases: not measured (the two-hinge grid ran "
+               "on the Dask cluster only, the one-hinge grid on the pool; compare their "
+               "speed-ups, sum of case walls / sweep wall, in the table)."]
+              if two_on_dask else _dask_notes(sweeps, walls))
     notes += _resolution_cost_notes(sweeps)
     if not notes:
         notes.append("(no further notes)")
@@ -1017,14 +1032,16 @@ def _resolution_cost_notes(sweeps) -> list[str]:
 
 def build_report(sweeps: Mapping[str, Sweep | None], log: Mapping[str, Any],
                  rigid_eta: float | None = None, commit: str = "",
-                 created: str = "") -> dict[str, Any]:
-    """Every number of the two docs sections, from the studies read."""
+                 created: str = "", two_on: str = "pool") -> dict[str, Any]:
+    """Every number of the two docs sections, from the studies read;
+    ``two_on``: where the two-hinge sweep of ``--two`` ran ("pool", or
+    "dask" when it ran on the Dask cluster only, without a pool run)."""
     d1, p1 = sweeps["default_one"], sweeps.get("paper_one")
     d2, p2 = sweeps.get("default_two"), sweeps.get("paper_two")
     for a, b in ((p1, d1), (p2, d2), (sweeps.get("paper_two_dask"), p2)):
         _check_same_grid(a, b)
     report: dict[str, Any] = {
-        "created": created, "commit": commit,
+        "created": created, "commit": commit, "two_on": two_on,
         "default_resolution": d1.resolution, "default_source": _source_text(d1, d2),
         "paper_resolution": p1.resolution if p1 is not None else "700 x 800",
         "default_one": one_hinge_summary(d1, among=p1.done if p1 is not None
@@ -1164,6 +1181,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--one", required=True, help="one-hinge sweep folder (paper resolution)")
     parser.add_argument("--two", required=True, help="two-hinge sweep folder (paper resolution)")
     parser.add_argument("--two-dask", help="the two-hinge sweep run on Dask")
+    parser.add_argument("--two-on", choices=("pool", "dask"), default="pool",
+                        help="where the --two sweep ran: the local pool (default) or, without "
+                             "a pool run, the Dask cluster (its wall from the log's "
+                             "'two-hinge dask' entry)")
     parser.add_argument("--log", help="the study's log (sweep wall times)")
     parser.add_argument("--default-one", default=str(DEFAULT_ONE))
     parser.add_argument("--default-two", default=str(DEFAULT_TWO))
@@ -1184,7 +1205,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     now = dt.datetime.now(dt.timezone.utc)
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     report = build_report(load_sweeps(args), read_log(args.log, now), rigid_eta, _commit(),
-                          f"{now:%Y-%m-%d %H:%M} UTC, load {load}")
+                          f"{now:%Y-%m-%d %H:%M} UTC, load {load}", args.two_on)
     print(render_results(report))
     print()
     print(render_cost(report))

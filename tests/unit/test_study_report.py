@@ -274,3 +274,23 @@ def test_write_docs_stages_only_its_regions_on_top_of_head(sr, tmp_path, monkeyp
     assert staged_results.index("RESULTS BODY") < staged_results.index(sr.CLAIMS_HEADING)
     assert sr.CLAIMS_POINTER in staged_results
     assert git("diff", "--stat").strip().endswith("1 file changed, 4 insertions(+)")
+
+
+def test_a_two_hinge_grid_run_on_dask_only_is_reported_as_such(sr):
+    """--two-on dask: the two-hinge row is the Dask sweep's (its wall from
+    the log's 'two-hinge dask' entry), and no Dask-against-pool ratio is
+    claimed where no pool run of the same cases exists."""
+    now = dt.datetime(2026, 12, 15, 9, 10, tzinfo=dt.timezone.utc)
+    log = {"one-hinge pool": {"start": now, "end": now, "wall_s": 100.0, "rc": 0,
+                              "load_start": "0 0 0", "load_end": "1 1 1", "running": False},
+           "two-hinge dask": {"start": now, "end": now, "wall_s": 40.0, "rc": 0,
+                              "load_start": "1 1 1", "load_end": "1 1 1", "running": False}}
+    sweeps = {"default_one": one_hinge(sr), "default_two": None,
+              "paper_one": one_hinge(sr, scale=1.05), "paper_two": None}
+    on_dask = sr.render_cost(sr.build_report(sweeps, log, commit="abc", created="now",
+                                             two_on="dask"))
+    assert "on a local Dask cluster" in on_dask and "then the two-hinge file again" not in on_dask
+    assert "not measured (the two-hinge grid ran on the Dask cluster only" in " ".join(
+        on_dask.split())
+    on_pool = sr.render_cost(sr.build_report(sweeps, log, commit="abc", created="now"))
+    assert "then the two-hinge file again" in " ".join(on_pool.split())

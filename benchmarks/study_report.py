@@ -915,8 +915,8 @@ def cost_summary(report: Mapping[str, Any], log: Mapping[str, Any],
                ("two hinges, Dask (2 workers)" if two_on_dask else "two hinges, pool (2 workers)",
                 "paper_two", "two-hinge dask" if two_on_dask else "two-hinge pool",
                 "one-hinge pool"),
-               ("two hinges, Dask (2 workers)", "paper_two_dask", "two-hinge dask",
-                "two-hinge pool"),
+               *(() if two_on_dask else (("two hinges, Dask (2 workers)", "paper_two_dask",
+                                          "two-hinge dask", "two-hinge pool"),)),
                ("for comparison: one hinge, default resolution", "default_one", None, None),
                ("for comparison: two hinges, default resolution", "default_two", None, None))
     rows, notes, walls = [], [], {}

@@ -290,6 +290,7 @@ def test_a_two_hinge_grid_run_on_dask_only_is_reported_as_such(sr):
     on_dask = sr.render_cost(sr.build_report(sweeps, log, commit="abc", created="now",
                                              two_on="dask"))
     assert "on a local Dask cluster" in on_dask and "then the two-hinge file again" not in on_dask
+    assert on_dask.count("| two hinges, Dask (2 workers) |") <= 1
     assert "not measured (the two-hinge grid ran on the Dask cluster only" in " ".join(
         on_dask.split())
     on_pool = sr.render_cost(sr.build_report(sweeps, log, commit="abc", created="now"))

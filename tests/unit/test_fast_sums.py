@@ -142,6 +142,16 @@ def rolled_up_wake():
     return case, nodes, mu, gamma
 
 
+
+def _thin_body_colloc(chord):
+    """Collocation points of a thin closed body (half-thickness 0.005 m,
+    sine-shaped) over one chord at the wake's start: targets for the
+    wake's sums on a body."""
+    x = np.linspace(0.0, chord, 200)
+    body = np.concatenate([np.column_stack([x, 0.005 * np.sin(np.pi * x / chord)]),
+                           np.column_stack([x[::-1], -0.005 * np.sin(np.pi * x[::-1] / chord)])])
+    return 0.5 * (body[1:] + body[:-1])
+
 def test_a_real_rolled_up_wake(rolled_up_wake):
     case, nodes, mu, gamma = rolled_up_wake
     core = 0.05 * case.foil.chord
@@ -150,11 +160,7 @@ def test_a_real_rolled_up_wake(rolled_up_wake):
     fast = kernels.vortex_self_fmm(nodes, gamma, core, tol)
     _assert_within_bound(fast, exact, _vortex_scale(nodes, nodes, gamma), tol)
     # the wake's potential and gradient on a body's collocation points
-    chord = case.foil.chord
-    x = np.linspace(0.0, chord, 200)
-    body = np.concatenate([np.column_stack([x, 0.005 * np.sin(np.pi * x / chord)]),
-                           np.column_stack([x[::-1], -0.005 * np.sin(np.pi * x[::-1] / chord)])])
-    colloc = 0.5 * (body[1:] + body[:-1])
+    colloc = _thin_body_colloc(case.foil.chord)
     q1, q2 = nodes[1:], nodes[:-1]
     exact = kernels.doublet_potential_tree(colloc, q1, q2, mu)
     _assert_within_bound(kernels.doublet_potential_fmm(colloc, q1, q2, mu, tol), exact,
@@ -318,11 +324,7 @@ def test_the_frozen_wake_sums_of_a_real_rolled_up_wake(rolled_up_wake):
     in one pass, against the exact sums; the gradient is the wake's node
     vortices' velocity (the panels' end vortices merged at the nodes)."""
     case, nodes, mu, gamma = rolled_up_wake
-    chord = case.foil.chord
-    x = np.linspace(0.0, chord, 200)
-    body = np.concatenate([np.column_stack([x, 0.005 * np.sin(np.pi * x / chord)]),
-                           np.column_stack([x[::-1], -0.005 * np.sin(np.pi * x[::-1] / chord)])])
-    colloc = 0.5 * (body[1:] + body[:-1])
+    colloc = _thin_body_colloc(case.foil.chord)
     q1, q2 = nodes[1:], nodes[:-1]
     tol = fmm.FMM_TOL
     order = kernels.kd_order(0.5 * (q1 + q2))

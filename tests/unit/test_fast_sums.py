@@ -142,7 +142,6 @@ def rolled_up_wake():
     return case, nodes, mu, gamma
 
 
-
 def _thin_body_colloc(chord):
     """Collocation points of a thin closed body (half-thickness 0.005 m,
     sine-shaped) over one chord at the wake's start: targets for the
@@ -151,6 +150,7 @@ def _thin_body_colloc(chord):
     body = np.concatenate([np.column_stack([x, 0.005 * np.sin(np.pi * x / chord)]),
                            np.column_stack([x[::-1], -0.005 * np.sin(np.pi * x[::-1] / chord)])])
     return 0.5 * (body[1:] + body[:-1])
+
 
 def test_a_real_rolled_up_wake(rolled_up_wake):
     case, nodes, mu, gamma = rolled_up_wake

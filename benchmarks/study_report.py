@@ -4,20 +4,22 @@ study cost.
 
 Usage::
 
-    python benchmarks/study_report.py --one DIR --two DIR [--two-dask DIR] [--log FILE]
-        [--default-one DIR] [--default-two DIR] [--rigid FILE] [--json FILE]
+    python benchmarks/study_report.py --one DIR --two DIR [--two-dask DIR | --two-on dask]
+        [--log FILE] [--default-one DIR] [--default-two DIR] [--rigid FILE] [--json FILE]
         [--write-docs [--stage]]
 
 ``--one`` / ``--two``: the sweep folders of ``examples/paper_one_hinge_fine.toml``
 and ``paper_two_hinges_fine.toml`` (700 panels, 800 steps per cycle);
-``--two-dask``: the same two-hinge sweep run on a Dask cluster.  The default
+``--two-dask``: the same two-hinge sweep run on a Dask cluster; ``--two-on
+dask``: ``--two`` itself ran on the Dask cluster, with no pool run (session
+6's study: its wall is the log's ``two-hinge dask`` entry).  The default
 resolution (150 x 150) is read from ``--default-one`` / ``--default-two``
 (default: ``docs/figures/sweeps/one_hinge`` and ``two_hinges``, the folders
 ``flexfin figures`` left there) or, where a folder is missing, from
 ``docs/figures/figures_data.json`` (metrics only: no settling, cycles or
 times).  ``--log``: the study's log (lines ``start <sweep> <UTC time> load
 a b c commit X`` and ``end <sweep> rc=N wall=S s <UTC time> load a b c``,
-as ``/work/study/run_study.sh`` writes them) for the sweeps' wall times.
+as the study's driver script wrote them; docs/performance.md, item 5) for the sweeps' wall times.
 ``--rigid``: a rigid result file at the paper's resolution (for eta over the
 rigid eta).
 

@@ -460,6 +460,24 @@ class PanelMethod:
                                            wake.free_node_order)
         return vel
 
+    def rollup_velocity(self, body: BodyState, sol: FluidSolution, wake, core_radius: float,
+                        fixed: np.ndarray) -> np.ndarray:
+        """Fluid velocity [m/s] at the wake's free nodes 0 .. m - 2 (the
+        roll-up, as :meth:`field_velocity` there) from ``fixed`` (m - 2, 2),
+        the velocity at nodes 0 .. m - 3 of their own vortices (S of
+        :mod:`flexfin.rollup`, summed ahead): adds the stream, the body's
+        terms, node m - 2's vortex at the others and theirs at node m - 2."""
+        positions, body_gamma = self.body_vortices(body, sol, wake)
+        m = wake.n_nodes
+        k = m - 2
+        nodes, gamma = wake.nodes[: m - 1], wake.node_vortices()[: m - 1]
+        vel = kernels.body_velocity_sum(nodes, positions, body.nodes[1:], sol.sigma, body_gamma)
+        vel += self.freestream
+        vel[:k] += fixed
+        vel[:k] += kernels.vortex_velocity_direct(nodes[:k], nodes[k:], gamma[k:], core_radius)
+        vel[k:] += kernels.vortex_velocity_direct(nodes[k:], nodes[:k], gamma[:k], core_radius)
+        return vel
+
     @staticmethod
     def body_vortices(body: BodyState, sol: FluidSolution, wake):
         """Vortices equivalent to the body's doublet panels: node k carries

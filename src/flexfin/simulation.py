@@ -34,6 +34,7 @@ from .kutta import te_path_direction
 from .metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
 from .record import Record, Step
 from .results import Result, history_dataset
+from .rollup import SelfSumAhead
 from .step_bar import step_bar
 from .wake import Wake
 
@@ -277,6 +278,7 @@ class Simulation:
         bar = step_bar(self._expected_steps(), self.steps_per_cycle, self.max_steps, show)
         n_done = 0
         step = None
+        ahead = SelfSumAhead(self.core_radius)
         try:
             for n in range(self.max_steps):
                 with self._numerics(n, "flow and structure", rec, n_done):
@@ -289,14 +291,17 @@ class Simulation:
                     observer(step)
                 with self._numerics(n, "wake roll-up", rec, n_done):
                     history.push(step.solution.mu)
-                    self._convect(step.body, step.solution, wake)
+                    self._convect(step.body, step.solution, wake, ahead)
                 bar.advance()
                 if self._finished(rec, n_done):
                     break
+                if not self.prescribed_wake:
+                    ahead.start(wake)  # the next step's wake-on-wake sum, alongside its solve
         except KeyboardInterrupt:
             partial = self._result(rec.trimmed(n_done), None, None, math.nan) if n_done else None
             raise RunInterrupted(n_done, n_done * self.dt, partial) from None
         finally:
+            ahead.close()
             bar.close()
         body = step.body if step is not None else body
         return self._result(rec.trimmed(n_done), body, wake, wallclock.perf_counter() - start)
@@ -323,15 +328,20 @@ class Simulation:
         return Step(n=n, t=t, body=body, pose=pose, solution=sol, wake=wake, chain=state,
                     iterations=iterations)
 
-    def _convect(self, body, sol, wake) -> None:
+    def _convect(self, body, sol, wake, ahead: SelfSumAhead | None = None) -> None:
         """Roll the wake up: free nodes move with the local fluid velocity
         (forward Euler); the trailing-edge node is released and the next
         Kutta panel is a fraction of the distance the flow leaves the
-        trailing edge in one step."""
+        trailing edge in one step.  The wake's sum on its fixed vortices
+        comes from ``ahead`` where it was started for this step
+        (:mod:`flexfin.rollup`)."""
         m = wake.n_nodes
         free = wake.nodes[: m - 1]
+        fixed = ahead.take(wake) if ahead is not None else None
         if self.prescribed_wake:  # no roll-up: the shed vortices drift with the stream
             vel = np.broadcast_to(self.fluid.freestream, free.shape)
+        elif fixed is not None:
+            vel = self.fluid.rollup_velocity(body, sol, wake, self.core_radius, fixed)
         else:
             vel = self.fluid.field_velocity(free, body, sol, wake, self.core_radius)
         speed = trailing_edge_slip(sol, body) if self.kutta_at_slip_speed else self.speed

@@ -106,7 +106,7 @@ from .fmm import (FMM_TOL, doublet_potential_fmm, doublet_potential_fmm_in_order
                   vortex_velocity_fmm_in_order)
 from .dispatch import (body_velocity_sum, doublet_potential_gradient_sum,  # noqa: E402
                        doublet_potential_sum, rollup_sums, source_velocity_sum,
-                       vortex_self_sum, vortex_velocity_sum)
+                       vortex_self_sum, vortex_self_sum_serial, vortex_velocity_sum)
 
 __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "update_panel_potentials", "doublet_potential_sum", "source_velocity_sum",
@@ -117,4 +117,5 @@ __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "body_velocity_tree", "kd_order", "vortex_self_fmm_in_order",
            "vortex_velocity_fmm_in_order", "doublet_potential_fmm_in_order",
            "doublet_potential_gradient_fmm", "doublet_potential_gradient_fmm_in_order",
-           "doublet_potential_gradient_sum", "rollup_velocity_fmm_in_order", "rollup_sums"]
+           "doublet_potential_gradient_sum", "rollup_velocity_fmm_in_order", "rollup_sums",
+           "vortex_self_sum_serial"]

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def place_body(le, le_vel, angles, rates, lengths, ref, rel, weights, shift):
     """Chain points, nodes and panels of the body for element orientations
     ``angles`` [rad] and rates [rad/s] (flexfin.body's module docstring):
@@ -95,7 +95,7 @@ def place_body(le, le_vel, angles, rates, lengths, ref, rel, weights, shift):
     return pts, pvel, nodes, node_vel, mid, tangent, normal, length, panel_vel, colloc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def element_loads(nodes, chain_pts, angles, lengths, ref, rel, weights, panel_force):
     """Generalized fluid forces by virtual work (flexfin.body.generalized_forces):
     each panel's force half on each end node (g_k), then per element

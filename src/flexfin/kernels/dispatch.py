@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from . import fmm
 from .tree import body_velocity_tree, doublet_potential_tree, source_velocity_tree
-from .vortices import vortex_self_velocity, vortex_velocity_direct
+from .vortices import vortex_self_velocity, vortex_self_velocity_serial, vortex_velocity_direct
 
 import numpy as np
 
@@ -77,6 +77,17 @@ def vortex_self_sum(positions, gamma, core_radius, order=None):
         return fmm.vortex_self_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
                                             _order_of(order))
     return vortex_self_velocity(positions, gamma, core_radius)
+
+
+def vortex_self_sum_serial(positions, gamma, core_radius):
+    """:func:`vortex_self_sum` in the calling thread alone, the kernels
+    without the GIL: the pairs-once direct sum below ``SELF_FMM_NODES``
+    vortices, the FMM (its own k-d order) from there on, neither with a
+    parallel region.  For the roll-up's sum that a second Python thread
+    runs while the solver works (``flexfin.rollup``)."""
+    if positions.shape[0] >= SELF_FMM_NODES:
+        return fmm.vortex_self_fmm_serial(positions, gamma, core_radius, fmm.FMM_TOL)
+    return vortex_self_velocity_serial(positions, gamma, core_radius)
 
 
 def doublet_potential_sum(targets, q1, q2, mu, order=None):

@@ -147,7 +147,7 @@ _PARALLEL_FMM_TARGETS = 2000
 _STACK = 4096
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _binomials(n):
     """Table C[m, k] = binomial(m, k), 0 <= k <= m < n (floats)."""
     c = np.zeros((n, n))
@@ -158,7 +158,7 @@ def _binomials(n):
     return c
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _upward(points, q1, q2, coef, size, tree, leaf, binom):
     """Multipole series (n_clusters, _P_MAX), a_k at index k - 1, of every
     cluster, and A_S (the bound's weight): ``size`` is |c_j| w_j."""
@@ -185,7 +185,7 @@ def _upward(points, q1, q2, coef, size, tree, leaf, binom):
     return mult, weight
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _terms_needed(d, rs, rt, tol, p_max):
     """Fewest p <= p_max with the far pair's bound under tol / d, else 0."""
     if d <= rs + rt:
@@ -204,7 +204,7 @@ def _terms_needed(d, rs, rt, tol, p_max):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _gradient_terms_needed(d, rs, rt, tol, p_max):
     """Fewest p <= p_max with the far pair's gradient bound (module
     docstring, "The gradient") under tol / d^2, else 0."""
@@ -224,7 +224,7 @@ def _gradient_terms_needed(d, rs, rt, tol, p_max):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _m2l_matrix(n):
     """M[k, l] = C(k + l, l): the M2L weights of a_(k+1) / D^(k+1) in b_l
     (rows contiguous in l, so that the M2L loop over l vectorizes)."""
@@ -236,7 +236,7 @@ def _m2l_matrix(n):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _m2l(a, dx, dy, p, m2l, work, local):
     """Add to ``local`` (b_l, l < p) the Taylor series about the target
     centre of the multipole series ``a`` (p terms), D = dx + i dy:
@@ -265,7 +265,7 @@ def _m2l(a, dx, dy, p, m2l, work, local):
         factor = factor * sign
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _shift_local(b, dx, dy, p, out):
     """Add the polynomial sum_l b_l u^l (l < p) re-centred by delta =
     dx + i dy (u = u' + delta) to out: repeated Horner steps (exact)."""
@@ -278,7 +278,7 @@ def _shift_local(b, dx, dy, p, out):
         out[j] += c[j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _near_vortices(targets, i0, i1, q1, gamma, j0, j1, eps2, buf, out):
     """Rankine vortices j0 <= j < j1 at targets i0 <= i < i1 (at most
     _FMM_LEAF), one by one; the loop over targets is innermost so that it
@@ -307,7 +307,7 @@ def _near_vortices(targets, i0, i1, q1, gamma, j0, j1, eps2, buf, out):
         out[i0 + k] += complex(vx[k], -vy[k]) / TWO_PI
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _near_panels(kind, targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, out):
     """Source or doublet panels j0 <= j < j1 at targets i0 <= i < i1, one
     by one, with the exact formulas (F = u - i v, or i phi for doublets)."""
@@ -336,7 +336,7 @@ def _near_panels(kind, targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, out):
             out[i] += complex(0.0, phi / TWO_PI)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, out, dout):
     """Doublet panels j0 <= j < j1 at targets i0 <= i < i1, one by one:
     i phi into ``out`` (the exact subtended angles, as ``_near_panels``),
@@ -366,7 +366,7 @@ def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, out, dout
         dout[i] -= complex(fr, fi) / TWO_PI
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _downward(targets, tree, local, terms, out, dout):
     """Shift the local series down the target tree (parents, of lower
     preorder index, before their children) and add them at the leaves'
@@ -399,7 +399,7 @@ def _downward(targets, tree, local, terms, out, dout):
                 out[i] += acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _far_terms(tree_t, t, tree_s, s, eps, tol):
     """(p, dx, dy): the terms a far pair (target cluster t, source cluster
     s) needs, 0 if it is not far (the bound, and every Rankine core clear
@@ -414,7 +414,7 @@ def _far_terms(tree_t, t, tree_s, s, eps, tol):
     return _terms_needed(d, rs, rt, tol, _P_MAX), dx, dy
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
           m2l, local, terms, out, dout):
     """The dual walk from (target cluster root_t, source root): far pairs
@@ -475,7 +475,7 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
         top += 2
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
                  m2l, local, terms, out, dout):
     """The dual walk of the target tree's two halves, one per thread (they
@@ -489,7 +489,7 @@ def _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree
               m2l, local, terms, out, dout)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     """F at every target (targets and sources already in k-d order), and
     F' for ``KIND_DOUBLET_GRADIENT`` (else an empty array): upward pass,
@@ -517,7 +517,7 @@ def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     return out, dout
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _leaf_pairs(pos, gamma, i0, i1, eps2, acc):
     """Rankine vortices of one leaf on each other, each pair once (the
     kernel K(d) = (-d_y, d_x) / max(|d|^2, eps^2) is odd), into acc
@@ -533,7 +533,7 @@ def _leaf_pairs(pos, gamma, i0, i1, eps2, acc):
             acc[j, 1] -= gamma[i] * w * dx
 
 
-@njit(cache=True, error_model="numpy", fastmath={"reassoc"})
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 def _cross_pairs(pos, gamma, i0, i1, j0, j1, eps2, buf, acc):
     """Two disjoint leaves' Rankine vortices on each other, each pair once,
     into acc (times 2 pi).  The loop over the first leaf is innermost so
@@ -572,7 +572,7 @@ def _cross_pairs(pos, gamma, i0, i1, j0, j1, eps2, buf, acc):
         acc[i0 + k, 1] += vy[k]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _split_pair(tree, a, b, out_a, out_b, k):
     """Write the pairs that (a, b) splits into at out[k:], return their
     count: a cluster with itself gives its halves with themselves and with
@@ -608,7 +608,7 @@ def _split_pair(tree, a, b, out_a, out_b, k):
     return 2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _self_walk(seed_a, seed_b, pos, gamma, eps, tol, tree, mult, weight, m2l, acc, local, terms):
     """The symmetric walk from the seed pairs: each pair of clusters once,
     far pairs by two M2L (into ``local``), leaf pairs one by one (into
@@ -647,7 +647,7 @@ def _self_walk(seed_a, seed_b, pos, gamma, eps, tol, tree, mult, weight, m2l, ac
         top += _split_pair(tree, a, b, stack_a, stack_b, top)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _self_seeds(tree, n_seeds):
     """About n_seeds pairs that together cover (root, root), split from it
     widest first, and their share (0 or 1) of two threads by estimated work
@@ -688,17 +688,7 @@ def _self_seeds(tree, n_seeds):
     return sa[:count].copy(), sb[:count].copy(), share
 
 
-@njit(cache=True, error_model="numpy")
-def _seeds_by_share(tree, parts):
-    """The seed pairs of :func:`_self_seeds` (about 24 for two parts, the
-    root pair for one), those of share 0 first, each share in its own
-    order, and the number of share 0's."""
-    seed_a, seed_b, share = _self_seeds(tree, 24 if parts == 2 else 1)
-    first = np.argsort(share, kind="mergesort")  # stable: each share's walk as before
-    return seed_a[first], seed_b[first], int(np.sum(share == 0))
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, m2l,
                       acc, local, terms):
     """The symmetric walk's ``parts`` shares of seed pairs (share 0 the
@@ -712,7 +702,7 @@ def _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mul
                    acc[part], local[part], terms[part])
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def _rollup_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, m2l,
                    acc, local, terms, targets, b1, b2, sigma, gamma_b, tx, ty, btree, need,
                    series, body):
@@ -731,17 +721,18 @@ def _rollup_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, 
                                                          series)
 
 
-@njit(cache=True, error_model="numpy")
-def _self_setup(pos, coef, size):
+@njit(cache=True, nogil=True, error_model="numpy")
+def _self_setup(pos, coef, size, max_parts):
     """What the symmetric walk needs: the tree, the multipole series, the
-    share count (two from ``_PARALLEL_FMM_PAIRS`` pairs), the seed pairs
+    share count (two from ``_PARALLEL_FMM_PAIRS`` pairs where ``max_parts``
+    is 2, else one), the seed pairs
     (:func:`_self_seeds`, share 0's first, each share in its own order)
     and zeroed accumulators per share."""
     n = pos.shape[0]
     tree = _panel_tree(pos, pos, _FMM_LEAF)
     mult, weight = _upward(True, pos, pos, coef, size, tree, _FMM_LEAF, _binomials(_P_MAX))
     n_c = tree[0].shape[0]
-    parts = 2 if n * n >= _PARALLEL_FMM_PAIRS and n_c > 1 else 1
+    parts = 2 if max_parts > 1 and n * n >= _PARALLEL_FMM_PAIRS and n_c > 1 else 1
     seed_a, seed_b, share = _self_seeds(tree, 24 if parts == 2 else 1)
     first = np.argsort(share, kind="mergesort")  # stable: each share's seeds as they came
     n0 = 0
@@ -753,7 +744,7 @@ def _self_setup(pos, coef, size):
     return tree, mult, weight, parts, seed_a[first], seed_b[first], n0, acc, local, terms
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _self_finish(pos, tree, parts, acc, local, terms):
     """The shares' accumulators summed, and the downward pass: F = u - i v."""
     n = pos.shape[0]
@@ -769,20 +760,20 @@ def _self_finish(pos, tree, parts, acc, local, terms):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _fmm_self(pos, gamma, coef, size, eps, tol):
     """u - i v at each vortex of all of them (k-d order): one tree, and a
     symmetric walk that takes each pair of clusters once, both ways (the
     bound is symmetric in r_s, r_t: one p serves the two M2L).  Large sums
     split the walk into seed pairs shared by two threads, each with its
     own accumulators (summed at the end)."""
-    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size)
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size, 2)
     _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight,
                       _m2l_matrix(_P_MAX), acc, local, terms)
     return _self_finish(pos, tree, parts, acc, local, terms)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b):
     """The roll-up's two sums in one parallel region: (F = u - i v at the
     vortices ``pos`` (k-d order) of all of them, as :func:`_fmm_self`;
@@ -793,7 +784,7 @@ def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b):
     parallel regions): the self walk's seed pairs split by estimated work
     (:func:`_self_seeds`) and every other target of the body's sum.  The
     same arithmetic as the two calls apart, at any number of threads."""
-    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size)
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size, 2)
     tx, ty, btree, need, series = _panels_and_vortices_series(targets, b1, b2, sigma, gamma_b)
     body = np.empty((targets.shape[0], 2))
     _rollup_shares(parts, seed_a, seed_b, n0, pos, g, eps, tol, tree, mult, weight,
@@ -802,7 +793,7 @@ def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b):
     return _self_finish(pos, tree, parts, acc, local, terms), body
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def kd_order(points):
     """(n,) the k-d order of ``points`` (n, 2), a permutation: each index
     range of the FMM's trees halved at its median along the wider side of
@@ -814,7 +805,7 @@ def kd_order(points):
     return _spatial_order(points[:, 0], points[:, 1], _FMM_LEAF)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _unorder(order, values):
     out = np.empty_like(values)
     for i in range(order.shape[0]):
@@ -822,7 +813,7 @@ def _unorder(order, values):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _velocity(f):
     """(n, 2) (u, v) from F = u - i v."""
     res = np.empty((f.shape[0], 2))
@@ -832,7 +823,7 @@ def _velocity(f):
     return res
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_velocity_fmm(targets, positions, gamma, core_radius, tol=FMM_TOL):
     """(P, 2) velocity [m/s] at ``targets`` of point vortices (circulation
     ``gamma`` [m^2/s], Rankine core ``core_radius`` [m]) by the FMM: within
@@ -841,7 +832,7 @@ def vortex_velocity_fmm(targets, positions, gamma, core_radius, tol=FMM_TOL):
                                         kd_order(positions))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, order):
     """:func:`vortex_velocity_fmm` with the vortices taken in ``order`` (a
     permutation of them, :func:`kd_order`)."""
@@ -861,7 +852,7 @@ def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, or
     return _velocity(_unorder(t_order, f))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_self_fmm(positions, gamma, core_radius, tol=FMM_TOL):
     """(M, 2) velocity [m/s] at each of M Rankine vortices induced by all
     of them (the roll-up; a vortex induces nothing on itself) by the FMM,
@@ -870,7 +861,7 @@ def vortex_self_fmm(positions, gamma, core_radius, tol=FMM_TOL):
     return vortex_self_fmm_in_order(positions, gamma, core_radius, tol, kd_order(positions))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_self_fmm_in_order(positions, gamma, core_radius, tol, order):
     """:func:`vortex_self_fmm` with the vortices taken in ``order`` (a
     permutation of them, :func:`kd_order`)."""
@@ -886,7 +877,31 @@ def vortex_self_fmm_in_order(positions, gamma, core_radius, tol, order):
     return _velocity(_unorder(order, _fmm_self(p, g, coef, size, core_radius, tol)))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
+def vortex_self_fmm_serial(positions, gamma, core_radius, tol=FMM_TOL):
+    """:func:`vortex_self_fmm` in the calling thread alone and without the
+    GIL: its own k-d order, one tree and one symmetric walk from the root
+    pair, all serial (no parallel region: it is meant for a second Python
+    thread, alongside the solver's other work, and numba's workqueue layer
+    does not take parallel regions from two threads at once).  Within the
+    same bound of the direct sum."""
+    n = positions.shape[0]
+    if n == 0:
+        return np.zeros((n, 2))
+    order = kd_order(positions)
+    p = positions[order]
+    g = gamma[order]
+    coef = np.empty(n, dtype=np.complex128)
+    for j in range(n):
+        coef[j] = complex(0.0, -g[j] / TWO_PI)
+    size = np.abs(g) / TWO_PI
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(p, coef, size, 1)
+    _self_walk(seed_a, seed_b, p, g, core_radius, tol, tree, mult, weight, _m2l_matrix(_P_MAX),
+               acc[0], local[0], terms[0])
+    return _velocity(_unorder(order, _self_finish(p, tree, parts, acc, local, terms)))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, q2, sigma,
                                  body_gamma):
     """((M, 2) the velocity [m/s] at each of M Rankine vortices of all of
@@ -907,13 +922,13 @@ def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, 
     return _velocity(_unorder(order, f)), body
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _panel_order(q1, q2):
     """k-d order of panels by mid-point."""
     return _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]), _FMM_LEAF)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
     """(P, 2) velocity [m/s] at ``targets`` of source panels (strengths
     ``sigma`` [m/s]) by the FMM: within 2 tol sum_j |sigma_j| l_j /
@@ -935,7 +950,7 @@ def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
     return _velocity(_unorder(t_order, f))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """(P,) potential at ``targets`` of doublet panels (strengths ``mu``
     [m^2/s]) by the FMM: within 2 tol sum_j |mu_j| l_j / (2 pi |z - z_j|)
@@ -943,7 +958,7 @@ def doublet_potential_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     return doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, _panel_order(q1, q2))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
     """F (and F' for ``KIND_DOUBLET_GRADIENT``) of doublet panels taken in
     ``order``, at the targets in their own order."""
@@ -960,7 +975,7 @@ def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
     return _unorder(t_order, f), (_unorder(t_order, df) if df.shape[0] > 0 else df)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, order):
     """:func:`doublet_potential_fmm` with the panels taken in ``order`` (a
     permutation of them: :func:`kd_order` of their mid-points or of one end
@@ -972,7 +987,7 @@ def doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, order):
     return f.imag.copy()
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_gradient_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """((P,) potential, (P, 2) its gradient [m/s]) at ``targets`` of doublet
     panels (strengths ``mu`` [m^2/s]) in one FMM pass: the potential within
@@ -984,7 +999,7 @@ def doublet_potential_gradient_fmm(targets, q1, q2, mu, tol=FMM_TOL):
                                                    _panel_order(q1, q2))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol, order):
     """:func:`doublet_potential_gradient_fmm` with the panels taken in
     ``order`` (as :func:`doublet_potential_fmm_in_order`)."""

@@ -61,7 +61,7 @@ def _panel_angle(cross, dot):
     return math.atan2(cross, dot)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _panel_frames(q1, q2):
     """Length and unit tangent of each panel: (K,), (K,), (K,)."""
     n_p = q1.shape[0]
@@ -77,7 +77,7 @@ def _panel_frames(q1, q2):
     return length, tx, ty
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _potential_row(px, py, q1, q2, length, tx, ty, chained, group, own_group, doublet, source):
     """Row of panel_potential_matrices for the target (px, py).  Panels with
     ``group[j] == own_group >= 0`` are skipped (their entries are kept)."""
@@ -109,7 +109,7 @@ def _potential_row(px, py, q1, q2, length, tx, ty, chained, group, own_group, do
         source[j] = (0.5 * u2 * log_r2sq - 0.5 * u1 * log_r1sq - length[j] + y * theta) * _INV_TWO_PI
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _chained(q1, q2):
     """True where panel j starts at the end point of panel j - 1."""
     n_p = q1.shape[0]
@@ -119,7 +119,7 @@ def _chained(q1, q2):
     return chained
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def panel_potential_matrices(targets, q1, q2):
     """Doublet and source potential influence of every panel on every target.
 
@@ -151,7 +151,7 @@ def panel_potential_matrices(targets, q1, q2):
     return doublet, source
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def update_panel_potentials(targets, q1, q2, group, doublet, source):
     """Refresh, in place, the entries of :func:`panel_potential_matrices`
     between targets and panels of *different* rigid groups; ``group[i] < 0``
@@ -165,7 +165,7 @@ def update_panel_potentials(targets, q1, q2, group, doublet, source):
                        group, group[i], doublet[i], source[i])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _doublet_row(px, py, q1, q2, out):
     """One row of doublet influences, the same bits as the doublet half of
     :func:`_potential_row`."""
@@ -177,7 +177,7 @@ def _doublet_row(px, py, q1, q2, out):
         out[j] = _panel_angle(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y) * _INV_TWO_PI
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_matrix(targets, q1, q2):
     """(P, K) potential at each target of each unit-strength doublet panel.
 

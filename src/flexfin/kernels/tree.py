@@ -21,9 +21,12 @@ _N_TERMS = math.ceil(math.log(_SERIES_TOL * (1.0 - _RHO_MAX) / (1.0 + _RHO_MAX))
                      / math.log(_RHO_MAX))
 # Clusters of at most _LEAF panels are summed panel by panel.
 _LEAF = 16
+# The body's velocity on the wake (the roll-up's body terms) walks its
+# targets in two threads from this many (target, panel) pairs.
+_PARALLEL_BODY_PAIRS = 500_000
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _series_terms(rho):
     """Fewest terms p with rho^p (1 + rho) / (1 - rho) <= _SERIES_TOL."""
     if rho <= 0.0:
@@ -32,7 +35,7 @@ def _series_terms(rho):
     return min(max(int(p), 1), _N_TERMS)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _panel_tree(q1, q2, leaf=_LEAF):
     """Binary tree of contiguous panel index ranges, stored in preorder.
 
@@ -95,7 +98,7 @@ def _panel_tree(q1, q2, leaf=_LEAF):
     return start[:n_c].copy(), stop[:n_c].copy(), skip, centre, radius
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _select(idx, key, a, b, m):
     """Reorder idx[a:b] so that key[idx[m]] is the value of rank m - a in
     it, with no larger key before m and no smaller after (quickselect,
@@ -130,7 +133,7 @@ def _select(idx, key, a, b, m):
             return
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _spatial_order(x, y, leaf=_LEAF):
     """Permutation that makes every cluster of :func:`_panel_tree` (halves
     of index ranges, down to ``leaf``) a cell in space: each range is split
@@ -179,7 +182,7 @@ def _spatial_order(x, y, leaf=_LEAF):
     return order
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _needed_terms(targets, start, stop, skip, centre, radius):
     """Number of series terms each cluster must carry for these targets.
 
@@ -226,7 +229,7 @@ def _needed_terms(targets, start, stop, skip, centre, radius):
     return need
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _add_panel_series(q1, q2, coef, a, b, cx, cy, n_terms, out):
     """Add B_k = (1/k) sum_j coef_j [(Q2_j - z0)^k - (Q1_j - z0)^k],
     k = 1..n_terms, of panels a <= j < b about z0 = (cx, cy) to out.
@@ -250,7 +253,7 @@ def _add_panel_series(q1, q2, coef, a, b, cx, cy, n_terms, out):
         out[k] += acc[k] / (k + 1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _add_point_series(points, coef, a, b, cx, cy, n_terms, out):
     """Add A_k = sum_j coef_j (z_j - z0)^k, k = 0..n_terms-1, of points
     a <= j < b about z0 = (cx, cy) to out: sum_j coef_j / (z - z_j) =
@@ -263,7 +266,7 @@ def _add_point_series(points, coef, a, b, cx, cy, n_terms, out):
             term = term * d
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _add_shifted_series(child, delta, binom, n_terms, out):
     """Add to out the first n_terms of the series ``child`` (about z1)
     re-expanded about z0, delta = z1 - z0:
@@ -280,7 +283,7 @@ def _add_shifted_series(child, delta, binom, n_terms, out):
         out[k] += acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points=False):
     """(n_clusters, _N_TERMS) series coefficients B_k (k <= need[c]) of the
     clusters, children before parents; the rest of the table stays zero.
@@ -331,7 +334,7 @@ def _cluster_far(px, py, c, centre, radius, need, series):
     return True, acc * q
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _source_velocity_at(px, py, q1, q2, sigma, tx, ty, gamma, tree, need, series):
     """Velocity (u, v) at (px, py) of the source panels and, where
     ``gamma`` is not empty, of point vortices gamma_j at the panels' first
@@ -370,9 +373,7 @@ def _source_velocity_at(px, py, q1, q2, sigma, tx, ty, gamma, tree, need, series
     return vx / TWO_PI + far.real, vy / TWO_PI - far.imag
 
 
-# Serial on purpose: with the far-field series the work per call is small,
-# threads gained nothing measurable, and a parallel kernel adds seconds of JIT.
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def source_velocity_tree(targets, q1, q2, sigma):
     """(P, 2) velocity [m/s] induced at each target by source panels of
     strengths ``sigma`` [m/s]: the exact constant-strength panel formula,
@@ -381,7 +382,7 @@ def source_velocity_tree(targets, q1, q2, sigma):
     return _panels_and_vortices_tree(targets, q1, q2, sigma, np.empty(0))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def body_velocity_tree(targets, q1, q2, sigma, gamma):
     """(P, 2) velocity [m/s] at each target of source panels (strengths
     ``sigma`` [m/s]) plus point vortices of circulation ``gamma`` [m^2/s]
@@ -396,7 +397,7 @@ def body_velocity_tree(targets, q1, q2, sigma, gamma):
     return _panels_and_vortices_tree(targets, q1, q2, sigma, gamma)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _panels_and_vortices_series(targets, q1, q2, sigma, gamma):
     """(tx, ty, tree, need, series): what the walks of
     :func:`body_velocity_tree` at ``targets`` need (``gamma`` empty: the
@@ -419,7 +420,7 @@ def _panels_and_vortices_series(targets, q1, q2, sigma, gamma):
     return tx, ty, tree, need, series
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
     """The tree walk of :func:`body_velocity_tree`; ``gamma`` empty: the
     source panels alone."""
@@ -429,18 +430,33 @@ def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
         return np.zeros((n_t, 2))
     out = np.empty((n_t, 2))
     tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma)
-    if n_t * n_p < _PARALLEL_PAIRS:
-        for i in range(n_t):
-            out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2, sigma,
-                                                       tx, ty, gamma, tree, need, series)
+    if n_t * n_p < _PARALLEL_BODY_PAIRS:
+        _walk_targets(0, n_t, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     else:
-        for i in prange(n_t):
-            out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2, sigma,
-                                                       tx, ty, gamma, tree, need, series)
+        _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
+def _walk_targets(first, stop, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series,
+                  out):
+    """:func:`_source_velocity_at` at targets first, first + stride, ... < stop."""
+    for i in range(first, stop, stride):
+        out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2, sigma,
+                                                   tx, ty, gamma, tree, need, series)
+
+
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
+def _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out):
+    """:func:`_walk_targets` in two threads, every other target each (the
+    wake's nodes run downstream, so both get near and far ones).  Nothing
+    else in this parallel function (see ``fmm._walk_halves``)."""
+    for part in prange(2):
+        _walk_targets(part, targets.shape[0], 2, targets, q1, q2, sigma, tx, ty, gamma, tree,
+                      need, series, out)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _doublet_potential_at(px, py, q1, q2, mu, tree, need, series):
     """Potential at (px, py) of the doublet panels (tree walk)."""
     start, stop, skip, centre, radius = tree
@@ -461,9 +477,7 @@ def _doublet_potential_at(px, py, q1, q2, mu, tree, need, series):
     return near / TWO_PI + far
 
 
-# Serial on purpose: with the far-field series the work per call is small,
-# threads gained nothing measurable, and a parallel kernel adds seconds of JIT.
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_tree(targets, q1, q2, mu):
     """(P,) potential at each target of doublet panels of strengths ``mu``
     (``dispatch.doublet_potential_sum`` picks this or the FMM).

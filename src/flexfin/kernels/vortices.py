@@ -14,7 +14,7 @@ from .tree import _LEAF, _cluster_far, _needed_terms, _panel_tree, _spatial_orde
 _BLOCK = 64
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _vortex_block(targets, positions, gamma, eps2, i0, i1, out):
     """Velocity at targets i0 <= i < i1 (at most _BLOCK of them).  The loop
     over targets is innermost so that it vectorizes; each target still sums
@@ -43,7 +43,7 @@ def _vortex_block(targets, positions, gamma, eps2, i0, i1, out):
         out[i0 + k, 1] = vy[k] / TWO_PI
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _zeros_2d(a, b):
     """np.zeros((a, b)) made in a serial function: inside a ``parallel=True``
     function numba turns np.zeros into a parallel loop of its own, which
@@ -51,13 +51,13 @@ def _zeros_2d(a, b):
     return np.zeros((a, b))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _zeros_3d(a, b, c):
     """np.zeros((a, b, c)) made in a serial function (see :func:`_zeros_2d`)."""
     return np.zeros((a, b, c))
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def vortex_velocity_direct(targets, positions, gamma, core_radius):
     """(P, 2) velocity [m/s] induced at each target by point vortices of
     circulation ``gamma`` [m^2/s] at ``positions``, each with a Rankine core of
@@ -80,7 +80,7 @@ def vortex_velocity_direct(targets, positions, gamma, core_radius):
 
 
 # ---- a wake on itself: each pair once ---------------------------------------
-@njit(cache=True, error_model="numpy", fastmath={"reassoc"})
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 def _pair_tile(positions, gamma, eps2, i0, i1, j0, j1, acc):
     """Add the interactions between the vortices i0 <= i < i1 (at most
     _BLOCK) and j0 <= j < j1 (a disjoint range) to both sides, times 2 pi:
@@ -122,7 +122,7 @@ def _pair_tile(positions, gamma, eps2, i0, i1, j0, j1, acc):
         acc[i0 + k, 1] += vy[k]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _self_rows(positions, gamma, eps2, b0, b1, n_blocks, acc):
     """Blocks of rows b0 <= b < b1 against themselves and every later block
     (each pair once) into ``acc`` (times 2 pi); within a block the
@@ -145,7 +145,7 @@ def _self_rows(positions, gamma, eps2, b0, b1, n_blocks, acc):
                        min((c + 1) * _BLOCK, n), acc)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def vortex_self_velocity(positions, gamma, core_radius):
     """(M, 2) velocity [m/s] induced at each of M Rankine vortices by all
     the others: :func:`vortex_velocity_direct` with the vortices as their
@@ -176,12 +176,27 @@ def vortex_self_velocity(positions, gamma, core_radius):
     return out
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def vortex_self_velocity_serial(positions, gamma, core_radius):
+    """:func:`vortex_self_velocity` in the calling thread alone and without
+    the GIL (each pair once, the rows in one pass; no parallel region: for
+    a second Python thread, see ``fmm.vortex_self_fmm_serial``)."""
+    n = positions.shape[0]
+    n_blocks = (n + _BLOCK - 1) // _BLOCK
+    acc = np.zeros((n, 2))
+    _self_rows(positions, gamma, core_radius * core_radius, 0, n_blocks, n_blocks, acc)
+    for i in range(n):
+        acc[i, 0] /= TWO_PI
+        acc[i, 1] /= TWO_PI
+    return acc
+
+
 # ---- long wakes: a tree of clusters ----------------------------------------
 # (Superseded for long wakes by the FMM, kernels/fmm.py; kept as an exact
 # reference: its series are summed to rounding.)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _vortex_velocity_at(px, py, positions, gamma, eps2, eps, tree, need, series):
     """Velocity (u, v) at (px, py) of the vortices by a tree walk: a cluster
     far enough (rho < 1/2) and with the target outside every core in it
@@ -216,7 +231,7 @@ def _vortex_velocity_at(px, py, positions, gamma, eps2, eps, tree, need, series)
     return vx / TWO_PI + far.real, vy / TWO_PI - far.imag
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def vortex_velocity_tree(targets, positions, gamma, core_radius):
     """:func:`vortex_velocity_direct` in O(P log M) for M vortices: clusters of
     vortices near one another (a k-d order, :func:`_spatial_order`) far

@@ -1,0 +1,112 @@
+"""The roll-up's wake-on-wake sum, started in a second thread as soon as a
+step begins, so that it runs while the main thread solves the flow.
+
+At step n the wake has m nodes (storage as in :mod:`flexfin.wake`: node 0
+the oldest, node m - 1 on the trailing edge) and the roll-up moves the
+free nodes 0 .. m - 2 with the velocity there of the stream, the body and
+the wake's node vortices Gamma_k = mu_k - mu_(k-1) (Rankine cores).  Of
+these vortices, nodes 0 .. m - 3 and their Gamma_k are fixed when the step
+begins: the nodes moved at the last convection, and the panels between
+them are free, their strengths kept since they were shed.  Only node
+m - 2 (the Kutta panel's far end, laid from this step's trailing edge) and
+its vortex mu_K - mu_(m-3) (this step's Kutta strength) come from the
+solve.  The sum is linear in the vortices, so
+
+    v_wake(x_i) = S(x_i) + Gamma_(m-2) K(x_i - x_(m-2)),   i <= m - 3,
+    v_wake(x_(m-2)) = sum_(k <= m-3) Gamma_k K(x_(m-2) - x_k),
+
+with S the fixed vortices' sum on themselves: the roll-up's largest part
+(an FMM of m - 2 vortices once the wake is long).  :class:`SelfSumAhead`
+starts S in a worker thread when the step begins
+(``kernels.vortex_self_sum_serial``: serial kernels that release the
+GIL), and :meth:`PanelMethod.rollup_velocity` adds the two sums of node
+m - 2 (2 (m - 2) pairs) and the body's terms when the roll-up comes.
+The arithmetic is that of the one-thread sums, grouped differently:
+rounding-level changes for the exact sums, within the FMM's bound for
+the fast ones (docs/performance.md, "The roll-up in a second thread").
+
+While S runs, the main thread's numba kernels run in one thread
+(``numba.set_num_threads`` is per thread), so that the two threads share
+the two cores instead of three threads contending for them.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import numpy as np
+
+from . import kernels
+
+# Fewest fixed vortices worth a hand-over to the worker thread (its cost,
+# some tens of microseconds, against a pairs-once sum of this many).
+MIN_AHEAD_NODES = 64
+
+
+class SelfSumAhead:
+    """S (module docstring) for the step under way, computed in a worker
+    thread: :meth:`start` when the step begins, :meth:`take` at its
+    roll-up.  One per run; :meth:`close` ends the thread."""
+
+    def __init__(self, core_radius: float):
+        self.core_radius = core_radius
+        self._pool: ThreadPoolExecutor | None = None
+        self._future: Future | None = None
+        self._count = -1
+        self._main_threads: int | None = None
+
+    def start(self, wake) -> None:
+        """Start S for the wake as it stands at the beginning of a step:
+        the velocity at nodes 0 .. m - 3 of their own vortices."""
+        count = wake.n_nodes - 2
+        if count < MIN_AHEAD_NODES:
+            return
+        nodes = np.ascontiguousarray(wake.nodes[:count]).copy()
+        gamma = wake.node_vortices()[:count]
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexfin-rollup")
+        self._one_thread_here()
+        self._future = self._pool.submit(kernels.vortex_self_sum_serial, nodes, gamma,
+                                         self.core_radius)
+        self._count = count
+
+    def take(self, wake) -> np.ndarray | None:
+        """S for this step's wake ((m - 2, 2) [m/s]), or None when none was
+        started for it (a short wake)."""
+        future, self._future = self._future, None
+        if future is None:
+            return None
+        try:
+            fixed = future.result()
+        finally:
+            self._restore_threads()
+        return fixed if self._count == wake.n_nodes - 2 else None
+
+    def close(self) -> None:
+        """Wait for a sum in flight, end the worker thread, give the main
+        thread its numba threads back."""
+        if self._future is not None:
+            self._future.cancel()
+            try:
+                self._future.result()
+            except Exception:  # noqa: BLE001 - the run is ending with its own error
+                pass
+            self._future = None
+        self._restore_threads()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def _one_thread_here(self) -> None:
+        import numba
+
+        if self._main_threads is None:
+            self._main_threads = numba.get_num_threads()
+            numba.set_num_threads(1)
+
+    def _restore_threads(self) -> None:
+        if self._main_threads is not None:
+            import numba
+
+            numba.set_num_threads(self._main_threads)
+            self._main_threads = None

@@ -25,9 +25,12 @@ The arithmetic is that of the one-thread sums, grouped differently:
 rounding-level changes for the exact sums, within the FMM's bound for
 the fast ones (docs/performance.md, "The roll-up in a second thread").
 
-While S runs, the main thread's numba kernels run in one thread
-(``numba.set_num_threads`` is per thread), so that the two threads share
-the two cores instead of three threads contending for them.
+The main thread's parallel kernels keep their threads while S runs: the
+cores are then shared by three threads for a while, but a coupled step
+(whose evaluations take most of the step, after S is done) gains more
+from its two-thread kernels than it loses (one hinge at 700 panels, 4
+cycles: 34.3 and 34.8 s against 39.1 and 35.7 s with the main thread held
+to one numba thread until the roll-up).
 """
 
 from __future__ import annotations
@@ -53,7 +56,6 @@ class SelfSumAhead:
         self._pool: ThreadPoolExecutor | None = None
         self._future: Future | None = None
         self._count = -1
-        self._main_threads: int | None = None
 
     def start(self, wake) -> None:
         """Start S for the wake as it stands at the beginning of a step:
@@ -65,7 +67,6 @@ class SelfSumAhead:
         gamma = wake.node_vortices()[:count]
         if self._pool is None:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexfin-rollup")
-        self._one_thread_here()
         self._future = self._pool.submit(kernels.vortex_self_sum_serial, nodes, gamma,
                                          self.core_radius)
         self._count = count
@@ -76,15 +77,11 @@ class SelfSumAhead:
         future, self._future = self._future, None
         if future is None:
             return None
-        try:
-            fixed = future.result()
-        finally:
-            self._restore_threads()
+        fixed = future.result()
         return fixed if self._count == wake.n_nodes - 2 else None
 
     def close(self) -> None:
-        """Wait for a sum in flight, end the worker thread, give the main
-        thread its numba threads back."""
+        """Wait for a sum in flight and end the worker thread."""
         if self._future is not None:
             self._future.cancel()
             try:
@@ -92,21 +89,6 @@ class SelfSumAhead:
             except Exception:  # noqa: BLE001 - the run is ending with its own error
                 pass
             self._future = None
-        self._restore_threads()
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-
-    def _one_thread_here(self) -> None:
-        import numba
-
-        if self._main_threads is None:
-            self._main_threads = numba.get_num_threads()
-            numba.set_num_threads(1)
-
-    def _restore_threads(self) -> None:
-        if self._main_threads is not None:
-            import numba
-
-            numba.set_num_threads(self._main_threads)
-            self._main_threads = None

@@ -82,3 +82,26 @@ def test_no_vortices_is_the_source_tree_to_the_bit():
     # zero circulations add exact zeros
     assert np.array_equal(kernels.body_velocity_tree(targets, q1, q2, sigma, zero),
                           kernels.source_velocity_tree(targets, q1, q2, sigma))
+
+
+def test_the_rollups_body_sum_stays_within_its_series_bound():
+    """body_velocity_sum (the roll-up's body terms) truncates each cluster's
+    series at dispatch.BODY_SERIES_TOL: within that bound of the exact walk
+    at every target (times 2: the tree's bound carries (1 + rho) <= 1.5,
+    and it is stated at the cluster's centre, the scale at the nearer
+    panel end), and truly truncated (not the exact walk's bits)."""
+    from flexfin.kernels import dispatch
+
+    rng = np.random.default_rng(8)
+    nodes = _foil(700)
+    q1, q2 = nodes[:-1], nodes[1:]
+    sigma = rng.normal(size=700)
+    gamma = rng.normal(size=700) * 1e-3
+    targets = _wake_targets(3000, rng)
+    _, scale = _separate_sums(targets, q1, q2, sigma, gamma)
+    exact = kernels.body_velocity_tree(targets, q1, q2, sigma, gamma)
+    fast = kernels.body_velocity_sum(targets, q1, q2, sigma, gamma)
+    err = np.hypot(*(fast - exact).T)
+    assert np.all(err <= 2.0 * dispatch.BODY_SERIES_TOL * scale + 1e-15 * scale)
+    assert np.max(err) > 0.0
+    assert np.array_equal(kernels.body_velocity_tree(targets, q1, q2, sigma, gamma, 1e-16), exact)

@@ -137,7 +137,7 @@ def _rollup_threads():
     return [t for t in threading.enumerate() if t.name.startswith("flexfin-rollup")]
 
 
-def test_the_worker_ends_and_the_threads_come_back_after_a_run_and_a_failure(monkeypatch):
+def test_the_worker_ends_after_a_run_and_after_a_failure_and_leaves_the_threads_alone(monkeypatch):
     threads = numba.get_num_threads()
     monkeypatch.setattr(rollup, "MIN_AHEAD_NODES", 1)
     Simulation(_small()).run(progress=False)

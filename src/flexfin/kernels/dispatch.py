@@ -42,6 +42,13 @@ DOUBLET_FMM_PAIRS = 200_000
 # the slower from ~5000 nodes: 1.11 at M = 6400).  The FMM is kept
 # callable (``fmm.source_velocity_fmm``) and tested.
 SOURCE_FMM_PAIRS = 10**18
+# The body's terms on the wake (body_velocity_sum) truncate each cluster's
+# series where its error bound falls under this fraction of the terms'
+# sizes (the tree's own default, 1e-16, sums to rounding: 55 terms at the
+# acceptance limit against 35 here; the 700-panel body on a 6400-node wake
+# 1.48 -> 1.14 ms in two threads, largest change 4e-13 of the largest
+# velocity; docs/performance.md, "The roll-up in a second thread").
+BODY_SERIES_TOL = 1.0e-10
 
 
 def _order_of(order):
@@ -143,7 +150,7 @@ def rollup_sums(positions, gamma, core_radius, order, q1, q2, sigma, body_gamma)
     if positions.shape[0] >= SELF_FMM_NODES and q1.shape[0] > 0:
         wake, body = fmm.rollup_velocity_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
                                                       _order_of(order), q1, q2, sigma,
-                                                      body_gamma)
+                                                      body_gamma, BODY_SERIES_TOL)
         return body, wake
     return (body_velocity_sum(positions, q1, q2, sigma, body_gamma),
             vortex_self_sum(positions, gamma, core_radius, order))
@@ -154,9 +161,10 @@ def body_velocity_sum(targets, q1, q2, sigma, gamma):
     (strengths ``sigma`` [m/s]) and its doublet panels' end vortices
     (``gamma`` [m^2/s] at ``q1``, no core): the roll-up's body terms, in
     one walk of the body's cluster tree (:func:`tree.body_velocity_tree`,
-    summed to rounding) at every size.  It replaced the source tree plus a
-    separate vortex sum (from 500,000 pairs the FMM, whose target ordering
-    and tree were a second pass over the wake): the body is compact, its
-    tree small, and the vortices ride on the source series for nothing
-    (docs/performance.md, "The rigid paper-resolution run")."""
-    return body_velocity_tree(targets, q1, q2, sigma, gamma)
+    its series truncated at ``BODY_SERIES_TOL``) at every size.  It
+    replaced the source tree plus a separate vortex sum (from 500,000
+    pairs the FMM, whose target ordering and tree were a second pass over
+    the wake): the body is compact, its tree small, and the vortices ride
+    on the source series for nothing (docs/performance.md, "The rigid
+    paper-resolution run")."""
+    return body_velocity_tree(targets, q1, q2, sigma, gamma, BODY_SERIES_TOL)

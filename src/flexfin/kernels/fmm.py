@@ -774,7 +774,7 @@ def _fmm_self(pos, gamma, coef, size, eps, tol):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b):
+def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b, body_tol):
     """The roll-up's two sums in one parallel region: (F = u - i v at the
     vortices ``pos`` (k-d order) of all of them, as :func:`_fmm_self`;
     (n, 2) velocity at ``targets`` (the same vortices in the caller's
@@ -785,7 +785,8 @@ def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b):
     (:func:`_self_seeds`) and every other target of the body's sum.  The
     same arithmetic as the two calls apart, at any number of threads."""
     tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size, 2)
-    tx, ty, btree, need, series = _panels_and_vortices_series(targets, b1, b2, sigma, gamma_b)
+    tx, ty, btree, need, series = _panels_and_vortices_series(targets, b1, b2, sigma, gamma_b,
+                                                              body_tol)
     body = np.empty((targets.shape[0], 2))
     _rollup_shares(parts, seed_a, seed_b, n0, pos, g, eps, tol, tree, mult, weight,
                    _m2l_matrix(_P_MAX), acc, local, terms, targets, b1, b2, sigma, gamma_b, tx, ty,
@@ -903,12 +904,12 @@ def vortex_self_fmm_serial(positions, gamma, core_radius, tol=FMM_TOL):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, q2, sigma,
-                                 body_gamma):
+                                 body_gamma, body_tol=1e-16):
     """((M, 2) the velocity [m/s] at each of M Rankine vortices of all of
     them, as :func:`vortex_self_fmm_in_order`; (M, 2) the velocity there of
     a body's source panels (q1, q2, ``sigma`` [m/s]) and its end vortices
-    ``body_gamma`` [m^2/s] at q1 (no core), as ``tree.body_velocity_tree``)
-    in one parallel region of two balanced shares (:func:`_rollup`): the
+    ``body_gamma`` [m^2/s] at q1 (no core), as ``tree.body_velocity_tree``
+    with its series bound ``body_tol``) in one parallel region of two balanced shares (:func:`_rollup`): the
     same numbers as the two calls, faster in two threads.  At least one
     vortex and one body panel."""
     n = positions.shape[0]
@@ -918,7 +919,8 @@ def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, 
     for j in range(n):
         coef[j] = complex(0.0, -g[j] / TWO_PI)
     size = np.abs(g) / TWO_PI
-    f, body = _rollup(p, g, coef, size, core_radius, tol, positions, q1, q2, sigma, body_gamma)
+    f, body = _rollup(p, g, coef, size, core_radius, tol, positions, q1, q2, sigma, body_gamma,
+                      body_tol)
     return _velocity(_unorder(order, f)), body
 
 

@@ -27,11 +27,11 @@ _PARALLEL_BODY_PAIRS = 500_000
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _series_terms(rho):
-    """Fewest terms p with rho^p (1 + rho) / (1 - rho) <= _SERIES_TOL."""
+def _series_terms(rho, tol=_SERIES_TOL):
+    """Fewest terms p with rho^p (1 + rho) / (1 - rho) <= tol."""
     if rho <= 0.0:
         return 1
-    p = math.ceil(math.log(_SERIES_TOL * (1.0 - rho) / (1.0 + rho)) / math.log(rho))
+    p = math.ceil(math.log(tol * (1.0 - rho) / (1.0 + rho)) / math.log(rho))
     return min(max(int(p), 1), _N_TERMS)
 
 
@@ -183,12 +183,14 @@ def _spatial_order(x, y, leaf=_LEAF):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _needed_terms(targets, start, stop, skip, centre, radius):
-    """Number of series terms each cluster must carry for these targets.
+def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL):
+    """Number of series terms each cluster must carry for these targets,
+    for a truncation error under ``tol`` (relative, as _SERIES_TOL).
 
     From the disc holding all targets: 0 where no target can be far enough
     (and no ancestor needs it), else enough terms for the nearest possible
-    target (_N_TERMS when that may be at the acceptance limit).  A parent's
+    target (those for rho = _RHO_MAX when that may be at the acceptance
+    limit: _N_TERMS at the default tol).  A parent's
     series is built from its children's, so children carry at least as
     many terms as their parent.  Only the cost depends on this estimate,
     never the result: evaluation uses at most the terms carried, and a
@@ -216,9 +218,9 @@ def _needed_terms(targets, start, stop, skip, centre, radius):
         if radius[c] < _RHO_MAX * (d + spread):
             nearest = d - spread
             if nearest > 0.0 and radius[c] < _RHO_MAX * nearest:
-                own = _series_terms(radius[c] / nearest)
+                own = _series_terms(radius[c] / nearest, tol)
             else:
-                own = _N_TERMS
+                own = _series_terms(_RHO_MAX, tol)
         need[c] = max(need[c], own)
         left = c + 1
         if stop[left] - start[left] > _LEAF:
@@ -383,7 +385,7 @@ def source_velocity_tree(targets, q1, q2, sigma):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def body_velocity_tree(targets, q1, q2, sigma, gamma):
+def body_velocity_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     """(P, 2) velocity [m/s] at each target of source panels (strengths
     ``sigma`` [m/s]) plus point vortices of circulation ``gamma`` [m^2/s]
     (no core) at the panels' first ends ``q1``: a body's sources and its
@@ -393,19 +395,24 @@ def body_velocity_tree(targets, q1, q2, sigma, gamma):
     conj(t_j) / (2 pi), and its vortices',
     A_(k-1) = sum_j (-i Gamma_j / (2 pi)) (Q1_j - z0)^(k-1), both of
     w^-k (w = z - z0) and both shifted to a parent alike; truncated and
-    accepted as the source tree's (summed to rounding, module docstring)."""
-    return _panels_and_vortices_tree(targets, q1, q2, sigma, gamma)
+    accepted as the source tree's (summed to rounding, module docstring).
+    With ``tol`` above 1e-16 each cluster carries only the terms that
+    bound its truncation error by ``tol`` times the sum of the terms'
+    sizes at any target (``need``; the evaluation uses at most those): a
+    cheaper sum within that bound of the exact one."""
+    return _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _panels_and_vortices_series(targets, q1, q2, sigma, gamma):
+def _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     """(tx, ty, tree, need, series): what the walks of
     :func:`body_velocity_tree` at ``targets`` need (``gamma`` empty: the
-    source panels alone); at least one panel and one target."""
+    source panels alone; ``tol`` the truncation bound); at least one panel
+    and one target."""
     n_p = q1.shape[0]
     length, tx, ty = _panel_frames(q1, q2)
     tree = _panel_tree(q1, q2)
-    need = _needed_terms(targets, *tree)
+    need = _needed_terms(targets, *tree, tol)
     coef = np.empty(n_p, dtype=np.complex128)
     for j in range(n_p):
         coef[j] = complex(sigma[j] * tx[j], -sigma[j] * ty[j]) / TWO_PI
@@ -421,7 +428,7 @@ def _panels_and_vortices_series(targets, q1, q2, sigma, gamma):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
+def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     """The tree walk of :func:`body_velocity_tree`; ``gamma`` empty: the
     source panels alone."""
     n_t = targets.shape[0]
@@ -429,7 +436,7 @@ def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma):
     if n_p == 0 or n_t == 0:
         return np.zeros((n_t, 2))
     out = np.empty((n_t, 2))
-    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma)
+    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
     if n_t * n_p < _PARALLEL_BODY_PAIRS:
         _walk_targets(0, n_t, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     else:

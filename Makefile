@@ -8,7 +8,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.flexfin-installed
 
-.PHONY: all install run test test-all docs bench clean
+.PHONY: all install run test test-all docs bench clean clean-cache
 
 all: test
 
@@ -42,5 +42,13 @@ docs: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_solver.py
 
-clean:
+clean: clean-cache
 	rm -rf $(VENV) out build dist site src/*.egg-info .pytest_cache
+
+# numba's cache (src/flexfin/**/__pycache__/*.nbi, *.nbc) is invalidated per
+# source file: after editing a kernel module that others compile in (the
+# helpers of kernels/tree.py live on in vortices.py's and fmm.py's cached
+# kernels), drop it, or a stale kernel may run (or crash).
+clean-cache:
+	find src -name '*.nbi' -delete
+	find src -name '*.nbc' -delete

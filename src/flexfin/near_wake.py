@@ -114,12 +114,12 @@ def cut_correction(points: np.ndarray, q1: np.ndarray, q2: np.ndarray,
     out = np.zeros(points.shape[0])
     if q1.shape[0] == 0:
         return out
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    overlaps = (np.all(np.minimum(q1, q2) <= hi, axis=1) & np.all(np.maximum(q1, q2) >= lo, axis=1)
-                & (mu != 0.0) & (q1[:, 1] != q2[:, 1]))
-    far = 1e3 * float(np.max(hi - lo))
-    near = np.flatnonzero(overlaps)
-    across = near[_cross_loop(q1[near], q2[near], points)] if near.size else near
+    # one compiled pass over the panels (a step's whole free wake): those
+    # whose box overlaps the body's, tested against its polygon
+    across = kernels.panels_across_loop(q1, q2, mu, points)
+    if across.size == 0:
+        return out
+    far = 1e3 * float(np.max(points.max(axis=0) - points.min(axis=0)))
     for k in across:  # a panel across the body: rare, one at a time
         a, b = q1[k], q2[k]
         for d in (1.0, -1.0):

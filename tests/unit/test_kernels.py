@@ -677,3 +677,29 @@ def test_update_panel_potentials_refreshes_exactly_the_cross_group_entries():
     assert np.all(d[same] == 7.0) and np.all(s[same] == 7.0)
     assert np.allclose(d[~same], d_full[~same], rtol=0, atol=1e-13)
     assert np.allclose(s[~same], s_full[~same], rtol=0, atol=1e-13)
+
+
+def test_the_panels_across_a_polygon_are_those_of_the_vectorized_test():
+    """kernels.panels_across_loop (cut_correction's search, one compiled
+    pass) against near_wake's all-pairs numpy test: random segments about
+    a thin ellipse, with zero strengths, horizontal segments and segments
+    whose boxes miss the body's among them; the same indices."""
+    from flexfin.near_wake import _cross_loop
+
+    rng = np.random.default_rng(21)
+    th = np.linspace(0.0, 2.0 * np.pi, 300, endpoint=False)
+    loop = np.column_stack([np.cos(th), 0.1 * np.sin(th)])
+    q1 = rng.uniform(-2.0, 2.0, size=(4000, 2)) * [1.0, 0.3]
+    q2 = q1 + rng.normal(scale=0.6, size=(4000, 2))
+    q2[::17, 1] = q1[::17, 1]  # horizontal: left alone
+    mu = rng.normal(size=4000)
+    mu[::13] = 0.0  # no strength: left alone
+    lo, hi = loop.min(axis=0), loop.max(axis=0)
+    boxes = (np.all(np.minimum(q1, q2) <= hi, axis=1) & np.all(np.maximum(q1, q2) >= lo, axis=1)
+             & (mu != 0.0) & (q1[:, 1] != q2[:, 1]))
+    near = np.flatnonzero(boxes)
+    expected = near[_cross_loop(q1[near], q2[near], loop)]
+    found = kernels.panels_across_loop(q1, q2, mu, loop)
+    assert 100 < expected.size < near.size  # crossing, and box-overlapping but not crossing
+    assert np.array_equal(found, expected)
+    assert kernels.panels_across_loop(q1[:0], q2[:0], mu[:0], loop).size == 0

@@ -80,6 +80,11 @@ Implementation notes
   column, short wakes) run serially.  Importing this module sets
   ``OMP_WAIT_POLICY=PASSIVE`` unless it is set already (reasons at the
   top of the code).
+* Every kernel releases the GIL while it runs (``nogil=True``), so that a
+  second Python thread can sum while the main thread computes
+  (``flexfin.rollup``); the ``*_serial`` sums of ``dispatch`` open no
+  parallel region, for that thread (numba's workqueue threading layer does
+  not take parallel regions from two threads at once).
 * Division by zero (a target on a vortex without core, a panel of zero
   length) gives inf or nan, as in numpy, rather than raising.
 """
@@ -95,7 +100,7 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
-                     update_panel_potentials)
+                     panels_across_loop, update_panel_potentials)
 from .tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
                    source_velocity_tree)
 from .vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402
@@ -118,4 +123,4 @@ __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "vortex_velocity_fmm_in_order", "doublet_potential_fmm_in_order",
            "doublet_potential_gradient_fmm", "doublet_potential_gradient_fmm_in_order",
            "doublet_potential_gradient_sum", "rollup_velocity_fmm_in_order", "rollup_sums",
-           "vortex_self_sum_serial"]
+           "vortex_self_sum_serial", "panels_across_loop"]

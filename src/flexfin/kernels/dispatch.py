@@ -16,7 +16,10 @@ roll-up's call at 6400 nodes).  The exact sums ignore it.
 The roll-up's two sums (the body's terms and the wake's own) come together
 from ``rollup_sums``, which runs them in one parallel region of two shares
 once the wake takes the FMM; the frozen wake's potential and gradient from
-``doublet_potential_gradient_sum``, in one FMM pass.
+``doublet_potential_gradient_sum``, in one FMM pass.  A run's roll-up
+takes the wake's own sum from ``vortex_self_sum_serial`` instead, in a
+second Python thread while the step's solve runs (``flexfin.rollup``),
+and the body's terms from ``body_velocity_sum``.
 """
 
 from __future__ import annotations

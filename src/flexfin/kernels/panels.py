@@ -190,3 +190,48 @@ def doublet_potential_matrix(targets, q1, q2):
     for i in range(n_t):
         _doublet_row(targets[i, 0], targets[i, 1], q1, q2, out[i])
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def panels_across_loop(q1, q2, mu, loop):
+    """(C,) indices of the panels (q1, q2) (M, 2) of nonzero strength ``mu``
+    and not parallel to x whose segment meets the closed polygon ``loop``
+    (K, 2): those whose bounding box overlaps the loop's, then tested edge
+    by edge (segments a + t r and p + u s meet for 0 <= t, u <= 1, with
+    den = r x s nonzero) in the arithmetic of ``near_wake._cross_loop``.
+    One pass over the panels: O(M + C K)."""
+    n_k = loop.shape[0]
+    lo_x = hi_x = loop[0, 0]
+    lo_y = hi_y = loop[0, 1]
+    for j in range(1, n_k):
+        lo_x = min(lo_x, loop[j, 0])
+        hi_x = max(hi_x, loop[j, 0])
+        lo_y = min(lo_y, loop[j, 1])
+        hi_y = max(hi_y, loop[j, 1])
+    found = np.empty(q1.shape[0], dtype=np.int64)
+    count = 0
+    for k in range(q1.shape[0]):
+        ax, ay, bx, by = q1[k, 0], q1[k, 1], q2[k, 0], q2[k, 1]
+        if (mu[k] == 0.0 or ay == by or min(ax, bx) > hi_x or max(ax, bx) < lo_x
+                or min(ay, by) > hi_y or max(ay, by) < lo_y):
+            continue
+        rx = bx - ax
+        ry = by - ay
+        for j in range(n_k):
+            px = loop[j, 0]
+            py = loop[j, 1]
+            nxt = j + 1 if j + 1 < n_k else 0
+            sx = loop[nxt, 0] - px
+            sy = loop[nxt, 1] - py
+            den = rx * sy - ry * sx
+            if den == 0.0:
+                continue
+            dx = px - ax
+            dy = py - ay
+            t = (dx * sy - dy * sx) / den
+            u = (dx * ry - dy * rx) / den
+            if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+                found[count] = k
+                count += 1
+                break
+    return found[:count].copy()

@@ -25,7 +25,10 @@ The arithmetic is that of the one-thread sums, grouped differently:
 rounding-level changes for the exact sums, within the FMM's bound for
 the fast ones (docs/performance.md, "The roll-up in a second thread").
 
-The main thread's parallel kernels keep their threads while S runs: the
+The worker runs only where the process may use two or more numba threads
+(:func:`_spare_core`): a sweep worker given one core keeps the one-thread
+roll-up.  The main thread's parallel kernels keep their threads while S
+runs: the
 cores are then shared by three threads for a while, but a coupled step
 (whose evaluations take most of the step, after S is done) gains more
 from its two-thread kernels than it loses (one hinge at 700 panels, 4
@@ -53,6 +56,7 @@ class SelfSumAhead:
 
     def __init__(self, core_radius: float):
         self.core_radius = core_radius
+        self.enabled = _spare_core()
         self._pool: ThreadPoolExecutor | None = None
         self._future: Future | None = None
         self._count = -1
@@ -61,7 +65,7 @@ class SelfSumAhead:
         """Start S for the wake as it stands at the beginning of a step:
         the velocity at nodes 0 .. m - 3 of their own vortices."""
         count = wake.n_nodes - 2
-        if count < MIN_AHEAD_NODES:
+        if count < MIN_AHEAD_NODES or not self.enabled:
             return
         nodes = np.ascontiguousarray(wake.nodes[:count]).copy()
         gamma = wake.node_vortices()[:count]
@@ -92,3 +96,13 @@ class SelfSumAhead:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+
+
+def _spare_core() -> bool:
+    """Whether this process has a core for the worker: numba may use two
+    or more threads here.  A sweep's local worker on a core of its own
+    runs with one (``NUMBA_NUM_THREADS=1``, flexfin.sweep.executors), and
+    a second busy thread would only take turns with the first."""
+    import numba
+
+    return numba.get_num_threads() >= 2

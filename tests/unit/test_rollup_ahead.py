@@ -89,6 +89,12 @@ def test_the_rollup_from_the_fixed_vortices_equals_the_one_call_rollup(case_file
     assert len(checked) == 2 * 20 - 1
 
 
+@pytest.fixture(autouse=True)
+def _a_spare_core(monkeypatch):
+    """The worker as on a machine of two or more cores (this one may have one)."""
+    monkeypatch.setattr(rollup, "_spare_core", lambda: True)
+
+
 def _run(case, monkeypatch, ahead: bool):
     """Metrics of a run with the sum started ahead (from its smallest wake)
     or never, and how many roll-ups took it."""
@@ -167,3 +173,22 @@ def test_a_prescribed_wake_starts_no_worker(monkeypatch):
                         lambda self, wake: (started.append(1), start(self, wake)))
     Simulation(_small(**{"solver.wake": "prescribed"})).run(progress=False)
     assert not started
+
+
+def test_a_process_of_one_numba_thread_starts_no_worker(monkeypatch):
+    """A sweep worker on a core of its own (NUMBA_NUM_THREADS=1): no second
+    thread, the roll-up summed in the main thread."""
+    monkeypatch.undo()
+    monkeypatch.setattr(rollup, "MIN_AHEAD_NODES", 1)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        assert not rollup._spare_core()
+        off = Simulation(_small()).run(progress=False)
+    finally:
+        numba.set_num_threads(threads)
+    assert not _rollup_threads()
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        assert rollup._spare_core()
+        on = Simulation(_small()).run(progress=False)
+        assert float(on.metrics["Ct"]) == pytest.approx(float(off.metrics["Ct"]), rel=1e-11)

@@ -231,49 +231,93 @@ def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL):
     return need
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+# Panels or points per block in the series' accumulation (the vectorized
+# inner loop runs over a block).
+_SERIES_BLOCK = 64
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 def _add_panel_series(q1, q2, coef, a, b, cx, cy, n_terms, out):
     """Add B_k = (1/k) sum_j coef_j [(Q2_j - z0)^k - (Q1_j - z0)^k],
     k = 1..n_terms, of panels a <= j < b about z0 = (cx, cy) to out.
 
     (Q2 - z0)^k - (Q1 - z0)^k is built by D_{k+1} = (Q2 - z0) D_k
-    + (Q1 - z0)^k (Q2 - Q1), free of cancellation.
+    + (Q1 - z0)^k (Q2 - Q1), free of cancellation.  The panels go in
+    blocks, each term's recurrence advanced for the whole block at once
+    (real and imaginary parts apart), so that the loop over the panels
+    vectorizes; the sum over them is reassociated for that (rounding).
     """
-    acc = np.zeros(n_terms, dtype=np.complex128)
-    for j in range(a, b):
-        d1 = complex(q2[j, 0] - q1[j, 0], q2[j, 1] - q1[j, 1])
-        cj = coef[j]
-        za = complex(q1[j, 0] - cx, q1[j, 1] - cy)
-        zb = complex(q2[j, 0] - cx, q2[j, 1] - cy)
-        d = d1
-        apow = complex(1.0, 0.0)
-        for k in range(n_terms):
-            acc[k] += cj * d
-            apow = apow * za
-            d = zb * d + apow * d1
-    for k in range(n_terms):
-        out[k] += acc[k] / (k + 1)
+    w = np.empty((12, _SERIES_BLOCK))
+    for c0 in range(a, b, _SERIES_BLOCK):
+        n = min(b - c0, _SERIES_BLOCK)
+        dr, di, pr, pi_ = w[0], w[1], w[2], w[3]
+        ar, ai, br, bi = w[4], w[5], w[6], w[7]
+        er, ei, cr, ci = w[8], w[9], w[10], w[11]
+        for j in range(n):
+            k = c0 + j
+            er[j] = q2[k, 0] - q1[k, 0]  # Q2 - Q1
+            ei[j] = q2[k, 1] - q1[k, 1]
+            ar[j] = q1[k, 0] - cx  # Q1 - z0
+            ai[j] = q1[k, 1] - cy
+            br[j] = q2[k, 0] - cx  # Q2 - z0
+            bi[j] = q2[k, 1] - cy
+            cr[j] = coef[k].real
+            ci[j] = coef[k].imag
+            dr[j] = er[j]  # D_1
+            di[j] = ei[j]
+            pr[j] = 1.0  # (Q1 - z0)^0
+            pi_[j] = 0.0
+        for t in range(n_terms):
+            sr = 0.0
+            si = 0.0
+            for j in range(n):
+                sr += cr[j] * dr[j] - ci[j] * di[j]
+                si += cr[j] * di[j] + ci[j] * dr[j]
+                xr = pr[j] * ar[j] - pi_[j] * ai[j]
+                xi = pr[j] * ai[j] + pi_[j] * ar[j]
+                pr[j] = xr
+                pi_[j] = xi
+                yr = br[j] * dr[j] - bi[j] * di[j] + xr * er[j] - xi * ei[j]
+                yi = br[j] * di[j] + bi[j] * dr[j] + xr * ei[j] + xi * er[j]
+                dr[j] = yr
+                di[j] = yi
+            out[t] += complex(sr, si) / (t + 1)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 def _add_point_series(points, coef, a, b, cx, cy, n_terms, out):
     """Add A_k = sum_j coef_j (z_j - z0)^k, k = 0..n_terms-1, of points
     a <= j < b about z0 = (cx, cy) to out: sum_j coef_j / (z - z_j) =
-    sum_k A_k / w^(k+1), w = z - z0."""
-    for j in range(a, b):
-        d = complex(points[j, 0] - cx, points[j, 1] - cy)
-        term = coef[j]
+    sum_k A_k / w^(k+1), w = z - z0.  In blocks, as
+    :func:`_add_panel_series` (the sum over the points reassociated)."""
+    w = np.empty((4, _SERIES_BLOCK))
+    for c0 in range(a, b, _SERIES_BLOCK):
+        n = min(b - c0, _SERIES_BLOCK)
+        zr, zi, tr, ti = w[0], w[1], w[2], w[3]
+        for j in range(n):
+            zr[j] = points[c0 + j, 0] - cx
+            zi[j] = points[c0 + j, 1] - cy
+            tr[j] = coef[c0 + j].real
+            ti[j] = coef[c0 + j].imag
         for k in range(n_terms):
-            out[k] += term
-            term = term * d
+            sr = 0.0
+            si = 0.0
+            for j in range(n):
+                sr += tr[j]
+                si += ti[j]
+                xr = tr[j] * zr[j] - ti[j] * zi[j]
+                ti[j] = tr[j] * zi[j] + ti[j] * zr[j]
+                tr[j] = xr
+            out[k] += complex(sr, si)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 def _add_shifted_series(child, delta, binom, n_terms, out):
     """Add to out the first n_terms of the series ``child`` (about z1)
     re-expanded about z0, delta = z1 - z0:
     B'_k = sum_{m<=k} C(k-1, m-1) delta^(k-m) B_m (exact for the terms
-    kept: B'_k needs only B_1..B_k)."""
+    kept: B'_k needs only B_1..B_k; each sum over m reassociated, so that
+    it vectorizes: rounding)."""
     dpow = np.empty(n_terms, dtype=np.complex128)
     dpow[0] = 1.0
     for k in range(1, n_terms):

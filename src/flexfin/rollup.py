@@ -28,12 +28,11 @@ the fast ones (docs/performance.md, "The roll-up in a second thread").
 The worker runs only where the process may use two or more numba threads
 (:func:`_spare_core`): a sweep worker given one core keeps the one-thread
 roll-up.  The main thread's parallel kernels keep their threads while S
-runs: the
-cores are then shared by three threads for a while, but a coupled step
-(whose evaluations take most of the step, after S is done) gains more
-from its two-thread kernels than it loses (one hinge at 700 panels, 4
-cycles: 34.3 and 34.8 s against 39.1 and 35.7 s with the main thread held
-to one numba thread until the roll-up).
+runs: the cores are then shared by three threads for a while, but a
+coupled step (whose evaluations take most of the step, after S is done)
+gains more from its two-thread kernels than it loses (one hinge at 700
+panels, 4 cycles: 34.3 and 34.8 s against 39.1 and 35.7 s with the main
+thread held to one numba thread until the roll-up).
 """
 
 from __future__ import annotations

@@ -46,9 +46,8 @@ clean: clean-cache
 	rm -rf $(VENV) out build dist site src/*.egg-info .pytest_cache
 
 # numba's cache (src/flexfin/**/__pycache__/*.nbi, *.nbc) is invalidated per
-# source file: after editing a kernel module that others compile in (the
-# helpers of kernels/tree.py live on in vortices.py's and fmm.py's cached
-# kernels), drop it, or a stale kernel may run (or crash).
+# source file; flexfin drops it itself when any kernel module changes
+# (src/flexfin/jit_cache.py), and this drops it by hand.
 clean-cache:
 	find src -name '*.nbi' -delete
 	find src -name '*.nbc' -delete

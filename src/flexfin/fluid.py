@@ -440,7 +440,10 @@ class PanelMethod:
         ``core_radius`` [m] (the nodes in the wake's order of the step,
         :meth:`Wake.free_node_order`).  At the wake's own nodes (the
         roll-up) the body's and the wake's sums share one parallel region
-        (``kernels.rollup_sums``)."""
+        (``kernels.rollup_sums``).  A run's roll-up comes from
+        :meth:`rollup_velocity` instead wherever the wake's sum was started
+        ahead in a second thread (:mod:`flexfin.rollup`); this is the
+        roll-up of a one-thread process and of a run's first steps."""
         vel = np.broadcast_to(self.freestream, points.shape).copy()
         # body_vortices puts node k's vortex at panel k's first end, q1_k
         positions, body_gamma = self.body_vortices(body, sol, wake)

@@ -767,7 +767,8 @@ def _fmm_self(pos, gamma, coef, size, eps, tol):
     bound is symmetric in r_s, r_t: one p serves the two M2L).  Large sums
     split the walk into seed pairs shared by two threads, each with its
     own accumulators (summed at the end)."""
-    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size, 2)
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef,
+                                                                                   size, 2)
     _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight,
                       _m2l_matrix(_P_MAX), acc, local, terms)
     return _self_finish(pos, tree, parts, acc, local, terms)
@@ -784,7 +785,8 @@ def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b, body_
     parallel regions): the self walk's seed pairs split by estimated work
     (:func:`_self_seeds`) and every other target of the body's sum.  The
     same arithmetic as the two calls apart, at any number of threads."""
-    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef, size, 2)
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef,
+                                                                                   size, 2)
     tx, ty, btree, need, series = _panels_and_vortices_series(targets, b1, b2, sigma, gamma_b,
                                                               body_tol)
     body = np.empty((targets.shape[0], 2))
@@ -815,6 +817,19 @@ def _unorder(order, values):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _ordered_vortices(positions, gamma, order):
+    """(positions, gamma, coef, size) of point vortices taken in ``order``:
+    the FMM's coefficients c_j = -i Gamma_j / (2 pi) and bound weights
+    |Gamma_j| / (2 pi)."""
+    p = positions[order]
+    g = gamma[order]
+    coef = np.empty(g.shape[0], dtype=np.complex128)
+    for j in range(g.shape[0]):
+        coef[j] = complex(0.0, -g[j] / TWO_PI)
+    return p, g, coef, np.abs(g) / TWO_PI
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _velocity(f):
     """(n, 2) (u, v) from F = u - i v."""
     res = np.empty((f.shape[0], 2))
@@ -841,13 +856,8 @@ def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, or
     if n_t == 0 or positions.shape[0] == 0:
         return np.zeros((n_t, 2))
     t_order = kd_order(targets)
-    g = gamma[order]
-    coef = np.empty(g.shape[0], dtype=np.complex128)
-    for j in range(g.shape[0]):
-        coef[j] = complex(0.0, -g[j] / TWO_PI)
-    size = np.abs(g) / TWO_PI
+    s_sorted, g, coef, size = _ordered_vortices(positions, gamma, order)
     dummy = np.empty(0)
-    s_sorted = positions[order]
     f, _ = _fmm(KIND_VORTEX, targets[t_order], s_sorted, s_sorted, g, dummy, dummy, coef, size,
                 core_radius, tol)
     return _velocity(_unorder(t_order, f))
@@ -869,12 +879,7 @@ def vortex_self_fmm_in_order(positions, gamma, core_radius, tol, order):
     n = positions.shape[0]
     if n == 0:
         return np.zeros((n, 2))
-    p = positions[order]
-    g = gamma[order]
-    coef = np.empty(n, dtype=np.complex128)
-    for j in range(n):
-        coef[j] = complex(0.0, -g[j] / TWO_PI)
-    size = np.abs(g) / TWO_PI
+    p, g, coef, size = _ordered_vortices(positions, gamma, order)
     return _velocity(_unorder(order, _fmm_self(p, g, coef, size, core_radius, tol)))
 
 
@@ -890,12 +895,7 @@ def vortex_self_fmm_serial(positions, gamma, core_radius, tol=FMM_TOL):
     if n == 0:
         return np.zeros((n, 2))
     order = kd_order(positions)
-    p = positions[order]
-    g = gamma[order]
-    coef = np.empty(n, dtype=np.complex128)
-    for j in range(n):
-        coef[j] = complex(0.0, -g[j] / TWO_PI)
-    size = np.abs(g) / TWO_PI
+    p, g, coef, size = _ordered_vortices(positions, gamma, order)
     tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(p, coef, size, 1)
     _self_walk(seed_a, seed_b, p, g, core_radius, tol, tree, mult, weight, _m2l_matrix(_P_MAX),
                acc[0], local[0], terms[0])
@@ -909,16 +909,11 @@ def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, 
     them, as :func:`vortex_self_fmm_in_order`; (M, 2) the velocity there of
     a body's source panels (q1, q2, ``sigma`` [m/s]) and its end vortices
     ``body_gamma`` [m^2/s] at q1 (no core), as ``tree.body_velocity_tree``
-    with its series bound ``body_tol``) in one parallel region of two balanced shares (:func:`_rollup`): the
-    same numbers as the two calls, faster in two threads.  At least one
-    vortex and one body panel."""
+    with its series bound ``body_tol``) in one parallel region of two
+    balanced shares (:func:`_rollup`): the same numbers as the two calls,
+    faster in two threads.  At least one vortex and one body panel."""
     n = positions.shape[0]
-    p = positions[order]
-    g = gamma[order]
-    coef = np.empty(n, dtype=np.complex128)
-    for j in range(n):
-        coef[j] = complex(0.0, -g[j] / TWO_PI)
-    size = np.abs(g) / TWO_PI
+    p, g, coef, size = _ordered_vortices(positions, gamma, order)
     f, body = _rollup(p, g, coef, size, core_radius, tol, positions, q1, q2, sigma, body_gamma,
                       body_tol)
     return _velocity(_unorder(order, f)), body

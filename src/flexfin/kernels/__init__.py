@@ -59,7 +59,8 @@ formulas above, so signs and jumps on and near the panels are untouched.
 Modules
 -------
 ``panels``: single panels and the influence matrices of the body;
-``tree``: the far-field series and the tree walks of panel sums;
+``series``: the far-field series of panels and points about a cluster;
+``tree``: the trees of clusters and the tree walks of panel sums;
 ``vortices``: sums of desingularized point vortices (direct; a wake on
 itself taking each pair once; by a tree of clusters, exact, as a reference);
 ``fmm``: the fast multipole method for all of these sums, with a stated

@@ -117,8 +117,8 @@ import numpy as np
 from numba import njit, prange
 
 from .panels import _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
-from .tree import (_add_panel_series, _add_point_series, _add_shifted_series, _panel_tree,
-                   _panels_and_vortices_series, _source_velocity_at, _spatial_order)
+from .series import _add_panel_series, _add_point_series, _add_shifted_series
+from .tree import _panel_tree, _panels_and_vortices_series, _source_velocity_at, _spatial_order
 
 KIND_VORTEX = 0
 KIND_SOURCE = 1
@@ -912,7 +912,6 @@ def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, 
     with its series bound ``body_tol``) in one parallel region of two
     balanced shares (:func:`_rollup`): the same numbers as the two calls,
     faster in two threads.  At least one vortex and one body panel."""
-    n = positions.shape[0]
     p, g, coef, size = _ordered_vortices(positions, gamma, order)
     f, body = _rollup(p, g, coef, size, core_radius, tol, positions, q1, q2, sigma, body_gamma,
                       body_tol)

@@ -8,7 +8,8 @@ from numba import njit, prange
 import numpy as np
 
 from .panels import _PARALLEL_VORTEX_PAIRS, TWO_PI
-from .tree import _LEAF, _cluster_far, _needed_terms, _panel_tree, _spatial_order, _tree_series
+from .series import _LEAF, _cluster_far, _needed_terms, _tree_series
+from .tree import _panel_tree, _spatial_order
 
 # Targets per block in vortex_velocity_sum (the vectorized inner loop).
 _BLOCK = 64

@@ -679,6 +679,46 @@ def test_update_panel_potentials_refreshes_exactly_the_cross_group_entries():
     assert np.allclose(s[~same], s_full[~same], rtol=0, atol=1e-13)
 
 
+def test_update_panel_potentials_on_panels_that_do_not_chain():
+    """Runs whose panels do not meet end to end (groups 0 and 2 here) take
+    the panel-by-panel path, a chained run (group 1) the vectorized one:
+    the entries between groups equal the full matrices in both, those
+    within a group stay untouched."""
+    from flexfin.kernels import panel_potential_matrices, update_panel_potentials
+    rng = np.random.default_rng(8)
+    q1 = rng.uniform(-1.0, 1.0, size=(30, 2))
+    q2 = q1 + rng.normal(scale=0.2, size=(30, 2))
+    q1[10:20] = np.cumsum(rng.normal(scale=0.1, size=(10, 2)), axis=0)
+    q2[10:19] = q1[11:20]
+    targets = 0.5 * (q1 + q2) + rng.normal(scale=0.01, size=(30, 2))
+    group = np.repeat(np.array([0, 1, 2]), 10).astype(np.int64)
+    ref_d, ref_s = panel_potential_matrices(targets, q1, q2)
+    d, s = np.zeros((30, 30)), np.zeros((30, 30))
+    update_panel_potentials(targets, q1, q2, group, d, s)
+    same = group[:, None] == group[None, :]
+    assert np.allclose(d[~same], ref_d[~same], rtol=0, atol=1e-13)
+    assert np.allclose(s[~same], ref_s[~same], rtol=0, atol=1e-13)
+    assert np.all(d[same] == 0.0) and np.all(s[same] == 0.0)
+
+
+def test_the_vectorizable_logarithm_is_libms_to_rounding():
+    """kernels.panels._log_inplace (the influence update's log r^2) within
+    2.5e-16 of math.log (relative, absolute near x = 1) from the floor
+    1e-300 to 1e300, at the mantissa's halving point sqrt 2 and at 1."""
+    import math
+
+    from flexfin.kernels.panels import _log_inplace
+    rng = np.random.default_rng(3)
+    x = np.concatenate([np.exp(rng.uniform(-690.0, 690.0, 20000)),
+                        1.0 + rng.uniform(-1e-3, 1e-3, 2000),
+                        [1e-300, 1.0, math.sqrt(2.0), np.nextafter(math.sqrt(2.0), 2.0),
+                         np.nextafter(math.sqrt(2.0), 0.0), 2.0, 0.5, 1e300]])
+    ref = np.array([math.log(v) for v in x])
+    out = x.copy()
+    _log_inplace(out, np.empty(x.size, dtype=np.int64), x.size)
+    assert np.all(np.abs(out - ref) <= 2.5e-16 * np.maximum(np.abs(ref), 1.0))
+
+
 def test_the_panels_across_a_polygon_are_those_of_the_vectorized_test():
     """kernels.panels_across_loop (cut_correction's search, one compiled
     pass) against near_wake's all-pairs numpy test: random segments about

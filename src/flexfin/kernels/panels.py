@@ -157,12 +157,180 @@ def update_panel_potentials(targets, q1, q2, group, doublet, source):
     between targets and panels of *different* rigid groups; ``group[i] < 0``
     marks a panel (and its collocation point) whose entries are always
     refreshed.  Entries within one group are invariant under that group's
-    rigid motion and are left as they are."""
+    rigid motion and are left as they are.
+
+    The panels are taken as runs of one group (contiguous indices); a run
+    whose panels chain end to end (a body's) is summed by
+    :func:`_potential_run`, in loops without branches or library calls
+    that the compiler turns into vector instructions (the same formulas;
+    the logarithm :func:`_log_inplace` within 2.2e-16 of libm's), any other
+    run panel by panel as :func:`panel_potential_matrices` does."""
     length, tx, ty = _panel_frames(q1, q2)
     chained = _chained(q1, q2)
-    for i in prange(targets.shape[0]):
-        _potential_row(targets[i, 0], targets[i, 1], q1, q2, length, tx, ty, chained,
-                       group, group[i], doublet[i], source[i])
+    starts, stops, run_group, run_chained = _group_runs(group, chained)
+    n_t = targets.shape[0]
+    n_p = q1.shape[0]
+    n_chunks = min(_UPDATE_CHUNKS, n_t)
+    for c in prange(n_chunks):
+        rx = np.empty(n_p + 1)
+        ry = np.empty(n_p + 1)
+        lg = np.empty(n_p + 1)
+        work = np.empty(n_p + 1, dtype=np.int64)
+        far = np.empty(n_p, dtype=np.bool_)
+        for i in range(c * n_t // n_chunks, (c + 1) * n_t // n_chunks):
+            own = group[i]
+            px = targets[i, 0]
+            py = targets[i, 1]
+            for r in range(starts.shape[0]):
+                if own >= 0 and run_group[r] == own:
+                    continue
+                if run_chained[r]:
+                    _potential_run(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
+                                   rx, ry, lg, work, far, doublet[i], source[i])
+                else:
+                    _potential_span(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
+                                    doublet[i], source[i])
+
+
+# update_panel_potentials' rows in this many chunks (each a thread's share,
+# with its own work arrays).
+_UPDATE_CHUNKS = 8
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _group_runs(group, chained):
+    """(starts, stops, group, chained) of the maximal runs of panels of one
+    group value; a run is chained when each of its panels starts at the
+    end point of the one before."""
+    n_p = group.shape[0]
+    starts = np.empty(n_p, dtype=np.int64)
+    stops = np.empty(n_p, dtype=np.int64)
+    groups = np.empty(n_p, dtype=np.int64)
+    linked = np.empty(n_p, dtype=np.bool_)
+    n = 0
+    for j in range(n_p):
+        if j == 0 or group[j] != group[j - 1]:
+            starts[n] = j
+            groups[n] = group[j]
+            linked[n] = True
+            n += 1
+        elif not chained[j]:
+            linked[n - 1] = False
+        stops[n - 1] = j + 1
+    return starts[:n], stops[:n], groups[:n], linked[:n]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _potential_span(px, py, q1, q2, length, tx, ty, j0, j1, doublet, source):
+    """Entries of panels j0 .. j1 - 1 for the target (px, py), panel by
+    panel (each end's logarithm of its own): :func:`_potential_row`'s sums."""
+    for j in range(j0, j1):
+        r1x = q1[j, 0] - px
+        r1y = q1[j, 1] - py
+        r2x = q2[j, 0] - px
+        r2y = q2[j, 1] - py
+        theta = _panel_angle(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y)
+        log_r1sq = math.log(max(r1x * r1x + r1y * r1y, _TINY_R2))
+        log_r2sq = math.log(max(r2x * r2x + r2y * r2y, _TINY_R2))
+        u1 = tx[j] * r1x + ty[j] * r1y
+        u2 = tx[j] * r2x + ty[j] * r2y
+        y = ty[j] * r1x - tx[j] * r1y
+        doublet[j] = theta * _INV_TWO_PI
+        source[j] = (0.5 * u2 * log_r2sq - 0.5 * u1 * log_r1sq - length[j] + y * theta) * _INV_TWO_PI
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _potential_run(px, py, q1, q2, length, tx, ty, j0, j1, rx, ry, lg, work, far, doublet,
+                   source):
+    """Entries of the chained panels j0 .. j1 - 1 (panel j from node j to
+    node j + 1 of the run) for the target (px, py), the formulas of
+    :func:`_potential_row` in three passes that vectorize: the nodes'
+    offsets and log r^2 (one per node, shared by the two panels that meet
+    there), every panel's entries with the angle from the arctangent's
+    series (:func:`_panel_angle`'s far branch), then atan2 for the few
+    panels that are not far.  ``rx``, ``ry``, ``lg``, ``work``, ``far``:
+    work arrays of at least j1 - j0 + 1 entries."""
+    n = j1 - j0
+    for k in range(n):
+        rx[k] = q1[j0 + k, 0] - px
+        ry[k] = q1[j0 + k, 1] - py
+    rx[n] = q2[j1 - 1, 0] - px
+    ry[n] = q2[j1 - 1, 1] - py
+    for k in range(n + 1):
+        lg[k] = max(rx[k] * rx[k] + ry[k] * ry[k], _TINY_R2)
+    _log_inplace(lg, work, n + 1)
+    for k in range(n):
+        j = j0 + k
+        cross = rx[k] * ry[k + 1] - ry[k] * rx[k + 1]
+        dot = rx[k] * rx[k + 1] + ry[k] * ry[k + 1]
+        t = cross / dot
+        z = -t * t
+        p = 1.0 / 11.0 + z * (1.0 / 13.0)
+        p = 1.0 / 9.0 + z * p
+        p = 1.0 / 7.0 + z * p
+        p = 1.0 / 5.0 + z * p
+        p = 1.0 / 3.0 + z * p
+        theta = t + t * z * p
+        far[k] = dot > 0.0 and abs(cross) <= _FAR_TAN * dot
+        u1 = tx[j] * rx[k] + ty[j] * ry[k]
+        u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
+        y = ty[j] * rx[k] - tx[j] * ry[k]
+        doublet[j] = theta * _INV_TWO_PI
+        source[j] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - length[j] + y * theta) * _INV_TWO_PI
+    for k in range(n):
+        if not far[k]:
+            j = j0 + k
+            theta = math.atan2(rx[k] * ry[k + 1] - ry[k] * rx[k + 1],
+                               rx[k] * rx[k + 1] + ry[k] * ry[k + 1])
+            u1 = tx[j] * rx[k] + ty[j] * ry[k]
+            u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
+            y = ty[j] * rx[k] - tx[j] * ry[k]
+            doublet[j] = theta * _INV_TWO_PI
+            source[j] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - length[j]
+                         + y * theta) * _INV_TWO_PI
+
+
+# ln 2 in two parts (the first with trailing zero bits, so that e * _LN2_HI
+# is exact for every binary exponent e of a double).
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_SQRT2 = 1.4142135623730951
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _log_inplace(x, work, n):
+    """x[:n] = ln x[:n] for positive, normal doubles (the callers floor at
+    _TINY_R2), in loops of arithmetic alone (no library call: they become
+    vector instructions).  x = 2^e m, m in [1, 2) from the bits; with m
+    halved (e + 1) above sqrt 2, s = (m - 1)/(m + 1), |s| <= 0.172, and
+
+        ln m = 2 atanh s = 2 (s + s^3/3 + ... + s^19/19) + O(s^21),
+
+    the remainder under 1e-17 |ln m|; ln x = e ln 2 + ln m with ln 2 in
+    two parts.  Within 2.2e-16 relative of libm's log (tests/unit/test_kernels.py)."""
+    bits = x[:n].view(np.int64)
+    mant = x[:n]
+    for k in range(n):
+        b = bits[k]
+        work[k] = (b >> 52) - 1023
+        bits[k] = (b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000
+    for k in range(n):
+        m = mant[k]
+        big = m > _SQRT2
+        m = 0.5 * m if big else m
+        e = work[k] + (1.0 if big else 0.0)
+        s = (m - 1.0) / (m + 1.0)
+        z = s * s
+        p = 2.0 / 19.0
+        p = 2.0 / 17.0 + z * p
+        p = 2.0 / 15.0 + z * p
+        p = 2.0 / 13.0 + z * p
+        p = 2.0 / 11.0 + z * p
+        p = 2.0 / 9.0 + z * p
+        p = 2.0 / 7.0 + z * p
+        p = 2.0 / 5.0 + z * p
+        p = 2.0 / 3.0 + z * p
+        mant[k] = e * _LN2_HI + (2.0 * s + (s * z * p + e * _LN2_LO))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

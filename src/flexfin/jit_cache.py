@@ -15,6 +15,17 @@ dropped; where they differ, flexfin's own cache files are deleted (numba
 then compiles afresh, once) and the new hash is written.  A package
 directory that cannot be written is left alone (numba then caches
 elsewhere, and an installed release changes all its files at once).
+
+A second flaw of numba's cache is mended here too (numba issue #8578,
+open; seen with numba 0.68): a cached kernel without threads of its own that
+calls a parallel one (``tree.body_velocity_tree`` calls
+``_walk_targets_in_two``) does not start numba's thread pool when it is
+loaded, if it was compiled in a process that loaded the parallel callee
+from the cache; called before any parallel kernel of the process, it
+crashes the interpreter (measured: ``kernels.body_velocity_sum`` as a
+script's first kernel call, after a run had compiled it).  The pool is
+therefore started on the first import of the kernels
+(:func:`start_numba_threads`, ~20 ms; a run starts it anyway).
 """
 
 from __future__ import annotations
@@ -59,4 +70,16 @@ def drop_stale_cache(package: Path = PACKAGE, sources=SOURCES, stamp: Path = STA
         return False
 
 
+def start_numba_threads() -> None:
+    """Start numba's thread pool (what loading a cached parallel kernel
+    does), so that a cached kernel calling a parallel one finds it
+    running (module docstring)."""
+    try:
+        from numba.np.ufunc.parallel import _launch_threads
+    except ImportError:  # a numba without this private entry point
+        return
+    _launch_threads()
+
+
 drop_stale_cache()
+start_numba_threads()

@@ -743,3 +743,41 @@ def test_the_panels_across_a_polygon_are_those_of_the_vectorized_test():
     assert 100 < expected.size < near.size  # crossing, and box-overlapping but not crossing
     assert np.array_equal(found, expected)
     assert kernels.panels_across_loop(q1[:0], q2[:0], mu[:0], loop).size == 0
+
+
+def test_the_fmm_near_field_of_doublet_panels_is_the_exact_angle_sum():
+    """fmm._near_doublets and _near_doublets_gradient (targets innermost,
+    the series angle where a panel is far, atan2 where not) against the
+    panel-by-panel atan2 sums and end-vortex velocities: targets far from,
+    next to, behind and on the line of short and long panels."""
+    import math
+
+    from flexfin.kernels import fmm
+    rng = np.random.default_rng(12)
+    q1 = rng.uniform(-1.0, 1.0, size=(40, 2))
+    q2 = q1 + rng.normal(scale=0.05, size=(40, 2))
+    q2[:5] = q1[:5] + rng.normal(scale=1.0, size=(5, 2))  # long panels: near angles
+    mu = rng.normal(size=40)
+    targets = np.vstack([rng.uniform(-1.5, 1.5, size=(40, 2)),
+                         0.5 * (q1[:4] + q2[:4]),  # on a panel's line, between its ends
+                         2.0 * q2[4:8] - q1[4:8]])  # on the line, beyond an end
+    ref = np.zeros(targets.shape[0])
+    ref_grad = np.zeros(targets.shape[0], dtype=complex)
+    for i, (px, py) in enumerate(targets):
+        for j in range(40):
+            r1 = q1[j] - (px, py)
+            r2 = q2[j] - (px, py)
+            ref[i] += mu[j] * math.atan2(r1[0] * r2[1] - r1[1] * r2[0], r1 @ r2)
+            z = complex(px, py)
+            ref_grad[i] += -mu[j] / (2 * math.pi) * (1 / (z - complex(*q1[j])) - 1 / (z - complex(*q2[j])))
+    ref /= 2 * math.pi
+    for lo, hi in ((0, 44), (44, 48)):
+        out = np.zeros(targets.shape[0], dtype=complex)
+        dout = np.zeros(targets.shape[0], dtype=complex)
+        fmm._near_doublets(targets, lo, hi, q1, q2, mu, 0, 40, np.empty((6, 48)), out)
+        assert np.allclose(out.imag[lo:hi], ref[lo:hi], rtol=0, atol=1e-14)
+        out[:] = 0.0
+        fmm._near_doublets_gradient(targets, lo, hi, q1, q2, mu, 0, 40, np.empty((6, 48)), out,
+                                    dout)
+        assert np.allclose(out.imag[lo:hi], ref[lo:hi], rtol=0, atol=1e-14)
+        assert np.allclose(dout[lo:hi], ref_grad[lo:hi], rtol=1e-12, atol=1e-12)

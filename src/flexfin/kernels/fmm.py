@@ -116,7 +116,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .panels import _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
+from .panels import _FAR_TAN, _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
 from .series import _add_panel_series, _add_point_series, _add_shifted_series
 from .tree import _panel_tree, _panels_and_vortices_series, _source_velocity_at, _spatial_order
 
@@ -308,62 +308,150 @@ def _near_vortices(targets, i0, i1, q1, gamma, j0, j1, eps2, buf, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _near_panels(kind, targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, out):
+def _near_panels(kind, targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, buf, out):
     """Source or doublet panels j0 <= j < j1 at targets i0 <= i < i1, one
-    by one, with the exact formulas (F = u - i v, or i phi for doublets)."""
+    by one, with the exact formulas (F = u - i v, or i phi for doublets;
+    the subtended angles as :func:`panels._panel_angle`, the series where
+    the panel is far from the target).  ``buf``: (4, _FMM_LEAF) scratch."""
+    if kind != KIND_SOURCE:
+        _near_doublets(targets, i0, i1, q1, q2, strength, j0, j1, buf, out)
+        return
     for i in range(i0, i1):
         px = targets[i, 0]
         py = targets[i, 1]
-        if kind == KIND_SOURCE:
-            vx = 0.0
-            vy = 0.0
-            for j in range(j0, j1):
-                ax = q1[j, 0]
-                ay = q1[j, 1]
-                bx = q2[j, 0]
-                by = q2[j, 1]
-                r1sq = max((ax - px) ** 2 + (ay - py) ** 2, _TINY_R2)
-                r2sq = max((bx - px) ** 2 + (by - py) ** 2, _TINY_R2)
-                ut = 0.5 * math.log(r1sq / r2sq)
-                un = _subtended_angle(px, py, ax, ay, bx, by)
-                vx += strength[j] * (ut * tx[j] - un * ty[j])
-                vy += strength[j] * (ut * ty[j] + un * tx[j])
-            out[i] += complex(vx, -vy) / TWO_PI
-        else:
-            phi = 0.0
-            for j in range(j0, j1):
-                phi += strength[j] * _subtended_angle(px, py, q1[j, 0], q1[j, 1], q2[j, 0], q2[j, 1])
-            out[i] += complex(0.0, phi / TWO_PI)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, out, dout):
-    """Doublet panels j0 <= j < j1 at targets i0 <= i < i1, one by one:
-    i phi into ``out`` (the exact subtended angles, as ``_near_panels``),
-    and F' = sum_j c_j [1 / (z - Q1_j) - 1 / (z - Q2_j)], c_j = -mu_j /
-    (2 pi), into ``dout`` (the panel's end vortices, exact: no core)."""
-    for i in range(i0, i1):
-        px = targets[i, 0]
-        py = targets[i, 1]
-        phi = 0.0
-        fr = 0.0  # sum_j mu_j [1 / (z - Q1_j) - 1 / (z - Q2_j)], real and imaginary parts
-        fi = 0.0
+        vx = 0.0
+        vy = 0.0
         for j in range(j0, j1):
             ax = q1[j, 0]
             ay = q1[j, 1]
             bx = q2[j, 0]
             by = q2[j, 1]
-            phi += strength[j] * _subtended_angle(px, py, ax, ay, bx, by)
-            dax = px - ax
-            day = py - ay
-            dbx = px - bx
-            dby = py - by
-            r1 = dax * dax + day * day
-            r2 = dbx * dbx + dby * dby
-            fr += strength[j] * (dax / r1 - dbx / r2)
-            fi -= strength[j] * (day / r1 - dby / r2)
-        out[i] += complex(0.0, phi / TWO_PI)
-        dout[i] -= complex(fr, fi) / TWO_PI
+            r1sq = max((ax - px) ** 2 + (ay - py) ** 2, _TINY_R2)
+            r2sq = max((bx - px) ** 2 + (by - py) ** 2, _TINY_R2)
+            ut = 0.5 * math.log(r1sq / r2sq)
+            un = _subtended_angle(px, py, ax, ay, bx, by)
+            vx += strength[j] * (ut * tx[j] - un * ty[j])
+            vy += strength[j] * (ut * ty[j] + un * tx[j])
+        out[i] += complex(vx, -vy) / TWO_PI
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _near_doublets(targets, i0, i1, q1, q2, strength, j0, j1, buf, out):
+    """Doublet panels j0 <= j < j1 at targets i0 <= i < i1 (at most
+    _FMM_LEAF): i phi, each target's sum over the panels in their order.
+    The loop over targets is innermost and without branches or library
+    calls, so that it vectorizes: each panel's angle by the arctangent's
+    series where the panel is far from the target (:func:`panels._panel_angle`'s
+    test), and atan2 afterwards, target by target, where it is not (few:
+    a wake panel is short against its distance to the body's points)."""
+    n = i1 - i0
+    px = buf[0]
+    py = buf[1]
+    phi = buf[2]
+    for k in range(n):
+        px[k] = targets[i0 + k, 0]
+        py[k] = targets[i0 + k, 1]
+        phi[k] = 0.0
+    for j in range(j0, j1):
+        ax = q1[j, 0]
+        ay = q1[j, 1]
+        bx = q2[j, 0]
+        by = q2[j, 1]
+        sj = strength[j]
+        misses = 0
+        for k in range(n):
+            r1x = ax - px[k]
+            r1y = ay - py[k]
+            r2x = bx - px[k]
+            r2y = by - py[k]
+            cross = r1x * r2y - r1y * r2x
+            dot = r1x * r2x + r1y * r2y
+            t = cross / dot
+            z = -t * t
+            p = 1.0 / 11.0 + z * (1.0 / 13.0)
+            p = 1.0 / 9.0 + z * p
+            p = 1.0 / 7.0 + z * p
+            p = 1.0 / 5.0 + z * p
+            p = 1.0 / 3.0 + z * p
+            far = dot > 0.0 and abs(cross) <= _FAR_TAN * dot
+            phi[k] += sj * (t + t * z * p) if far else 0.0
+            misses += 0 if far else 1
+        if misses > 0:
+            for k in range(n):
+                r1x = ax - px[k]
+                r1y = ay - py[k]
+                r2x = bx - px[k]
+                r2y = by - py[k]
+                cross = r1x * r2y - r1y * r2x
+                dot = r1x * r2x + r1y * r2y
+                if not (dot > 0.0 and abs(cross) <= _FAR_TAN * dot):
+                    phi[k] += sj * math.atan2(cross, dot)
+    for k in range(n):
+        out[i0 + k] += complex(0.0, phi[k] / TWO_PI)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, buf, out, dout):
+    """Doublet panels j0 <= j < j1 at targets i0 <= i < i1 (at most
+    _FMM_LEAF), one by one: i phi into ``out`` (the angles as
+    :func:`_near_doublets`), and F' = sum_j c_j [1 / (z - Q1_j) - 1 / (z -
+    Q2_j)], c_j = -mu_j / (2 pi), into ``dout`` (the panel's end vortices,
+    exact: no core).  Targets innermost, as in :func:`_near_doublets`;
+    ``buf``: (6, _FMM_LEAF) scratch."""
+    n = i1 - i0
+    px = buf[0]
+    py = buf[1]
+    phi = buf[2]
+    fr = buf[3]  # sum_j mu_j [1 / (z - Q1_j) - 1 / (z - Q2_j)], real and imaginary parts
+    fi = buf[4]
+    for k in range(n):
+        px[k] = targets[i0 + k, 0]
+        py[k] = targets[i0 + k, 1]
+        phi[k] = 0.0
+        fr[k] = 0.0
+        fi[k] = 0.0
+    for j in range(j0, j1):
+        ax = q1[j, 0]
+        ay = q1[j, 1]
+        bx = q2[j, 0]
+        by = q2[j, 1]
+        sj = strength[j]
+        misses = 0
+        for k in range(n):
+            r1x = ax - px[k]
+            r1y = ay - py[k]
+            r2x = bx - px[k]
+            r2y = by - py[k]
+            cross = r1x * r2y - r1y * r2x
+            dot = r1x * r2x + r1y * r2y
+            t = cross / dot
+            z = -t * t
+            p = 1.0 / 11.0 + z * (1.0 / 13.0)
+            p = 1.0 / 9.0 + z * p
+            p = 1.0 / 7.0 + z * p
+            p = 1.0 / 5.0 + z * p
+            p = 1.0 / 3.0 + z * p
+            far = dot > 0.0 and abs(cross) <= _FAR_TAN * dot
+            phi[k] += sj * (t + t * z * p) if far else 0.0
+            misses += 0 if far else 1
+            # z - Q = -r: 1 / (z - Q) = -(r_x - i r_y) / |r|^2
+            r1 = r1x * r1x + r1y * r1y
+            r2 = r2x * r2x + r2y * r2y
+            fr[k] += sj * (-r1x / r1 + r2x / r2)
+            fi[k] -= sj * (-r1y / r1 + r2y / r2)
+        if misses > 0:
+            for k in range(n):
+                r1x = ax - px[k]
+                r1y = ay - py[k]
+                r2x = bx - px[k]
+                r2y = by - py[k]
+                cross = r1x * r2y - r1y * r2x
+                dot = r1x * r2x + r1y * r2y
+                if not (dot > 0.0 and abs(cross) <= _FAR_TAN * dot):
+                    phi[k] += sj * math.atan2(cross, dot)
+    for k in range(n):
+        out[i0 + k] += complex(0.0, phi[k] / TWO_PI)
+        dout[i0 + k] -= complex(fr[k], fi[k]) / TWO_PI
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -425,7 +513,7 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
     s_start, s_stop, s_skip = stree[0], stree[1], stree[2]
     t_start, t_stop, t_skip = ttree[0], ttree[1], ttree[2]
     work = np.empty((2, _P_MAX))
-    buf = np.empty((4, _FMM_LEAF))
+    buf = np.empty((6, _FMM_LEAF))
     stack_t = np.empty(_STACK, dtype=np.int64)
     stack_s = np.empty(_STACK, dtype=np.int64)
     stack_t[0] = root_t
@@ -455,10 +543,10 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
                                s_start[s], s_stop[s], eps * eps, buf, out)
             elif kind == KIND_DOUBLET_GRADIENT:
                 _near_doublets_gradient(targets, t_start[t], t_stop[t], q1, q2, strength,
-                                        s_start[s], s_stop[s], out, dout)
+                                        s_start[s], s_stop[s], buf, out, dout)
             else:
                 _near_panels(kind, targets, t_start[t], t_stop[t], q1, q2, strength, tx, ty,
-                             s_start[s], s_stop[s], out)
+                             s_start[s], s_stop[s], buf, out)
             continue
         if top + 2 > _STACK:
             raise RuntimeError("fmm: pair stack overflow")

@@ -27,15 +27,6 @@ _PARALLEL_VORTEX_PAIRS = 65536
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _subtended_angle(px, py, ax, ay, bx, by):
-    r1x = ax - px
-    r1y = ay - py
-    r2x = bx - px
-    r2y = by - py
-    return math.atan2(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def _panel_angle(cross, dot):
     """The angle subtended by a panel, atan2(cross, dot), with r1, r2 its
     end points seen from the target, cross = r1 x r2, dot = r1 . r2.
@@ -59,6 +50,18 @@ def _panel_angle(cross, dot):
         p = 1.0 / 3.0 + z * p
         return t + t * z * p
     return math.atan2(cross, dot)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _subtended_angle(px, py, ax, ay, bx, by):
+    """The angle the panel from (ax, ay) to (bx, by) subtends at (px, py),
+    atan2(r1 x r2, r1 . r2) (:func:`_panel_angle`: the series where the
+    panel is far)."""
+    r1x = ax - px
+    r1y = ay - py
+    r2x = bx - px
+    r2y = by - py
+    return _panel_angle(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

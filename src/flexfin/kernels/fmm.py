@@ -118,7 +118,7 @@ from numba import njit, prange
 
 from .panels import _FAR_TAN, _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
 from .series import _add_panel_series, _add_point_series, _add_shifted_series
-from .tree import _panel_tree, _panels_and_vortices_series, _source_velocity_at, _spatial_order
+from .tree import _panel_tree, _panels_and_vortices_series, _spatial_order, _walk_targets
 
 KIND_VORTEX = 0
 KIND_SOURCE = 1
@@ -796,17 +796,15 @@ def _rollup_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, 
                    series, body):
     """:func:`_self_walk_shares` in two shares (one of them empty where
     ``parts`` is 1), each share also summing the body's velocity at every
-    other target (``tree.body_velocity_tree``'s walk, serial)."""
+    other chunk of targets (``tree.body_velocity_tree``'s walk, serial)."""
     for part in prange(2):
         if part < parts:
             lo = 0 if part == 0 else n0
             hi = n0 if part == 0 else seed_a.shape[0]
             _self_walk(seed_a[lo:hi], seed_b[lo:hi], pos, gamma, eps, tol, tree, mult, weight,
                        m2l, acc[part], local[part], terms[part])
-        for i in range(part, targets.shape[0], 2):
-            body[i, 0], body[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], b1, b2,
-                                                         sigma, tx, ty, gamma_b, btree, need,
-                                                         series)
+        _walk_targets(part, 2, targets, b1, b2, sigma, tx, ty, gamma_b, btree, need, series,
+                      body)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

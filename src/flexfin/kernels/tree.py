@@ -12,7 +12,8 @@ import numpy as np
 from numba import njit, prange
 
 from .panels import _PARALLEL_PAIRS, _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
-from .series import _LEAF, _SERIES_TOL, _cluster_far, _needed_terms, _tree_series
+from .series import (_LEAF, _RHO_MAX, _SERIES_TOL, _cluster_far, _needed_terms, _series_terms,
+                     _tree_series)
 
 # The body's velocity on the wake (the roll-up's body terms) walks its
 # targets in two threads from this many (target, panel) pairs.
@@ -268,29 +269,98 @@ def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     out = np.empty((n_t, 2))
     tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
     if n_t * n_p < _PARALLEL_BODY_PAIRS:
-        _walk_targets(0, n_t, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
+        _walk_targets(0, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     else:
         _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     return out
 
 
+# The body's terms on the wake are summed in chunks of this many targets:
+# a chunk whose targets are all far from the whole body takes the root
+# cluster's series at all of them at once (:func:`_root_series_at`).
+_CHUNK = 64
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _walk_targets(first, stop, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series,
-                  out):
-    """:func:`_source_velocity_at` at targets first, first + stride, ... < stop."""
-    for i in range(first, stop, stride):
-        out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2, sigma,
-                                                   tx, ty, gamma, tree, need, series)
+def _walk_targets(first, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out):
+    """:func:`_source_velocity_at` at the targets of chunks first, first +
+    stride, ... (``_CHUNK`` consecutive targets each); a chunk all of whose
+    targets are far from the root cluster by :func:`series._cluster_far`'s
+    test takes the root's series there in one vectorized pass instead."""
+    n_t = targets.shape[0]
+    start, stop, skip, centre, radius = tree
+    acc = np.empty((4, _CHUNK))
+    for chunk in range(first, (n_t + _CHUNK - 1) // _CHUNK, stride):
+        i0 = chunk * _CHUNK
+        i1 = min(n_t, i0 + _CHUNK)
+        p = _root_terms(targets, i0, i1, centre, radius, need)
+        if p > 0:
+            _root_series_at(targets, i0, i1, centre, series, p, acc, out)
+            continue
+        for i in range(i0, i1):
+            out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2,
+                                                       sigma, tx, ty, gamma, tree, need, series)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _root_terms(targets, i0, i1, centre, radius, need):
+    """The series terms the root cluster takes at targets i0 .. i1 - 1 by
+    :func:`series._cluster_far` (the most of theirs), or 0 when one of
+    them is not far enough from it."""
+    if need[0] == 0:
+        return 0
+    r2_max = radius[0] * radius[0] / (_RHO_MAX * _RHO_MAX)
+    w2_min = np.inf
+    for i in range(i0, i1):
+        wx = targets[i, 0] - centre[0, 0]
+        wy = targets[i, 1] - centre[0, 1]
+        w2 = wx * wx + wy * wy
+        if not r2_max < w2:
+            return 0
+        w2_min = min(w2_min, w2)
+    return min(_series_terms(radius[0] / math.sqrt(w2_min)), need[0])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _root_series_at(targets, i0, i1, centre, series, p, acc, out):
+    """The root cluster's series of ``p`` terms at targets i0 .. i1 - 1,
+    (u, v) into ``out``: Horner's rule with the loop over the targets
+    innermost (the chain of products of one target is latency-bound, the
+    targets' chains are independent and vectorize).  ``acc``: (4,
+    _CHUNK) scratch."""
+    n = i1 - i0
+    qr = acc[0]
+    qi = acc[1]
+    ar = acc[2]
+    ai = acc[3]
+    for k in range(n):
+        wx = targets[i0 + k, 0] - centre[0, 0]
+        wy = targets[i0 + k, 1] - centre[0, 1]
+        w2 = wx * wx + wy * wy
+        qr[k] = wx / w2  # 1 / w
+        qi[k] = -wy / w2
+        ar[k] = series[0, p - 1].real
+        ai[k] = series[0, p - 1].imag
+    for term in range(p - 2, -1, -1):
+        br = series[0, term].real
+        bi = series[0, term].imag
+        for k in range(n):
+            r = ar[k] * qr[k] - ai[k] * qi[k] + br
+            ai[k] = ar[k] * qi[k] + ai[k] * qr[k] + bi
+            ar[k] = r
+    for k in range(n):
+        # F = acc / w = u - i v
+        out[i0 + k, 0] = ar[k] * qr[k] - ai[k] * qi[k]
+        out[i0 + k, 1] = -(ar[k] * qi[k] + ai[k] * qr[k])
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out):
-    """:func:`_walk_targets` in two threads, every other target each (the
+    """:func:`_walk_targets` in two threads, every other chunk each (the
     wake's nodes run downstream, so both get near and far ones).  Nothing
     else in this parallel function (see ``fmm._walk_halves``)."""
     for part in prange(2):
-        _walk_targets(part, targets.shape[0], 2, targets, q1, q2, sigma, tx, ty, gamma, tree,
-                      need, series, out)
+        _walk_targets(part, 2, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

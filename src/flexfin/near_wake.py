@@ -52,24 +52,12 @@ def _extent(points: np.ndarray) -> float:
 
 def _near_panels(points: np.ndarray, q1: np.ndarray, q2: np.ndarray, reach: float) -> np.ndarray:
     """(M,) True for the panels (q1, q2) with an end point within ``reach``
-    [m] of one of ``points``; only ends inside the points' bounding box
-    grown by ``reach`` are measured (a long wake costs O(M), not O(M N)),
-    each by a nearest-neighbour query of a k-d tree of the points
-    (O(log N) a query: at 700 panels 0.19 ms a call instead of 2.1 ms for
-    all (end, point) distances)."""
-    near = np.zeros(q1.shape[0], dtype=bool)
-    if q1.shape[0] == 0:
-        return near
-    from scipy.spatial import cKDTree  # here: rigid foils never need it
-
-    tree = cKDTree(points)
-    lo, hi = points.min(axis=0) - reach, points.max(axis=0) + reach
-    for ends in (q1, q2):
-        inside = np.flatnonzero(np.all((ends >= lo) & (ends <= hi), axis=1))
-        if inside.size:
-            distance, _ = tree.query(ends[inside], distance_upper_bound=reach)
-            near[inside[distance < reach]] = True
-    return near
+    [m] of one of ``points`` (``kernels.panels_near_points``: only ends
+    inside the points' bounding box grown by ``reach`` are measured, so a
+    long wake costs O(M), not O(M N); 0.02 ms a call at 700 panels and a
+    4800-panel wake, against 0.39 ms with a k-d tree of the points and
+    numpy's box test)."""
+    return kernels.panels_near_points(points, q1, q2, reach)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -85,7 +85,8 @@ def test_reusing_the_blocks_across_steps_would_be_seen(exact_metrics):
 
 
 def test_near_wake_panels_are_those_with_an_end_within_reach():
-    """fluid._near_panels (k-d tree) against all (end, point) distances."""
+    """fluid._near_panels (kernels.panels_near_points) against all (end,
+    point) distances."""
     from flexfin.fluid import _near_panels
 
     rng = np.random.default_rng(5)

@@ -103,7 +103,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from .. import jit_cache  # noqa: E402,F401  (a stale numba cache dropped before any kernel loads)
 
 from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
-                     panels_across_loop, update_panel_potentials)
+                     panels_across_loop, panels_near_points, update_panel_potentials)
 from .tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
                    source_velocity_tree)
 from .vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402

@@ -406,3 +406,41 @@ def panels_across_loop(q1, q2, mu, loop):
                 count += 1
                 break
     return found[:count].copy()
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def panels_near_points(points, q1, q2, reach):
+    """(M,) True for the panels (q1, q2) (M, 2) with an end point within
+    ``reach`` [m] of one of ``points`` (N, 2): only ends inside the
+    points' bounding box grown by ``reach`` are measured (a long wake costs
+    O(M)), each against the points until one is near (O(N) at most; next
+    to a body a few dozen ends are inside its box)."""
+    n_p = points.shape[0]
+    near = np.zeros(q1.shape[0], dtype=np.bool_)
+    if n_p == 0:
+        return near
+    x_lo = points[0, 0]
+    x_hi = points[0, 0]
+    y_lo = points[0, 1]
+    y_hi = points[0, 1]
+    for i in range(n_p):
+        x_lo = min(x_lo, points[i, 0])
+        x_hi = max(x_hi, points[i, 0])
+        y_lo = min(y_lo, points[i, 1])
+        y_hi = max(y_hi, points[i, 1])
+    x_lo -= reach
+    x_hi += reach
+    y_lo -= reach
+    y_hi += reach
+    reach2 = reach * reach
+    for k in range(q1.shape[0]):
+        for end in range(2):
+            ex = q1[k, 0] if end == 0 else q2[k, 0]
+            ey = q1[k, 1] if end == 0 else q2[k, 1]
+            if near[k] or not (x_lo <= ex <= x_hi and y_lo <= ey <= y_hi):
+                continue
+            for i in range(n_p):
+                if (points[i, 0] - ex) ** 2 + (points[i, 1] - ey) ** 2 < reach2:
+                    near[k] = True
+                    break
+    return near

@@ -464,22 +464,34 @@ class PanelMethod:
         return vel
 
     def rollup_velocity(self, body: BodyState, sol: FluidSolution, wake, core_radius: float,
-                        fixed: np.ndarray) -> np.ndarray:
+                        fixed: np.ndarray, from_body: np.ndarray | None = None) -> np.ndarray:
         """Fluid velocity [m/s] at the wake's free nodes 0 .. m - 2 (the
         roll-up, as :meth:`field_velocity` there) from ``fixed`` (m - 2, 2),
         the velocity at nodes 0 .. m - 3 of their own vortices (S of
         :mod:`flexfin.rollup`, summed ahead): adds the stream, the body's
-        terms, node m - 2's vortex at the others and theirs at node m - 2."""
-        positions, body_gamma = self.body_vortices(body, sol, wake)
+        terms (``from_body``, :meth:`rollup_body_terms`, where they were
+        summed already), node m - 2's vortex at the others and theirs at
+        node m - 2."""
         m = wake.n_nodes
         k = m - 2
         nodes, gamma = wake.nodes[: m - 1], wake.node_vortices()[: m - 1]
-        vel = kernels.body_velocity_sum(nodes, positions, body.nodes[1:], sol.sigma, body_gamma)
+        vel = self.rollup_body_terms(body, sol, wake) if from_body is None else from_body.copy()
         vel += self.freestream
         vel[:k] += fixed
         vel[:k] += kernels.vortex_velocity_direct(nodes[:k], nodes[k:], gamma[k:], core_radius)
         vel[k:] += kernels.vortex_velocity_direct(nodes[k:], nodes[:k], gamma[:k], core_radius)
         return vel
+
+    def rollup_body_terms(self, body: BodyState, sol: FluidSolution, wake,
+                          threads: int = 2) -> np.ndarray:
+        """(m - 1, 2) the velocity [m/s] at the wake's free nodes of the
+        body's source panels and its doublet panels' end vortices
+        (``kernels.body_velocity_sum``; ``threads`` < 2: in this thread
+        alone, while a worker thread sums the wake's vortices)."""
+        positions, body_gamma = self.body_vortices(body, sol, wake)
+        nodes = wake.nodes[: wake.n_nodes - 1]
+        return kernels.body_velocity_sum(nodes, positions, body.nodes[1:], sol.sigma, body_gamma,
+                                         threads)
 
     @staticmethod
     def body_vortices(body: BodyState, sol: FluidSolution, wake):

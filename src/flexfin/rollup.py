@@ -74,6 +74,10 @@ class SelfSumAhead:
                                          self.core_radius)
         self._count = count
 
+    def busy(self) -> bool:
+        """Whether a sum was started and is still running."""
+        return self._future is not None and not self._future.done()
+
     def take(self, wake) -> np.ndarray | None:
         """S for this step's wake ((m - 2, 2) [m/s]), or None when none was
         started for it (a short wake)."""

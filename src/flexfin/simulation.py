@@ -337,11 +337,16 @@ class Simulation:
         (:mod:`flexfin.rollup`)."""
         m = wake.n_nodes
         free = wake.nodes[: m - 1]
+        # While the worker still sums the wake's vortices, the body's terms
+        # are summed here, in this thread alone (the two run side by side);
+        # once it is done, after it, in two threads.
+        from_body = (self.fluid.rollup_body_terms(body, sol, wake, threads=1)
+                     if ahead is not None and ahead.busy() else None)
         fixed = ahead.take(wake) if ahead is not None else None
         if self.prescribed_wake:  # no roll-up: the shed vortices drift with the stream
             vel = np.broadcast_to(self.fluid.freestream, free.shape)
         elif fixed is not None:
-            vel = self.fluid.rollup_velocity(body, sol, wake, self.core_radius, fixed)
+            vel = self.fluid.rollup_velocity(body, sol, wake, self.core_radius, fixed, from_body)
         else:
             vel = self.fluid.field_velocity(free, body, sol, wake, self.core_radius)
         speed = trailing_edge_slip(sol, body) if self.kutta_at_slip_speed else self.speed

@@ -159,7 +159,7 @@ def rollup_sums(positions, gamma, core_radius, order, q1, q2, sigma, body_gamma)
             vortex_self_sum(positions, gamma, core_radius, order))
 
 
-def body_velocity_sum(targets, q1, q2, sigma, gamma):
+def body_velocity_sum(targets, q1, q2, sigma, gamma, threads=2):
     """(P, 2) velocity [m/s] at each target of a body's source panels
     (strengths ``sigma`` [m/s]) and its doublet panels' end vortices
     (``gamma`` [m^2/s] at ``q1``, no core): the roll-up's body terms, in
@@ -169,5 +169,6 @@ def body_velocity_sum(targets, q1, q2, sigma, gamma):
     pairs the FMM, whose target ordering and tree were a second pass over
     the wake): the body is compact, its tree small, and the vortices ride
     on the source series for nothing (docs/performance.md, "The rigid
-    paper-resolution run")."""
-    return body_velocity_tree(targets, q1, q2, sigma, gamma, BODY_SERIES_TOL)
+    paper-resolution run").  ``threads`` < 2 keeps it in the calling
+    thread (the same numbers)."""
+    return body_velocity_tree(targets, q1, q2, sigma, gamma, BODY_SERIES_TOL, threads)

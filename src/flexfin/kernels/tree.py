@@ -216,7 +216,7 @@ def source_velocity_tree(targets, q1, q2, sigma):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def body_velocity_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
+def body_velocity_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL, threads=2):
     """(P, 2) velocity [m/s] at each target of source panels (strengths
     ``sigma`` [m/s]) plus point vortices of circulation ``gamma`` [m^2/s]
     (no core) at the panels' first ends ``q1``: a body's sources and its
@@ -230,8 +230,11 @@ def body_velocity_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     With ``tol`` above 1e-16 each cluster carries only the terms that
     bound its truncation error by ``tol`` times the sum of the terms'
     sizes at any target (``need``; the evaluation uses at most those): a
-    cheaper sum within that bound of the exact one."""
-    return _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol)
+    cheaper sum within that bound of the exact one.  From
+    ``_PARALLEL_BODY_PAIRS`` pairs the targets are shared by two threads,
+    unless ``threads`` < 2 (the same numbers: each chunk of targets is
+    summed alike by either thread)."""
+    return _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol, threads)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -259,16 +262,16 @@ def _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
+def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL, threads=2):
     """The tree walk of :func:`body_velocity_tree`; ``gamma`` empty: the
-    source panels alone."""
+    source panels alone; ``threads`` < 2: in the calling thread alone."""
     n_t = targets.shape[0]
     n_p = q1.shape[0]
     if n_p == 0 or n_t == 0:
         return np.zeros((n_t, 2))
     out = np.empty((n_t, 2))
     tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
-    if n_t * n_p < _PARALLEL_BODY_PAIRS:
+    if threads < 2 or n_t * n_p < _PARALLEL_BODY_PAIRS:
         _walk_targets(0, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     else:
         _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)

@@ -1,13 +1,27 @@
 """Dense linear algebra of the panel system: LU factors by LAPACK (in double
 or rounded to single precision, as a preconditioner) and right-preconditioned
-GMRES with Givens rotations (the bent foil's solve, fluid.py)."""
+GMRES with Givens rotations (the bent foil's solve, fluid.py), compiled:
+the products with the matrix by BLAS, the triangular solves by LAPACK's
+sgetrs (scipy's Cython LAPACK, called from the compiled loop)."""
 
 from __future__ import annotations
 
 import math
 
+import llvmlite.binding
 import numpy as np
 import scipy.linalg as sla
+from numba import njit, types
+from numba.extending import get_cython_function_address
+
+from . import jit_cache  # noqa: F401  (a stale numba cache dropped before any kernel loads)
+
+# LAPACK sgetrs(trans, n, nrhs, a, lda, ipiv, b, ldb, info), every argument
+# by reference (Fortran), from scipy's Cython LAPACK: a symbol by name (not
+# a ctypes pointer), so that the kernels calling it can be cached.
+llvmlite.binding.add_symbol("flexfin_sgetrs", get_cython_function_address(
+    "scipy.linalg.cython_lapack", "sgetrs"))
+_SGETRS = types.ExternalFunction("flexfin_sgetrs", types.void(*([types.voidptr] * 9)))
 
 def _lu_factor(a: np.ndarray):
     """LU factors of ``a`` (LAPACK getrf; scipy.linalg.lu_factor's checks
@@ -19,24 +33,54 @@ def _lu_factor(a: np.ndarray):
 
 
 def _lu_solve(factors, b: np.ndarray) -> np.ndarray:
-    """Solve with :func:`_lu_factor`'s factors, or those factors rounded to
-    single precision (a preconditioner's: a single-precision answer, in
-    double; sgetrs reads half the bytes and runs twice the lanes)."""
+    """Solve with :func:`_lu_factor`'s factors (LAPACK getrs)."""
     lu, piv = factors
-    if lu.dtype == np.float32:
-        x, _ = sla.lapack.sgetrs(lu, piv, b.astype(np.float32))
-        return x.astype(np.float64)
     x, _ = sla.lapack.dgetrs(lu, piv, b)
     return x
 
 
-def preconditioned_gmres(apply_a, precondition, b: np.ndarray, tol: float, max_iter: int,
-                         x0: np.ndarray | None = None):
-    """Solve A x = b by right-preconditioned GMRES from ``x0`` (default
-    M^-1 b, M the preconditioner; ``precondition(v)`` = M^-1 v).
+def single_precision(factors):
+    """:func:`_lu_factor`'s factors rounded to single precision for
+    :func:`preconditioned_gmres`: (LU column-major float32, 1-based int32
+    pivots, as LAPACK's sgetrs takes them)."""
+    lu, piv = factors
+    return np.asfortranarray(lu, dtype=np.float32), (piv + 1).astype(np.int32)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _solve_single(lu, piv1, b, work, out):
+    """out = (P L U)^-1 b in single precision (sgetrs), b and out in double;
+    ``work``: (n,) float32 scratch."""
+    n = b.shape[0]
+    for i in range(n):
+        work[i] = np.float32(b[i])
+    trans = np.array([78], dtype=np.uint8)  # "N"
+    ints = np.array([n, 1, n, n, 0], dtype=np.int32)  # n, nrhs, lda, ldb, info
+    _SGETRS(trans.ctypes, ints[0:].ctypes, ints[1:].ctypes, lu.ctypes, ints[2:].ctypes,
+            piv1.ctypes, work.ctypes, ints[3:].ctypes, ints[4:].ctypes)
+    for i in range(n):
+        out[i] = np.float64(work[i])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _kutta_product(a, column, x, out):
+    """out = (A + K e^T) x, e = e_(N-1) - e_0 (the explicit Kutta row)."""
+    out[:] = a @ x
+    ex = x[-1] - x[0]
+    for i in range(out.shape[0]):
+        out[i] += column[i] * ex
+
+
+def preconditioned_gmres(a: np.ndarray, column: np.ndarray, pre, b: np.ndarray, tol: float,
+                         max_iter: int, x0: np.ndarray | None = None):
+    """Solve (A + K e^T) x = b (A (N, N), K = ``column``, e = e_(N-1) - e_0:
+    the panel system with the explicit Kutta condition; ``column`` zero for
+    a plain A x = b) by right-preconditioned GMRES from ``x0`` (default
+    M^-1 b), M the LU factors ``pre`` of a nearby matrix in single
+    precision (:func:`single_precision`).
 
     Krylov space of A M^-1 from the residual r0 = b - A x0, basis by
-    modified Gram-Schmidt run twice (orthogonal to rounding).  The small
+    classical Gram-Schmidt run twice (orthogonal to rounding).  The small
     least-squares problem min |beta e1 - H y| is kept triangular by Givens
     rotations applied as H grows (Saad 2003, Sec. 6.5.3): its residual
     estimate is the last entry of the rotated right-hand side, and y is one
@@ -46,49 +90,80 @@ def preconditioned_gmres(apply_a, precondition, b: np.ndarray, tol: float, max_i
     products w_k = A d_k kept as they come, x = x0 + sum_k y_k d_k has
     b - A x = r0 - sum_k y_k w_k exactly (in rounding, to ~1e-16 |A| |x|,
     far below the tolerance); an iterative solve of the bent foil takes one
-    product fewer per solve (5.3 -> 4.3 at 700 panels, one hinge).
+    product fewer per solve (5.3 -> 4.3 at 700 panels, one hinge).  The
+    whole iteration is one compiled call (:func:`_gmres`): in Python its
+    small array operations cost ~0.05 ms an iteration and ~0.1 ms a solve
+    at 700 panels, a fifth of the solve.
 
     Returns (x, iterations, converged)."""
-    x = precondition(b) if x0 is None else x0.copy()
-    r = b - apply_a(x)
-    target = tol * np.linalg.norm(b)
-    beta = np.linalg.norm(r)
+    a = np.ascontiguousarray(a)
+    column = np.ascontiguousarray(column, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    if x0 is None:
+        x0 = np.empty(b.size)
+        _solve_single(pre[0], pre[1], b, np.empty(b.size, dtype=np.float32), x0)
+    return _gmres(a, column, pre[0], pre[1], b, tol, max_iter, np.ascontiguousarray(x0))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _gmres(a, column, lu, piv1, b, tol, max_iter, x0):
+    """:func:`preconditioned_gmres`' iteration."""
+    n = b.shape[0]
+    work = np.empty(n, dtype=np.float32)
+    x = x0.copy()
+    r = np.empty(n)
+    _kutta_product(a, column, x, r)
+    for i in range(n):
+        r[i] = b[i] - r[i]
+    target = tol * np.sqrt(np.dot(b, b))
+    beta = np.sqrt(np.dot(r, r))
     if beta <= target:
         return x, 0, True
-    n = b.size
     basis = np.empty((max_iter + 1, n))
     directions = np.empty((max_iter, n))
     products = np.empty((max_iter, n))  # A directions[k], before orthogonalization
     tri = np.zeros((max_iter, max_iter))  # R of the rotated Hessenberg matrix
-    cos, sin = np.zeros(max_iter), np.zeros(max_iter)
+    cos = np.zeros(max_iter)
+    sin = np.zeros(max_iter)
     g = np.zeros(max_iter + 1)  # the rotated beta e1
     g[0] = beta
     basis[0] = r / beta
+    w = np.empty(n)
     for k in range(max_iter):
-        directions[k] = precondition(basis[k])
-        products[k] = apply_a(directions[k])
-        w = products[k].copy()
+        _solve_single(lu, piv1, basis[k], work, directions[k])
+        _kutta_product(a, column, directions[k], products[k])
+        w[:] = products[k]
         h = np.zeros(k + 2)
         for _ in range(2):
             c = basis[:k + 1] @ w
             w -= c @ basis[:k + 1]
             h[:k + 1] += c
-        h[k + 1] = np.linalg.norm(w)
+        h[k + 1] = np.sqrt(np.dot(w, w))
         for i in range(k):  # the earlier rotations on the new column
-            h[i], h[i + 1] = cos[i] * h[i] + sin[i] * h[i + 1], -sin[i] * h[i] + cos[i] * h[i + 1]
+            hi = cos[i] * h[i] + sin[i] * h[i + 1]
+            h[i + 1] = -sin[i] * h[i] + cos[i] * h[i + 1]
+            h[i] = hi
         radius = math.hypot(h[k], h[k + 1])
-        cos[k], sin[k] = h[k] / radius, h[k + 1] / radius
+        cos[k] = h[k] / radius
+        sin[k] = h[k + 1] / radius
         tri[:k, k] = h[:k]
         tri[k, k] = radius
         g[k + 1] = -sin[k] * g[k]
         g[k] = cos[k] * g[k]
         breakdown = h[k + 1] == 0.0
         if abs(g[k + 1]) <= target or breakdown or k == max_iter - 1:
-            y = sla.solve_triangular(tri[:k + 1, :k + 1], g[:k + 1], check_finite=False)
-            x_new = x + y @ directions[:k + 1]
-            if np.linalg.norm(r - y @ products[:k + 1]) <= target:
-                return x_new, k + 1, True
+            m = k + 1
+            y = np.empty(m)  # back-substitution in the triangle
+            for i in range(m - 1, -1, -1):
+                acc = g[i]
+                for j in range(i + 1, m):
+                    acc -= tri[i, j] * y[j]
+                y[i] = acc / tri[i, i]
+            x_new = x + y @ directions[:m]
+            residual = r - y @ products[:m]
+            if np.sqrt(np.dot(residual, residual)) <= target:
+                return x_new, m, True
             if breakdown or k == max_iter - 1:
-                return x_new, k + 1, False
+                return x_new, m, False
         basis[k + 1] = w / h[k + 1]
     return x, max_iter, False

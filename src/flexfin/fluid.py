@@ -46,7 +46,7 @@ import numpy as np
 from . import kernels, kutta
 from .body import BodyState
 # Also named as flexfin.fluid.* by callers and tests.
-from .dense_solve import _lu_factor, _lu_solve, preconditioned_gmres  # noqa: F401
+from .dense_solve import _lu_factor, _lu_solve, preconditioned_gmres, single_precision  # noqa: F401
 from .near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
                         cut_correction)
 
@@ -395,12 +395,8 @@ class PanelMethod:
         iterations."""
         e = self._kutta_vector
         if self._bent_lu is not None and not self._refactor and self.n >= _GMRES_FROM_PANELS:
-            def apply_a(x):
-                return doublet @ x + kutta_col * (e @ x)
-
             mu, iterations, converged = preconditioned_gmres(
-                apply_a, lambda v: _lu_solve(self._bent_lu, v), rhs, _GMRES_TOL, _GMRES_MAX,
-                guess)
+                doublet, kutta_col, self._bent_lu, rhs, _GMRES_TOL, _GMRES_MAX, guess)
             self.solve_stats[0] += 1
             self.solve_stats[1] += iterations
             if converged:
@@ -412,8 +408,7 @@ class PanelMethod:
         factors = _lu_factor(doublet + np.outer(kutta_col, e))
         # The next solves' preconditioner: these factors, rounded to single
         # precision where GMRES will use them.
-        self._bent_lu = ((factors[0].astype(np.float32), factors[1])
-                         if self.n >= _GMRES_FROM_PANELS else factors)
+        self._bent_lu = single_precision(factors) if self.n >= _GMRES_FROM_PANELS else factors
         self._refactor = False
         self._since_factor = [1, 0]
         self.solve_stats[2] += 1

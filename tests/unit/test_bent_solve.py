@@ -13,6 +13,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from flexfin.body import body_state, make_layout
+from flexfin.dense_solve import _lu_factor, single_precision
 from flexfin.fluid import PanelMethod, preconditioned_gmres
 from flexfin.geometry import build_foil
 
@@ -21,10 +22,12 @@ RESIDUAL = 1e-13  # backward error, relative (fluid._GMRES_TOL)
 
 
 def _lu_preconditioner(m):
-    import scipy.linalg as sla
+    """The single-precision LU factors of m, as the solver keeps them."""
+    return single_precision(_lu_factor(m))
 
-    factors = sla.lu_factor(m)
-    return lambda v: sla.lu_solve(factors, v)
+
+def _no_kutta(n):
+    return np.zeros(n)
 
 
 def test_gmres_with_a_nearby_preconditioner_meets_the_direct_solve():
@@ -34,7 +37,7 @@ def test_gmres_with_a_nearby_preconditioner_meets_the_direct_solve():
     a_new = a_old + 1e-3 * rng.normal(size=(n, n)) / n
     b = rng.normal(size=n)
     x, iterations, converged = preconditioned_gmres(
-        lambda v: a_new @ v, _lu_preconditioner(a_old), b, 1e-13, 30)
+        a_new, _no_kutta(n), _lu_preconditioner(a_old), b, 1e-13, 30)
     exact = np.linalg.solve(a_new, b)
     assert converged
     assert 1 <= iterations <= 6  # a 1e-3 change: a few iterations, not N
@@ -53,7 +56,7 @@ def test_gmres_converged_means_the_true_residual_is_under_the_tolerance():
         b = rng.normal(size=n) * 10.0 ** (trial % 5 - 2)
         x0 = None if trial % 2 else np.linalg.solve(a_old, b)
         x, _, converged = preconditioned_gmres(
-            lambda v: a_new @ v, _lu_preconditioner(a_old), b, RESIDUAL, 30, x0)
+            a_new, _no_kutta(n), _lu_preconditioner(a_old), b, RESIDUAL, 30, x0)
         assert converged
         assert np.linalg.norm(b - a_new @ x) <= 1.01 * RESIDUAL * np.linalg.norm(b)
 
@@ -63,7 +66,8 @@ def test_gmres_reports_failure_when_the_preconditioner_is_far_off():
     n = 200
     a = 0.5 * np.eye(n) + rng.normal(size=(n, n)) / np.sqrt(n)
     b = rng.normal(size=n)
-    _, iterations, converged = preconditioned_gmres(lambda v: a @ v, lambda v: v, b, 1e-13, 5)
+    _, iterations, converged = preconditioned_gmres(a, _no_kutta(n), _lu_preconditioner(np.eye(n)),
+                                                    b, 1e-13, 5)
     assert not converged and iterations == 5
 
 
@@ -72,7 +76,8 @@ def test_gmres_from_an_exact_guess_stops_at_once():
     a = np.eye(50) + 0.1 * rng.normal(size=(50, 50))
     b = rng.normal(size=50)
     x0 = np.linalg.solve(a, b)
-    x, iterations, converged = preconditioned_gmres(lambda v: a @ v, lambda v: v, b, 1e-13, 10, x0)
+    x, iterations, converged = preconditioned_gmres(a, _no_kutta(50), _lu_preconditioner(np.eye(50)),
+                                                    b, 1e-13, 10, x0)
     assert converged and iterations == 0 and np.array_equal(x, x0)
 
 

@@ -39,6 +39,11 @@ def _lu_solve(factors, b: np.ndarray) -> np.ndarray:
     return x
 
 
+def _single_factors(matrix: np.ndarray):
+    """:func:`single_precision` factors of ``matrix``."""
+    return single_precision(_lu_factor(matrix))
+
+
 def single_precision(factors):
     """:func:`_lu_factor`'s factors rounded to single precision for
     :func:`preconditioned_gmres`: (LU column-major float32, 1-based int32

@@ -43,10 +43,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels, kutta
+from . import kernels, kutta, rollup
 from .body import BodyState
 # Also named as flexfin.fluid.* by callers and tests.
-from .dense_solve import _lu_factor, _lu_solve, preconditioned_gmres, single_precision  # noqa: F401
+from .dense_solve import (_lu_factor, _lu_solve, _single_factors,  # noqa: F401
+                          preconditioned_gmres, single_precision)
 from .near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
                         cut_correction)
 
@@ -185,6 +186,11 @@ _GMRES_FROM_PANELS = 250
 # computed [rad] (PanelMethod.body_influence); set per solver as
 # PanelMethod.reuse_angle (0: recompute at every pose).
 REUSE_ANGLE = 1e-6
+# A refactorization of the bent foil's matrix started in a second thread
+# (PanelMethod._factor_behind) serves from this many steps on (8.7 ms at
+# 700 panels: about a coupled step, with the roll-up's worker and the
+# solver's threads sharing the cores).
+FACTOR_AHEAD_STEPS = 2
 
 
 
@@ -219,6 +225,11 @@ class PanelMethod:
         self._since_factor = [0, 0]  # solves and GMRES iterations since the factorization
         # Bent-foil solves: [GMRES solves, GMRES iterations, factorizations].
         self.solve_stats = [0, 0, 0]
+        # A factorization under way in a second thread (_factor_behind), the
+        # step from which it serves, and that thread.
+        self._fresh = None
+        self._fresh_step = -1
+        self._factor_pool = None
 
     # ---- influence -------------------------------------------------------
     def body_influence(self, body: BodyState):
@@ -394,6 +405,8 @@ class PanelMethod:
         panels) serves many steps instead of one, each solve a few O(N^2)
         iterations."""
         e = self._kutta_vector
+        if self._fresh is not None and self._guess_step >= self._fresh_step:
+            self._take_fresh_factors()
         if self._bent_lu is not None and not self._refactor and self.n >= _GMRES_FROM_PANELS:
             mu, iterations, converged = preconditioned_gmres(
                 doublet, kutta_col, self._bent_lu, rhs, _GMRES_TOL, _GMRES_MAX, guess)
@@ -403,8 +416,10 @@ class PanelMethod:
                 self._since_factor[0] += 1
                 self._since_factor[1] += iterations
                 solves, spent = self._since_factor
-                self._refactor = iterations * solves > self.n / _PANELS_PER_ITERATION + spent
+                if iterations * solves > self.n / _PANELS_PER_ITERATION + spent:
+                    self._refactor = not self._factor_behind(doublet + np.outer(kutta_col, e))
                 return mu
+        self._drop_fresh_factors()
         factors = _lu_factor(doublet + np.outer(kutta_col, e))
         # The next solves' preconditioner: these factors, rounded to single
         # precision where GMRES will use them.
@@ -413,6 +428,46 @@ class PanelMethod:
         self._since_factor = [1, 0]
         self.solve_stats[2] += 1
         return _lu_solve(factors, rhs)
+
+    def _factor_behind(self, matrix: np.ndarray) -> bool:
+        """Start factorizing ``matrix`` (this evaluation's) in a second
+        thread for the solves from two steps on (LAPACK's getrf releases
+        the GIL), where the process has a core to spare; True if started
+        (or one is already under way).  The factors serve from a fixed
+        step, whatever the threads' timing, so a run gives the same
+        numbers each time; until then GMRES goes on with the older ones."""
+        if self._guess_step < 0 or not rollup._spare_core():
+            return False  # no run's steps to serve from, or no core to spare
+        if self._fresh is None:
+            if self._factor_pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+                self._factor_pool = ThreadPoolExecutor(max_workers=1,
+                                                       thread_name_prefix="flexfin-factor")
+            self._fresh = self._factor_pool.submit(_single_factors, matrix)
+            self._fresh_step = self._guess_step + FACTOR_AHEAD_STEPS
+        return True
+
+    def _take_fresh_factors(self) -> None:
+        """The factors started by :meth:`_factor_behind` become the
+        preconditioner (waiting for them if they are not done)."""
+        self._bent_lu = self._fresh.result()
+        self._fresh = None
+        self._refactor = False
+        self._since_factor = [0, 0]
+        self.solve_stats[2] += 1
+
+    def _drop_fresh_factors(self) -> None:
+        """Forget factors under way (a factorization here supersedes them)."""
+        if self._fresh is not None:
+            self._fresh.result()
+            self._fresh = None
+
+    def close(self) -> None:
+        """End the factorizing thread (a run's end)."""
+        self._drop_fresh_factors()
+        if self._factor_pool is not None:
+            self._factor_pool.shutdown(wait=True)
+            self._factor_pool = None
 
     def _loads(self, body, mu, sigma, mu_kutta, dmu_dt) -> FluidSolution:
         dmu_ds = surface_derivative(mu, body.length)

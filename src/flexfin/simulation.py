@@ -302,6 +302,7 @@ class Simulation:
             raise RunInterrupted(n_done, n_done * self.dt, partial) from None
         finally:
             ahead.close()
+            self.fluid.close()
             bar.close()
         body = step.body if step is not None else body
         return self._result(rec.trimmed(n_done), body, wake, wallclock.perf_counter() - start)

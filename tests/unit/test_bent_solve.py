@@ -121,3 +121,42 @@ def _bend(solver, layout, kutta_col, rng, panels):
             assert np.max(np.abs(mu - exact)) < BOUND * np.max(np.abs(exact))
             n_solves += 1
     return n_solves
+
+
+def test_a_run_that_refactorizes_behind_gives_the_same_numbers_each_time(monkeypatch):
+    """The bent foil's refactorizations run in a second thread and serve
+    from a fixed step (fluid.FACTOR_AHEAD_STEPS), whatever the threads'
+    timing: two runs give the same numbers to the bit, and a run that
+    factorizes in place (no core to spare) the same to 1e-7.  The two
+    differ only in which factors precondition the GMRES solves, each
+    converged to 1e-13 of its right-hand side; a coupled run turns any
+    such rounding-level change into ~1e-8 of its coefficients (measured
+    1.9e-8 for a changed summation order, docs/performance.md, session 7;
+    1.5e-8 here), far under the issue's 1e-6."""
+    from pathlib import Path
+
+    from flexfin import fluid, rollup
+    from flexfin.case import load_case
+    from flexfin.simulation import Simulation
+
+    root = Path(__file__).resolve().parents[2]
+    case = load_case(root / "examples" / "one_hinge.toml").with_updates(
+        {"foil.panels": 300, "solver.steps_per_cycle": 60, "solver.max_cycles": 1,
+         "solver.min_cycles": 1})
+    made = []
+    single_factors = fluid._single_factors
+
+    def counted(matrix):
+        made.append(1)
+        return single_factors(matrix)
+
+    monkeypatch.setattr(fluid, "_single_factors", counted)
+    monkeypatch.setattr(rollup, "_spare_core", lambda: True)
+    runs = [Simulation(case).run(progress=False).metrics for _ in range(2)]
+    assert len(made) >= 2  # each run refactorized behind at least once
+    for key in ("Ct", "Cp", "eta"):
+        assert runs[0][key] == runs[1][key]
+    monkeypatch.setattr(rollup, "_spare_core", lambda: False)
+    in_place = Simulation(case).run(progress=False).metrics
+    for key in ("Ct", "Cp", "eta"):
+        assert abs(in_place[key] - runs[0][key]) <= 1e-7 * abs(runs[0][key])

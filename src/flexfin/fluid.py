@@ -397,7 +397,9 @@ class PanelMethod:
         ``guess`` (the last evaluation's surface potential), preconditioned
         with the LU factors of an earlier, nearby matrix
         (:func:`preconditioned_gmres`), refactorizing when that matrix has
-        aged so far that the iterations cost more than a fresh one.
+        aged so far that the iterations cost more than a fresh one: in a
+        second thread where the process has a core to spare, the new
+        factors serving from the step after next (:meth:`_factor_behind`).
 
         As the hinges bend only the blocks between elements (and the
         deforming panels' rows and columns) change, by the hinges' motion

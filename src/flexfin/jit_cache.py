@@ -37,7 +37,7 @@ PACKAGE = Path(__file__).resolve().parent
 # The modules that define numba kernels (cache=True), and where the hash
 # of their sources is kept.
 SOURCES = ("chain_solve.py", "dense_solve.py", "structure.py", "kernels/__init__.py",
-           "kernels/body_kernels.py", "kernels/dispatch.py", "kernels/fmm.py", "kernels/panels.py", "kernels/series.py",
+           "kernels/body_kernels.py", "kernels/dispatch.py", "kernels/fmm.py", "kernels/near.py", "kernels/panels.py", "kernels/series.py",
            "kernels/tree.py", "kernels/vortices.py")
 STAMP = PACKAGE / "__pycache__" / "numba-sources.sha256"
 

@@ -746,13 +746,13 @@ def test_the_panels_across_a_polygon_are_those_of_the_vectorized_test():
 
 
 def test_the_fmm_near_field_of_doublet_panels_is_the_exact_angle_sum():
-    """fmm._near_doublets and _near_doublets_gradient (targets innermost,
+    """near._near_doublets and _near_doublets_gradient (targets innermost,
     the series angle where a panel is far, atan2 where not) against the
     panel-by-panel atan2 sums and end-vortex velocities: targets far from,
     next to, behind and on the line of short and long panels."""
     import math
 
-    from flexfin.kernels import fmm
+    from flexfin.kernels import near
     rng = np.random.default_rng(12)
     q1 = rng.uniform(-1.0, 1.0, size=(40, 2))
     q2 = q1 + rng.normal(scale=0.05, size=(40, 2))
@@ -774,10 +774,10 @@ def test_the_fmm_near_field_of_doublet_panels_is_the_exact_angle_sum():
     for lo, hi in ((0, 44), (44, 48)):
         out = np.zeros(targets.shape[0], dtype=complex)
         dout = np.zeros(targets.shape[0], dtype=complex)
-        fmm._near_doublets(targets, lo, hi, q1, q2, mu, 0, 40, np.empty((6, 48)), out)
+        near._near_doublets(targets, lo, hi, q1, q2, mu, 0, 40, np.empty((6, 48)), out)
         assert np.allclose(out.imag[lo:hi], ref[lo:hi], rtol=0, atol=1e-14)
         out[:] = 0.0
-        fmm._near_doublets_gradient(targets, lo, hi, q1, q2, mu, 0, 40, np.empty((6, 48)), out,
+        near._near_doublets_gradient(targets, lo, hi, q1, q2, mu, 0, 40, np.empty((6, 48)), out,
                                     dout)
         assert np.allclose(out.imag[lo:hi], ref[lo:hi], rtol=0, atol=1e-14)
         assert np.allclose(dout[lo:hi], ref_grad[lo:hi], rtol=1e-12, atol=1e-12)

@@ -14,7 +14,7 @@ import math
 
 from numba import njit
 
-from .panels import _FAR_TAN, _TINY_R2, TWO_PI, _subtended_angle
+from .panels import _TINY_R2, TWO_PI, _far_angle, _is_far, _subtended_angle
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -71,6 +71,22 @@ def _near_sources(targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _add_near_angles(ax, ay, bx, by, sj, px, py, n, phi):
+    """phi[k] += sj times the angle the panel (a, b) subtends at target k
+    (k < n), by atan2, for the targets the panel is not far from (the
+    series' pass of :func:`_near_doublets` left those out)."""
+    for k in range(n):
+        r1x = ax - px[k]
+        r1y = ay - py[k]
+        r2x = bx - px[k]
+        r2y = by - py[k]
+        cross = r1x * r2y - r1y * r2x
+        dot = r1x * r2x + r1y * r2y
+        if not _is_far(cross, dot):
+            phi[k] += sj * math.atan2(cross, dot)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _near_doublets(targets, i0, i1, q1, q2, strength, j0, j1, buf, out):
     """Doublet panels j0 <= j < j1 at targets i0 <= i < i1 (at most
     _FMM_LEAF): i phi, each target's sum over the panels in their order.
@@ -101,26 +117,11 @@ def _near_doublets(targets, i0, i1, q1, q2, strength, j0, j1, buf, out):
             r2y = by - py[k]
             cross = r1x * r2y - r1y * r2x
             dot = r1x * r2x + r1y * r2y
-            t = cross / dot
-            z = -t * t
-            p = 1.0 / 11.0 + z * (1.0 / 13.0)
-            p = 1.0 / 9.0 + z * p
-            p = 1.0 / 7.0 + z * p
-            p = 1.0 / 5.0 + z * p
-            p = 1.0 / 3.0 + z * p
-            far = dot > 0.0 and abs(cross) <= _FAR_TAN * dot
-            phi[k] += sj * (t + t * z * p) if far else 0.0
+            far = _is_far(cross, dot)
+            phi[k] += sj * _far_angle(cross / dot) if far else 0.0
             misses += 0 if far else 1
         if misses > 0:
-            for k in range(n):
-                r1x = ax - px[k]
-                r1y = ay - py[k]
-                r2x = bx - px[k]
-                r2y = by - py[k]
-                cross = r1x * r2y - r1y * r2x
-                dot = r1x * r2x + r1y * r2y
-                if not (dot > 0.0 and abs(cross) <= _FAR_TAN * dot):
-                    phi[k] += sj * math.atan2(cross, dot)
+            _add_near_angles(ax, ay, bx, by, sj, px, py, n, phi)
     for k in range(n):
         out[i0 + k] += complex(0.0, phi[k] / TWO_PI)
 
@@ -159,15 +160,8 @@ def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, buf, out,
             r2y = by - py[k]
             cross = r1x * r2y - r1y * r2x
             dot = r1x * r2x + r1y * r2y
-            t = cross / dot
-            z = -t * t
-            p = 1.0 / 11.0 + z * (1.0 / 13.0)
-            p = 1.0 / 9.0 + z * p
-            p = 1.0 / 7.0 + z * p
-            p = 1.0 / 5.0 + z * p
-            p = 1.0 / 3.0 + z * p
-            far = dot > 0.0 and abs(cross) <= _FAR_TAN * dot
-            phi[k] += sj * (t + t * z * p) if far else 0.0
+            far = _is_far(cross, dot)
+            phi[k] += sj * _far_angle(cross / dot) if far else 0.0
             misses += 0 if far else 1
             # z - Q = -r: 1 / (z - Q) = -(r_x - i r_y) / |r|^2
             r1 = r1x * r1x + r1y * r1y
@@ -175,15 +169,7 @@ def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, buf, out,
             fr[k] += sj * (-r1x / r1 + r2x / r2)
             fi[k] -= sj * (-r1y / r1 + r2y / r2)
         if misses > 0:
-            for k in range(n):
-                r1x = ax - px[k]
-                r1y = ay - py[k]
-                r2x = bx - px[k]
-                r2y = by - py[k]
-                cross = r1x * r2y - r1y * r2x
-                dot = r1x * r2x + r1y * r2y
-                if not (dot > 0.0 and abs(cross) <= _FAR_TAN * dot):
-                    phi[k] += sj * math.atan2(cross, dot)
+            _add_near_angles(ax, ay, bx, by, sj, px, py, n, phi)
     for k in range(n):
         out[i0 + k] += complex(0.0, phi[k] / TWO_PI)
         dout[i0 + k] -= complex(fr[k], fi[k]) / TWO_PI

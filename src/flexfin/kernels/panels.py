@@ -40,16 +40,28 @@ def _panel_angle(cross, dot):
     rounding of the result): the same value to rounding (measured 3.5e-16
     relative at most), a third of the cost of atan2 (a library call the
     loop cannot keep in registers)."""
-    if dot > 0.0 and abs(cross) <= _FAR_TAN * dot:
-        t = cross / dot
-        z = -t * t
-        p = 1.0 / 11.0 + z * (1.0 / 13.0)
-        p = 1.0 / 9.0 + z * p
-        p = 1.0 / 7.0 + z * p
-        p = 1.0 / 5.0 + z * p
-        p = 1.0 / 3.0 + z * p
-        return t + t * z * p
+    if _is_far(cross, dot):
+        return _far_angle(cross / dot)
     return math.atan2(cross, dot)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _is_far(cross, dot):
+    """Whether a panel with these cross and dot products of its end points'
+    offsets subtends |tan| <= _FAR_TAN (the series' range)."""
+    return dot > 0.0 and abs(cross) <= _FAR_TAN * dot
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _far_angle(t):
+    """atan t by its series to t^13 (:func:`_panel_angle`), for |t| <= _FAR_TAN."""
+    z = -t * t
+    p = 1.0 / 11.0 + z * (1.0 / 13.0)
+    p = 1.0 / 9.0 + z * p
+    p = 1.0 / 7.0 + z * p
+    p = 1.0 / 5.0 + z * p
+    p = 1.0 / 3.0 + z * p
+    return t + t * z * p
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -266,15 +278,8 @@ def _potential_run(px, py, q1, q2, length, tx, ty, j0, j1, rx, ry, lg, work, far
         j = j0 + k
         cross = rx[k] * ry[k + 1] - ry[k] * rx[k + 1]
         dot = rx[k] * rx[k + 1] + ry[k] * ry[k + 1]
-        t = cross / dot
-        z = -t * t
-        p = 1.0 / 11.0 + z * (1.0 / 13.0)
-        p = 1.0 / 9.0 + z * p
-        p = 1.0 / 7.0 + z * p
-        p = 1.0 / 5.0 + z * p
-        p = 1.0 / 3.0 + z * p
-        theta = t + t * z * p
-        far[k] = dot > 0.0 and abs(cross) <= _FAR_TAN * dot
+        theta = _far_angle(cross / dot)
+        far[k] = _is_far(cross, dot)
         u1 = tx[j] * rx[k] + ty[j] * ry[k]
         u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
         y = ty[j] * rx[k] - tx[j] * ry[k]

@@ -4,7 +4,7 @@ docs/performance.md (between the ``issue12_targets`` markers).
 Usage::
 
     python benchmarks/bench_targets.py [--repeats N] [--skip-aitken] [--no-docs]
-        [--json PATH]
+        [--json PATH] [--against SRC [--rounds N]]
 
 Each paper-resolution case (700 panels, 800 steps per cycle, 8 cycles
 forced: ``benchmarks/bench_paper.py rigid|one|two``, and ``one`` with the
@@ -16,6 +16,14 @@ times (default 7) after one warm-up, and its median is reported.  Every
 row notes the load average before and after it; the table says the
 machine, the commit and the time.  Timings on a shared machine mean
 nothing: run this on an idle one (the load column shows whether it was).
+
+``--against SRC`` (the ``src`` folder of another version, e.g. ``git
+archive <commit> src | tar -x -C /tmp/old``) runs every paper case with
+that version too, alternating the two (``--rounds`` pairs, default 1, this
+checkout first in odd rounds and second in even ones), and adds the other
+version's median wall and the ratio of the medians: on a machine whose
+speed drifts by tens of percent within minutes, only runs made one after
+the other compare.
 """
 
 from __future__ import annotations
@@ -47,11 +55,36 @@ def _load() -> str:
     return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def paper_run(args: list[str]) -> dict:
-    """One bench_paper.py run in a fresh process; its JSON object."""
+def paper_run(args: list[str], src: str | None = None) -> dict:
+    """One bench_paper.py run in a fresh process (with the package of the
+    folder ``src`` where given); its JSON object."""
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = str(Path(src).resolve())
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_paper.py"), *args],
-                         capture_output=True, text=True, check=True, cwd=ROOT)
+                         capture_output=True, text=True, check=True, cwd=ROOT, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def paired_runs(args: list[str], against: str, rounds: int) -> dict:
+    """This checkout's and ``against``'s runs of one case, alternated: the
+    median run of this checkout (its JSON object) with ``walls_s``, and
+    under ``against`` the other's walls, median and the ratio of medians."""
+    mine, theirs = [], []
+    for r in range(rounds):
+        order = ((mine, None), (theirs, against)) if r % 2 == 0 else \
+            ((theirs, against), (mine, None))
+        for runs, src in order:
+            runs.append(paper_run(args, src))
+    mine.sort(key=lambda x: x["wall_s"])
+    theirs.sort(key=lambda x: x["wall_s"])
+    out = dict(mine[(len(mine) - 1) // 2])
+    out["walls_s"] = [x["wall_s"] for x in mine]
+    other = theirs[(len(theirs) - 1) // 2]
+    out["against"] = {"src": against, "walls_s": [x["wall_s"] for x in theirs],
+                      "wall_s": other["wall_s"], "ratio": out["wall_s"] / other["wall_s"],
+                      "metrics": other["metrics"]}
+    return out
 
 
 def baseline_process(repeats: int) -> dict:
@@ -96,6 +129,7 @@ def markdown(rows: list[tuple[str, dict, float]], base: dict | None, when: str) 
              "| case | wall | CPU | iterations / step | Ct / Cp / eta | target (wall) | "
              "wall / target | load before -> after |",
              "|---|---|---|---|---|---|---|---|"]
+    paired = [(label, r) for label, r, _ in rows if "against" in r]
     for label, r, target in rows:
         m = r["metrics"]
         load = ("/".join(f"{x:.1f}" for x in r["load_before"]) + " -> "
@@ -110,7 +144,23 @@ def markdown(rows: list[tuple[str, dict, float]], base: dict | None, when: str) 
                      f"{len(base['walls_s'])} ({walls}) | {base['median_s']:.2f} s | - | 1 | - | "
                      f"{BASELINE_TARGET:g} s | {base['median_s'] / BASELINE_TARGET:.2f} | "
                      f"{base['load_before']} -> {base['load_after']} |")
+    if paired:
+        lines += ["", f"Paired with `{paired[0][1]['against']['src']}` (`--against`), the two "
+                  "versions alternating, medians of the walls (each run's wall in brackets):", "",
+                  "| case | this checkout | against | ratio | largest relative change of Ct, Cp, eta |",
+                  "|---|---|---|---|---|"]
+        for label, r in paired:
+            a = r["against"]
+            change = max(abs(float(r["metrics"][k]) / float(a["metrics"][k]) - 1.0)
+                         for k in ("Ct", "Cp", "eta"))
+            lines.append(f"| {label} | {r['wall_s']:.1f} s ({_walls(r['walls_s'])}) | "
+                         f"{a['wall_s']:.1f} s ({_walls(a['walls_s'])}) | {a['ratio']:.3f} | "
+                         f"{change:.1e} |")
     return "\n".join(lines)
+
+
+def _walls(walls: list[float]) -> str:
+    return ", ".join(f"{w:.1f}" for w in walls)
 
 
 def write_docs(text: str) -> None:
@@ -128,13 +178,18 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-aitken", action="store_true", help="leave out the Aitken run")
     ap.add_argument("--no-docs", action="store_true", help="do not write docs/performance.md")
     ap.add_argument("--json", metavar="PATH", help="also write the raw results to PATH")
+    ap.add_argument("--against", metavar="SRC",
+                    help="another version's src folder, its runs alternating with this one's")
+    ap.add_argument("--rounds", type=int, default=1, help="pairs of runs per case (--against)")
     args = ap.parse_args(argv)
     when = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     rows = []
     for label, bench_args, target in PAPER_CASES:
         if args.skip_aitken and "aitken" in bench_args:
             continue
-        rows.append((label, paper_run(bench_args), target))
+        result = (paired_runs(bench_args, args.against, args.rounds) if args.against
+                  else paper_run(bench_args))
+        rows.append((label, result, target))
         print(label, json.dumps(rows[-1][1]), file=sys.stderr, flush=True)
     base = baseline_process(args.repeats) if args.repeats > 0 else None
     text = markdown(rows, base, when)

@@ -40,8 +40,15 @@ def _lu_solve(factors, b: np.ndarray) -> np.ndarray:
 
 
 def _single_factors(matrix: np.ndarray):
-    """:func:`single_precision` factors of ``matrix``."""
-    return single_precision(_lu_factor(matrix))
+    """LU factors of ``matrix`` rounded to single precision, factorized in
+    single precision (LAPACK sgetrf: half the bytes and about half the time
+    of dgetrf, and as good a preconditioner, :data:`fluid._GMRES_TOL`), in
+    the form of :func:`single_precision`."""
+    lu, piv, info = sla.lapack.sgetrf(np.asfortranarray(matrix, dtype=np.float32),
+                                      overwrite_a=True)
+    if info > 0:
+        raise np.linalg.LinAlgError("the panel system is singular: check the foil's panels")
+    return np.asfortranarray(lu), (piv + 1).astype(np.int32)
 
 
 def single_precision(factors):

@@ -158,17 +158,21 @@ class PotentialHistory:
 
 
 # The bent foil's solve (PanelMethod._solve_bending): GMRES preconditioned by
-# the LU factors of an earlier, nearby matrix, rounded to single precision
+# the LU factors of an earlier, nearby matrix, in single precision
 # (a preconditioner's own error, ~1e-7 relative, is far below its aging,
 # ~1e-2 per iteration, and the iteration counts are those of the double
-# factors: 2820 against 2799 in 400 steps at 700 panels; the products and
+# factors: 2820 against 2799 in 400 steps at 700 panels, double factors
+# rounded; factorized in single precision, sgetrf, 10822 against 10782 in
+# 1600 steps, one hinge, one thread; the products and
 # residuals stay in double; the triangular solves take 0.05 instead of
 # 0.14 ms at 700 panels).  Converged when the residual is below _GMRES_TOL
 # of the right-hand side (2-norms; a direct solve's own backward error is
 # ~1e-15 here).  A factorization costs about N /
 # _PANELS_PER_ITERATION GMRES iterations (O(N^3) against one triangular
 # solve and one product, O(N^2), plus ~40 us of Python: measured 8 ms
-# against 0.35 ms at 700 panels, 0.12 ms against 0.05 ms at 150); the next
+# (double; 5.3 ms since the factors are computed in single precision, left
+# at 35 so that the refactorizations stay as they were measured) against
+# 0.35 ms at 700 panels, 0.12 ms against 0.05 ms at 150); the next
 # call refactorizes once an iteration count exceeds the mean cost per solve
 # since the last factorization, the factorization included (the
 # preconditioner ages as the hinges move, and that is when a fresh one
@@ -223,6 +227,7 @@ class PanelMethod:
         self._bent_lu = None  # factors of a recent bent-foil matrix (the preconditioner)
         self._refactor = False  # the last GMRES solve took many iterations
         self._since_factor = [0, 0]  # solves and GMRES iterations since the factorization
+        self._last_iterations = 0  # the last converged GMRES solve's
         # Bent-foil solves: [GMRES solves, GMRES iterations, factorizations].
         self.solve_stats = [0, 0, 0]
         # A factorization under way in a second thread (_factor_behind), the
@@ -403,33 +408,61 @@ class PanelMethod:
 
         As the hinges bend only the blocks between elements (and the
         deforming panels' rows and columns) change, by the hinges' motion
-        since the factorization: a factorization (O(N^3), 8 ms at 700
+        since the factorization: a factorization (O(N^3), 5.3 ms at 700
         panels) serves many steps instead of one, each solve a few O(N^2)
         iterations."""
         e = self._kutta_vector
         if self._fresh is not None and self._guess_step >= self._fresh_step:
             self._take_fresh_factors()
         if self._bent_lu is not None and not self._refactor and self.n >= _GMRES_FROM_PANELS:
-            mu, iterations, converged = preconditioned_gmres(
-                doublet, kutta_col, self._bent_lu, rhs, _GMRES_TOL, _GMRES_MAX, guess)
-            self.solve_stats[0] += 1
-            self.solve_stats[1] += iterations
+            mu, converged = self._gmres(doublet, kutta_col, rhs, guess)
             if converged:
-                self._since_factor[0] += 1
-                self._since_factor[1] += iterations
-                solves, spent = self._since_factor
-                if iterations * solves > self.n / _PANELS_PER_ITERATION + spent:
+                if self._aged():
                     self._refactor = not self._factor_behind(doublet + np.outer(kutta_col, e))
                 return mu
         self._drop_fresh_factors()
-        factors = _lu_factor(doublet + np.outer(kutta_col, e))
-        # The next solves' preconditioner: these factors, rounded to single
-        # precision where GMRES will use them.
-        self._bent_lu = single_precision(factors) if self.n >= _GMRES_FROM_PANELS else factors
+        matrix = doublet + np.outer(kutta_col, e)
         self._refactor = False
         self._since_factor = [1, 0]
         self.solve_stats[2] += 1
+        if self.n >= _GMRES_FROM_PANELS:
+            # Factorized in single precision (5.3 against 7.0 ms at 700
+            # panels) and solved by GMRES with those fresh factors, as every
+            # later solve until the next factorization: a sweep worker of
+            # one thread, which factorizes here, 3 % faster (one hinge).
+            self._bent_lu = _single_factors(matrix)
+            mu, converged = self._gmres(doublet, kutta_col, rhs, guess)
+            if converged:
+                return mu
+        factors = _lu_factor(matrix)
+        # The next solves' preconditioner: these factors, rounded to single
+        # precision where GMRES will use them.
+        self._bent_lu = single_precision(factors) if self.n >= _GMRES_FROM_PANELS else factors
         return _lu_solve(factors, rhs)
+
+    def _gmres(self, doublet, kutta_col, rhs, guess):
+        """(mu, converged): GMRES preconditioned by the current factors,
+        counted in ``solve_stats`` and in the solves since the factorization."""
+        mu, iterations, converged = preconditioned_gmres(
+            doublet, kutta_col, self._bent_lu, rhs, _GMRES_TOL, _GMRES_MAX, guess)
+        self.solve_stats[0] += 1
+        self.solve_stats[1] += iterations
+        if converged:
+            self._since_factor[0] += 1
+            self._since_factor[1] += iterations
+            self._last_iterations = iterations
+        return mu, converged
+
+    def _aged(self) -> bool:
+        """Whether the preconditioner has aged so far that a fresh one pays:
+        the last solve's iterations exceed the mean cost per solve since
+        the factorization, the factorization included (N /
+        _PANELS_PER_ITERATION iterations, also where a second thread
+        factorizes: refactorizing there whenever the iterations rise, 190
+        instead of 69 factorizations in 1600 steps, saved 10 % of the
+        iterations and no time)."""
+        solves, spent = self._since_factor
+        return self._last_iterations * solves > self.n / _PANELS_PER_ITERATION + spent
 
     def _factor_behind(self, matrix: np.ndarray) -> bool:
         """Start factorizing ``matrix`` (this evaluation's) in a second

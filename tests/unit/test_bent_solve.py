@@ -61,6 +61,30 @@ def test_gmres_converged_means_the_true_residual_is_under_the_tolerance():
         assert np.linalg.norm(b - a_new @ x) <= 1.01 * RESIDUAL * np.linalg.norm(b)
 
 
+def test_single_precision_factors_reproduce_the_matrix_to_single_precision():
+    """_single_factors (LAPACK sgetrf of the float32 rounding): P L U equals
+    the matrix to ~n eps_32 (here within 1e-5 of its largest entry), in the
+    form GMRES takes (column-major float32, 1-based int32 pivots), and as a
+    preconditioner of the matrix itself GMRES converges in a few iterations."""
+    from flexfin.dense_solve import _single_factors
+
+    rng = np.random.default_rng(5)
+    n = 300
+    a = 0.5 * np.eye(n) + rng.normal(size=(n, n)) / n
+    lu, piv = _single_factors(a)
+    assert lu.dtype == np.float32 and lu.flags.f_contiguous and piv.dtype == np.int32
+    lower = np.tril(lu.astype(np.float64), -1) + np.eye(n)
+    upper = np.triu(lu.astype(np.float64))
+    pa = a.copy()
+    for i, p in enumerate(piv - 1):  # the row swaps, in LAPACK's order
+        pa[[i, p]] = pa[[p, i]]
+    assert np.max(np.abs(lower @ upper - pa)) < 1e-5 * np.max(np.abs(a))
+    b = rng.normal(size=n)
+    x, iterations, converged = preconditioned_gmres(a, _no_kutta(n), (lu, piv), b, 1e-13, 30)
+    assert converged and iterations <= 3
+    assert np.max(np.abs(x - np.linalg.solve(a, b))) < BOUND * np.max(np.abs(x))
+
+
 def test_gmres_reports_failure_when_the_preconditioner_is_far_off():
     rng = np.random.default_rng(2)
     n = 200
@@ -85,7 +109,10 @@ def test_gmres_from_an_exact_guess_stops_at_once():
 def test_the_bent_solve_equals_a_direct_solve_over_a_bending_sequence(panels):
     """A hinge at 0.6 c bending through 0..6 deg in steps of 0.15 deg, with
     two coupling-like re-solves at each pose: every solution meets
-    numpy's dense solve of that pose's matrix (bounds above); at 300 panels one
+    numpy's dense solve of that pose's matrix, its residual under 1e-13 of
+    the right-hand side and its error under the condition number times
+    that (every solve at 300 panels is a GMRES solve, those right after a
+    factorization too: measured 1.5e-11 relative, max norm); at 300 panels one
     factorization serves many poses, at 120 each pose factorizes."""
     geometry = build_foil(0.1, "teardrop", 0.1, panels, (0.6,))
     layout = make_layout(geometry, 0.01)
@@ -97,7 +124,9 @@ def test_the_bent_solve_equals_a_direct_solve_over_a_bending_sequence(panels):
     gmres_solves, iterations, factorizations = solver.solve_stats
     if panels >= 250:
         assert factorizations < n_solves / 4  # 12 of 80 measured
-        assert gmres_solves + factorizations == n_solves
+        # every solve by GMRES, those right after a factorization (single
+        # precision) with the fresh factors
+        assert gmres_solves == n_solves
     else:
         assert factorizations == n_solves and gmres_solves == 0
 
@@ -118,7 +147,10 @@ def _bend(solver, layout, kutta_col, rng, panels):
             matrix = doublet + np.outer(kutta_col, solver._kutta_vector)
             exact = np.linalg.solve(matrix, rhs)
             assert np.linalg.norm(rhs - matrix @ mu) <= RESIDUAL * np.linalg.norm(rhs)
-            assert np.max(np.abs(mu - exact)) < BOUND * np.max(np.abs(exact))
+            # the forward error the backward error allows: kappa times it
+            # (2-norms; kappa 60-180 here), plus the dense solve's own
+            kappa = np.linalg.cond(matrix)
+            assert np.linalg.norm(mu - exact) <= kappa * (RESIDUAL + 1e-15) * np.linalg.norm(exact)
             n_solves += 1
     return n_solves
 
@@ -133,6 +165,7 @@ def test_a_run_that_refactorizes_behind_gives_the_same_numbers_each_time(monkeyp
     such rounding-level change into ~1e-8 of its coefficients (measured
     1.9e-8 for a changed summation order, docs/performance.md, session 7;
     1.5e-8 here), far under the issue's 1e-6."""
+    import threading
     from pathlib import Path
 
     from flexfin import fluid, rollup
@@ -147,7 +180,8 @@ def test_a_run_that_refactorizes_behind_gives_the_same_numbers_each_time(monkeyp
     single_factors = fluid._single_factors
 
     def counted(matrix):
-        made.append(1)
+        if threading.current_thread().name.startswith("flexfin-factor"):
+            made.append(1)
         return single_factors(matrix)
 
     monkeypatch.setattr(fluid, "_single_factors", counted)

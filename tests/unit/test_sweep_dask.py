@@ -355,3 +355,81 @@ def test_a_sweep_over_a_tls_cluster_gives_the_local_results(tmp_path):
     for name in METRIC_KEYS:
         np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, atol=1e-15,
                                    err_msg=name)
+
+
+class _FakeClient:
+    """What _dask_thread_plan asks of a client: each worker's cores
+    (Client.run) and the scheduler's view of the workers."""
+
+    def __init__(self, workers: dict[str, tuple[str, int, int]]):
+        self.workers = workers  # address -> (host, nthreads, cores)
+
+    def run(self, fn):
+        return {address: cores for address, (_, _, cores) in self.workers.items()}
+
+    def scheduler_info(self):
+        return {"workers": {address: {"host": host, "nthreads": nthreads}
+                            for address, (host, nthreads, _) in self.workers.items()}}
+
+
+def test_the_thread_plan_shares_each_host_s_cores_among_its_task_threads():
+    """Two one-thread workers on a 2-core host get one numba thread each (not
+    numba's default of one per core each, which oversubscribed the cores);
+    a lone worker gets its host's cores; a 16-core host with 4 workers of
+    one thread, 4 each; a host with more task threads than cores, one."""
+    from flexfin.sweep.executors import _dask_thread_plan
+
+    plan = _dask_thread_plan(_FakeClient({
+        "tcp://a:1": ("a", 1, 2), "tcp://a:2": ("a", 1, 2),
+        "tcp://b:1": ("b", 1, 2),
+        **{f"tcp://c:{i}": ("c", 1, 16) for i in range(4)},
+        "tcp://d:1": ("d", 4, 2)}))
+    assert plan["tcp://a:1"] == plan["tcp://a:2"] == 1
+    assert plan["tcp://b:1"] == 2
+    assert all(plan[f"tcp://c:{i}"] == 4 for i in range(4))
+    assert plan["tcp://d:1"] == 1
+
+
+def test_a_client_that_cannot_tell_gives_an_empty_plan():
+    from flexfin.sweep.executors import _dask_thread_plan
+
+    class Broken:
+        def run(self, fn):
+            raise OSError("lost")
+
+    assert _dask_thread_plan(Broken()) == {}
+
+
+def _numba_threads_runner(case):
+    import numba
+
+    raise RuntimeError(f"threads={numba.get_num_threads()}")
+
+
+def test_a_case_on_a_dask_worker_runs_with_the_planned_numba_threads(monkeypatch, tmp_path):
+    """run_case_on_dask sets the task thread's numba threads from the plan
+    (one where the worker is not in it), restores them after, and leaves
+    them alone where the worker's environment sets NUMBA_NUM_THREADS."""
+    import numba
+
+    import distributed
+
+    from flexfin.sweep.executors import run_case_on_dask
+    from flexfin.sweep.task import Task
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs a process of two or more numba threads")
+
+    class Worker:
+        address = "tcp://here:1"
+
+    monkeypatch.setattr(distributed, "get_worker", lambda: Worker())
+    toml = (HERE.parents[1] / "examples" / "baseline.toml").read_text()
+    task = Task("case", toml, str(tmp_path), {}, runner=_numba_threads_runner)
+    before = numba.get_num_threads()
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    assert "threads=1" in run_case_on_dask(task, {"tcp://here:1": 1})["message"]
+    assert "threads=1" in run_case_on_dask(task, {})["message"]  # a worker not planned
+    assert numba.get_num_threads() == before
+    monkeypatch.setenv("NUMBA_NUM_THREADS", str(before))
+    assert f"threads={before}" in run_case_on_dask(task, {"tcp://here:1": 1})["message"]

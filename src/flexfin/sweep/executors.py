@@ -313,7 +313,8 @@ def _run_dask(client, tasks: Sequence[Task], progress: Progress) -> None:
     import uuid
 
     token = uuid.uuid4().hex[:8]
-    futures = {client.submit(run_case_task, task, key=f"flexfin-{task.id}-{token}",
+    plan = _dask_thread_plan(client)
+    futures = {client.submit(run_case_on_dask, task, plan, key=f"flexfin-{task.id}-{token}",
                              pure=False): task for task in tasks}
     pending = set(futures)
     lost = 0
@@ -354,6 +355,51 @@ def _run_dask(client, tasks: Sequence[Task], progress: Progress) -> None:
     if lost:
         raise SchedulerError(f"scheduler error: the scheduler cancelled {lost} cases; "
                              "run the sweep again to resume")
+
+
+def _dask_thread_plan(client) -> dict[str, int]:
+    """The numba threads of a case on each Dask worker (by address): its
+    host's cores shared evenly among the task threads of all the workers
+    on that host (``dask worker --nworkers 2 --nthreads 1`` on 2 cores: one
+    each).  A worker process has numba's default, a thread per core of the
+    machine, whatever its ``--nthreads``: left so, two workers' cases would
+    each run two or three busy threads on one core (measured on 2 cores:
+    8 of 18 two-hinge cases at 700 panels in 11 min against 18 in 13 min
+    on the local pool).  Empty if the cluster cannot tell (the tasks then
+    take one thread each, :func:`run_case_on_dask`)."""
+    try:
+        cores = client.run(os.cpu_count)
+        workers = client.scheduler_info()["workers"]
+    except Exception:  # noqa: BLE001 - a plan is an optimization; one thread is safe
+        return {}
+    per_host: dict[str, int] = {}
+    for info in workers.values():
+        per_host[info.get("host", "")] = per_host.get(info.get("host", ""), 0) + \
+            max(1, int(info.get("nthreads", 1)))
+    return {address: max(1, int(cores.get(address) or 1) // per_host[info.get("host", "")])
+            for address, info in workers.items()}
+
+
+def run_case_on_dask(task: Task, plan: dict[str, int]) -> dict[str, Any]:
+    """:func:`run_case_task` on a Dask worker, its numba threads those of
+    ``plan`` for this worker (:func:`_dask_thread_plan`; one for a worker
+    that joined later), unless the worker was started with
+    ``NUMBA_NUM_THREADS`` set (the user's choice, docs/cluster.md)."""
+    if "NUMBA_NUM_THREADS" in os.environ:
+        return run_case_task(task)
+    import numba
+    from distributed import get_worker
+
+    try:
+        wanted = plan.get(get_worker().address, 1)
+    except ValueError:  # not on a worker (called directly)
+        wanted = 1
+    threads = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(wanted, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        return run_case_task(task)
+    finally:
+        numba.set_num_threads(threads)
 
 
 def _failed_future_outcome(task: Task, err: Exception) -> dict[str, Any] | None:

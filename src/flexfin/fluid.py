@@ -227,7 +227,6 @@ class PanelMethod:
         self._bent_lu = None  # factors of a recent bent-foil matrix (the preconditioner)
         self._refactor = False  # the last GMRES solve took many iterations
         self._since_factor = [0, 0]  # solves and GMRES iterations since the factorization
-        self._last_iterations = 0  # the last converged GMRES solve's
         # Bent-foil solves: [GMRES solves, GMRES iterations, factorizations].
         self.solve_stats = [0, 0, 0]
         # A factorization under way in a second thread (_factor_behind), the
@@ -415,9 +414,9 @@ class PanelMethod:
         if self._fresh is not None and self._guess_step >= self._fresh_step:
             self._take_fresh_factors()
         if self._bent_lu is not None and not self._refactor and self.n >= _GMRES_FROM_PANELS:
-            mu, converged = self._gmres(doublet, kutta_col, rhs, guess)
+            mu, iterations, converged = self._gmres(doublet, kutta_col, rhs, guess)
             if converged:
-                if self._aged():
+                if self._aged(iterations):
                     self._refactor = not self._factor_behind(doublet + np.outer(kutta_col, e))
                 return mu
         self._drop_fresh_factors()
@@ -431,7 +430,7 @@ class PanelMethod:
             # later solve until the next factorization: a sweep worker of
             # one thread, which factorizes here, 3 % faster (one hinge).
             self._bent_lu = _single_factors(matrix)
-            mu, converged = self._gmres(doublet, kutta_col, rhs, guess)
+            mu, _, converged = self._gmres(doublet, kutta_col, rhs, guess)
             if converged:
                 return mu
         factors = _lu_factor(matrix)
@@ -441,7 +440,7 @@ class PanelMethod:
         return _lu_solve(factors, rhs)
 
     def _gmres(self, doublet, kutta_col, rhs, guess):
-        """(mu, converged): GMRES preconditioned by the current factors,
+        """(mu, iterations, converged): GMRES preconditioned by the current factors,
         counted in ``solve_stats`` and in the solves since the factorization."""
         mu, iterations, converged = preconditioned_gmres(
             doublet, kutta_col, self._bent_lu, rhs, _GMRES_TOL, _GMRES_MAX, guess)
@@ -450,19 +449,18 @@ class PanelMethod:
         if converged:
             self._since_factor[0] += 1
             self._since_factor[1] += iterations
-            self._last_iterations = iterations
-        return mu, converged
+        return mu, iterations, converged
 
-    def _aged(self) -> bool:
+    def _aged(self, iterations: int) -> bool:
         """Whether the preconditioner has aged so far that a fresh one pays:
-        the last solve's iterations exceed the mean cost per solve since
+        the last solve's ``iterations`` exceed the mean cost per solve since
         the factorization, the factorization included (N /
         _PANELS_PER_ITERATION iterations, also where a second thread
         factorizes: refactorizing there whenever the iterations rise, 190
         instead of 69 factorizations in 1600 steps, saved 10 % of the
         iterations and no time)."""
         solves, spent = self._since_factor
-        return self._last_iterations * solves > self.n / _PANELS_PER_ITERATION + spent
+        return iterations * solves > self.n / _PANELS_PER_ITERATION + spent
 
     def _factor_behind(self, matrix: np.ndarray) -> bool:
         """Start factorizing ``matrix`` (this evaluation's) in a second

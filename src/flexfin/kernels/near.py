@@ -14,7 +14,7 @@ import math
 
 from numba import njit
 
-from .panels import _TINY_R2, TWO_PI, _far_angle, _is_far, _subtended_angle
+from .panels import TWO_PI, _far_angle, _is_far, _source_terms
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -61,10 +61,7 @@ def _near_sources(targets, i0, i1, q1, q2, strength, tx, ty, j0, j1, out):
             ay = q1[j, 1]
             bx = q2[j, 0]
             by = q2[j, 1]
-            r1sq = max((ax - px) ** 2 + (ay - py) ** 2, _TINY_R2)
-            r2sq = max((bx - px) ** 2 + (by - py) ** 2, _TINY_R2)
-            ut = 0.5 * math.log(r1sq / r2sq)
-            un = _subtended_angle(px, py, ax, ay, bx, by)
+            ut, un = _source_terms(px, py, ax, ay, bx, by)
             vx += strength[j] * (ut * tx[j] - un * ty[j])
             vy += strength[j] * (ut * ty[j] + un * tx[j])
         out[i] += complex(vx, -vy) / TWO_PI

@@ -76,6 +76,16 @@ def _subtended_angle(px, py, ax, ay, bx, by):
     return _panel_angle(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _source_terms(px, py, ax, ay, bx, by):
+    """(u_t, u_n) of a unit source panel from (ax, ay) to (bx, by) at (px,
+    py), times 2 pi, in the panel's frame: ln(r1 / r2) and the subtended
+    angle (the velocity is u_t t + u_n n)."""
+    r1sq = max((ax - px) ** 2 + (ay - py) ** 2, _TINY_R2)
+    r2sq = max((bx - px) ** 2 + (by - py) ** 2, _TINY_R2)
+    return 0.5 * math.log(r1sq / r2sq), _subtended_angle(px, py, ax, ay, bx, by)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _panel_frames(q1, q2):
     """Length and unit tangent of each panel: (K,), (K,), (K,)."""

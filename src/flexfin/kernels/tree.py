@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .panels import _PARALLEL_PAIRS, _TINY_R2, TWO_PI, _panel_frames, _subtended_angle
+from .panels import _PARALLEL_PAIRS, TWO_PI, _panel_frames, _source_terms, _subtended_angle
 from .series import (_LEAF, _RHO_MAX, _SERIES_TOL, _cluster_far, _needed_terms, _series_terms,
                      _tree_series)
 
@@ -189,10 +189,7 @@ def _source_velocity_at(px, py, q1, q2, sigma, tx, ty, gamma, tree, need, series
                 ay = q1[j, 1]
                 bx = q2[j, 0]
                 by = q2[j, 1]
-                r1sq = max((ax - px) ** 2 + (ay - py) ** 2, _TINY_R2)
-                r2sq = max((bx - px) ** 2 + (by - py) ** 2, _TINY_R2)
-                ut = 0.5 * math.log(r1sq / r2sq)
-                un = _subtended_angle(px, py, ax, ay, bx, by)
+                ut, un = _source_terms(px, py, ax, ay, bx, by)
                 vx += sigma[j] * (ut * tx[j] - un * ty[j])
                 vy += sigma[j] * (ut * ty[j] + un * tx[j])
                 if vortices:

@@ -372,12 +372,13 @@ def _dask_thread_plan(client) -> dict[str, int]:
         workers = client.scheduler_info()["workers"]
     except Exception:  # noqa: BLE001 - a plan is an optimization; one thread is safe
         return {}
+    host = {address: info.get("host", "") for address, info in workers.items()}
     per_host: dict[str, int] = {}
-    for info in workers.values():
-        per_host[info.get("host", "")] = per_host.get(info.get("host", ""), 0) + \
+    for address, info in workers.items():
+        per_host[host[address]] = per_host.get(host[address], 0) + \
             max(1, int(info.get("nthreads", 1)))
-    return {address: max(1, int(cores.get(address) or 1) // per_host[info.get("host", "")])
-            for address, info in workers.items()}
+    return {address: max(1, int(cores.get(address) or 1) // per_host[host[address]])
+            for address in workers}
 
 
 def run_case_on_dask(task: Task, plan: dict[str, int]) -> dict[str, Any]:

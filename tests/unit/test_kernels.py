@@ -781,3 +781,75 @@ def test_the_fmm_near_field_of_doublet_panels_is_the_exact_angle_sum():
                                     dout)
         assert np.allclose(out.imag[lo:hi], ref[lo:hi], rtol=0, atol=1e-14)
         assert np.allclose(dout[lo:hi], ref_grad[lo:hi], rtol=1e-12, atol=1e-12)
+
+
+def _rankine_pairs(pos, gamma, eps):
+    """Reference: (n, 2) velocity times 2 pi of Rankine vortices on each
+    other, pair by pair in NumPy (a vortex on itself: nothing)."""
+    d = pos[:, None, :] - pos[None, :, :]
+    r2 = np.einsum("ijk,ijk->ij", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(r2 > 0.0, gamma[None, :] / np.maximum(r2, eps * eps), 0.0)
+    return np.column_stack([-(w * d[:, :, 1]).sum(axis=1), (w * d[:, :, 0]).sum(axis=1)])
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.02])
+def test_the_rollup_near_field_leaves_on_themselves_and_on_each_other(eps):
+    """near._leaf_pairs (every vortex on the whole leaf, padded to
+    near._LANES with far points of no strength) and _cross_pairs (each pair
+    once, both ways) against pair-by-pair sums, for leaves of every size
+    up to the FMM's 48 (padded or not), cores that cover neighbours, and a
+    core of zero (no 0 / 0 at a vortex itself)."""
+    from flexfin.kernels import fmm, near
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-0.1, 0.1, size=(96, 2))
+    gamma = rng.normal(size=96)
+    for n in (1, 3, 4, 37, 38, fmm._FMM_LEAF):
+        leaf = slice(48, 48 + n)
+        ref = _rankine_pairs(pos[leaf], gamma[leaf], eps)
+        acc = np.zeros((96, 2))
+        near._leaf_pairs(pos, gamma, 48, 48 + n, eps * eps, np.empty((5, fmm._FMM_LEAF)), acc)
+        scale = np.abs(ref).max()
+        assert np.all(np.isfinite(acc))
+        assert np.allclose(acc[leaf], ref, rtol=0, atol=1e-13 * scale)
+        assert not acc[:48].any() and not acc[48 + n:].any()
+        for m in (1, 5, 48):  # a second leaf before it
+            both = np.r_[0:m, 48:48 + n]
+            ref = _rankine_pairs(pos[both], gamma[both], eps)
+            ref -= np.vstack([_rankine_pairs(pos[:m], gamma[:m], eps),
+                              _rankine_pairs(pos[leaf], gamma[leaf], eps)])
+            acc = np.zeros((96, 2))
+            near._cross_pairs(pos, gamma, 48, 48 + n, 0, m, eps * eps,
+                              np.full((5, fmm._FMM_LEAF), np.nan), acc)
+            assert np.allclose(acc[both], ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+            assert not acc[m:48].any() and not acc[48 + n:].any()
+
+
+def test_the_local_series_at_a_leaf_by_horner_across_the_targets():
+    """fmm._evaluate_local (Horner's rule, the loop over the targets
+    innermost) gives the polynomial sum_l b_l u^l and its derivative at
+    each target to rounding, added to what was there."""
+    from flexfin.kernels import fmm
+
+    rng = np.random.default_rng(8)
+    targets = rng.uniform(-0.2, 0.2, size=(45, 2))
+    b = rng.normal(size=24) + 1j * rng.normal(size=24)
+    u = targets[:, 0] - 0.03 + 1j * (targets[:, 1] + 0.01)
+    for p in (1, 2, 24):
+        ref = np.polyval(b[:p][::-1], u)
+        dref = np.polyval(np.polyder(b[:p][::-1]), u) if p > 1 else 0 * u
+        out = np.ones(45, dtype=complex)
+        dout = np.ones(45, dtype=complex)
+        fmm._evaluate_local(targets, 2, 45, 0.03, -0.01, b, p, np.empty((6, 48)), out, dout)
+        assert np.allclose(out[2:], 1 + ref[2:], rtol=1e-14, atol=1e-14 * np.abs(ref).max())
+        assert np.allclose(dout[2:], 1 + dref[2:], rtol=1e-14, atol=1e-13 * np.abs(dref).max() + 1e-14)
+        assert np.all(out[:2] == 1) and np.all(dout[:2] == 1)
+        # without the derivative: the same values, bit for bit
+        alone = np.zeros(45, dtype=complex)
+        with_derivative = np.zeros(45, dtype=complex)
+        fmm._evaluate_local(targets, 0, 45, 0.03, -0.01, b, p, np.empty((6, 48)), alone,
+                            np.empty(0, dtype=complex))
+        fmm._evaluate_local(targets, 0, 45, 0.03, -0.01, b, p, np.empty((6, 48)),
+                            with_derivative, np.zeros(45, dtype=complex))
+        assert np.array_equal(alone, with_derivative)

@@ -135,7 +135,8 @@ KIND_DOUBLET_GRADIENT = 3
 FMM_TOL = 1.0e-8
 # Most series terms a far pair may use; a pair needing more is split.
 _P_MAX = 24
-# Clusters of at most this many points or panels are leaves.
+# Clusters of at most this many points or panels are leaves (a multiple of
+# near._LANES: the near fields pad a leaf to one in scratch rows this long).
 _FMM_LEAF = 48
 # Calls with fewer (target, source) pairs than this walk in one thread, and
 # calls with fewer targets than _PARALLEL_FMM_TARGETS too: the body's 700
@@ -287,6 +288,7 @@ def _downward(targets, tree, local, terms, out, dout):
     targets (L2L, L2P); where ``dout`` is not empty, their derivatives
     there too (F', the same polynomial differentiated)."""
     start, stop, skip, centre, radius = tree
+    work = np.empty((6, _FMM_LEAF))
     for c in range(start.shape[0]):
         p = terms[c]
         if p == 0:
@@ -298,19 +300,52 @@ def _downward(targets, tree, local, terms, out, dout):
                              centre[child, 1] - centre[c, 1], p, local[child])
                 terms[child] = max(terms[child], p)
         else:
-            for i in range(start[c], stop[c]):
-                u = complex(targets[i, 0] - centre[c, 0], targets[i, 1] - centre[c, 1])
-                acc = local[c, p - 1]
-                if dout.shape[0] == 0:
-                    for l in range(p - 2, -1, -1):
-                        acc = acc * u + local[c, l]
-                else:
-                    dacc = complex(0.0, 0.0)
-                    for l in range(p - 2, -1, -1):
-                        dacc = dacc * u + acc  # Horner for the derivative, before acc moves on
-                        acc = acc * u + local[c, l]
-                    dout[i] += dacc
-                out[i] += acc
+            _evaluate_local(targets, start[c], stop[c], centre[c, 0], centre[c, 1], local[c], p,
+                            work, out, dout)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _evaluate_local(targets, i0, i1, cx, cy, b, p, work, out, dout):
+    """Add sum_l b_l u^l (l < p, u = z - (cx + i cy)) at targets i0 <= i <
+    i1 (at most _FMM_LEAF) to ``out`` and, where ``dout`` is not empty, its
+    derivative to ``dout``: Horner's rule with the loop over the targets
+    innermost (it vectorizes; one target's chain of complex products is
+    latency-bound), the complex products written out as numba forms them
+    (the same bits).  ``work``: (6, _FMM_LEAF) scratch."""
+    n = i1 - i0
+    ur = work[0]
+    ui = work[1]
+    ar = work[2]
+    ai = work[3]
+    dr = work[4]
+    di = work[5]
+    top = b[p - 1]
+    for k in range(n):
+        ur[k] = targets[i0 + k, 0] - cx
+        ui[k] = targets[i0 + k, 1] - cy
+        ar[k] = top.real
+        ai[k] = top.imag
+        dr[k] = 0.0
+        di[k] = 0.0
+    gradient = dout.shape[0] > 0
+    for l in range(p - 2, -1, -1):
+        br = b[l].real
+        bi = b[l].imag
+        if gradient:  # the derivative's Horner step, before acc moves on
+            for k in range(n):
+                xr = dr[k] * ur[k] - di[k] * ui[k]
+                xi = dr[k] * ui[k] + di[k] * ur[k]
+                dr[k] = xr + ar[k]
+                di[k] = xi + ai[k]
+        for k in range(n):
+            xr = ar[k] * ur[k] - ai[k] * ui[k]
+            xi = ar[k] * ui[k] + ai[k] * ur[k]
+            ar[k] = xr + br
+            ai[k] = xi + bi
+    for k in range(n):
+        out[i0 + k] += complex(ar[k], ai[k])
+        if gradient:
+            dout[i0 + k] += complex(dr[k], di[k])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -488,7 +523,7 @@ def _self_walk(seed_a, seed_b, pos, gamma, eps, tol, tree, mult, weight, m2l, ac
         a = stack_a[top]
         b = stack_b[top]
         if a == b and stop[a] - start[a] <= _FMM_LEAF:
-            _leaf_pairs(pos, gamma, start[a], stop[a], eps * eps, acc)
+            _leaf_pairs(pos, gamma, start[a], stop[a], eps * eps, buf, acc)
             continue
         if a != b:
             p, dx, dy = _far_terms(tree, a, tree, b, eps, tol)

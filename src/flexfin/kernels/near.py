@@ -17,6 +17,15 @@ from numba import njit
 from .panels import TWO_PI, _far_angle, _is_far, _source_terms
 
 
+# The roll-up's leaves are loaded into scratch rows padded to a multiple of
+# this with points of zero strength far away (at _FAR, metres), so that the
+# vectorized loops over them run without a scalar remainder (leaves of 37
+# or 38 points in the rigid paper-resolution wake: the cross pairs 4 %
+# faster).
+_LANES = 4
+_FAR = 1.0e10
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _near_vortices(targets, i0, i1, q1, gamma, j0, j1, eps2, buf, out):
     """Rankine vortices j0 <= j < j1 at targets i0 <= i < i1 (at most
@@ -173,26 +182,50 @@ def _near_doublets_gradient(targets, i0, i1, q1, q2, strength, j0, j1, buf, out,
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _leaf_pairs(pos, gamma, i0, i1, eps2, acc):
-    """Rankine vortices of one leaf on each other, each pair once (the
-    kernel K(d) = (-d_y, d_x) / max(|d|^2, eps^2) is odd), into acc
-    (times 2 pi); a vortex induces nothing on itself."""
-    for i in range(i0, i1):
-        for j in range(i + 1, i1):
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            w = 1.0 / max(dx * dx + dy * dy, eps2)
-            acc[i, 0] -= gamma[j] * w * dy
-            acc[i, 1] += gamma[j] * w * dx
-            acc[j, 0] += gamma[i] * w * dy
-            acc[j, 1] -= gamma[i] * w * dx
+def _leaf_pairs(pos, gamma, i0, i1, eps2, buf, acc):
+    """Rankine vortices of one leaf on each other, into acc (times 2 pi),
+    K(d) = (-d_y, d_x) / max(|d|^2, eps^2); a vortex induces nothing on
+    itself (d = 0: the test also keeps eps = 0 from 0 / 0).  Every vortex
+    on all the leaf's points, twice the pairs of taking each pair once but
+    in a loop that vectorizes (0.29 -> 0.13 ms for the 128 leaves of the
+    rigid paper-resolution wake at 4800 nodes).  ``buf``: (5, _FMM_LEAF)
+    scratch."""
+    n = i1 - i0
+    m = (n + _LANES - 1) // _LANES * _LANES
+    px = buf[0]
+    py = buf[1]
+    vx = buf[3]
+    vy = buf[4]
+    for k in range(n):
+        px[k] = pos[i0 + k, 0]
+        py[k] = pos[i0 + k, 1]
+    for k in range(n, m):
+        px[k] = _FAR
+        py[k] = _FAR
+    vx[:m] = 0.0
+    vy[:m] = 0.0
+    for j in range(i0, i1):
+        xj = pos[j, 0]
+        yj = pos[j, 1]
+        gj = gamma[j]
+        for k in range(m):
+            dx = px[k] - xj
+            dy = py[k] - yj
+            r2 = dx * dx + dy * dy
+            w = gj / max(r2, eps2) if r2 > 0.0 else 0.0
+            vx[k] -= w * dy
+            vy[k] += w * dx
+    for k in range(n):
+        acc[i0 + k, 0] += vx[k]
+        acc[i0 + k, 1] += vy[k]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 def _cross_pairs(pos, gamma, i0, i1, j0, j1, eps2, buf, acc):
     """Two disjoint leaves' Rankine vortices on each other, each pair once,
     into acc (times 2 pi).  The loop over the first leaf is innermost so
-    that it vectorizes (its sums reassociated: rounding-level changes).
+    that it vectorizes (its sums reassociated: rounding-level changes; its
+    points padded with far ones of zero strength, ``_LANES``).
     ``buf``: (5, _FMM_LEAF) scratch."""
     n = i1 - i0
     px = buf[0]
@@ -200,10 +233,17 @@ def _cross_pairs(pos, gamma, i0, i1, j0, j1, eps2, buf, acc):
     gi = buf[2]
     vx = buf[3]
     vy = buf[4]
+    m = (n + _LANES - 1) // _LANES * _LANES
     for k in range(n):
         px[k] = pos[i0 + k, 0]
         py[k] = pos[i0 + k, 1]
         gi[k] = gamma[i0 + k]
+        vx[k] = 0.0
+        vy[k] = 0.0
+    for k in range(n, m):
+        px[k] = _FAR
+        py[k] = _FAR
+        gi[k] = 0.0
         vx[k] = 0.0
         vy[k] = 0.0
     for j in range(j0, j1):
@@ -212,7 +252,7 @@ def _cross_pairs(pos, gamma, i0, i1, j0, j1, eps2, buf, acc):
         gj = gamma[j]
         sx = 0.0
         sy = 0.0
-        for k in range(n):
+        for k in range(m):
             dx = px[k] - xj
             dy = py[k] - yj
             w = 1.0 / max(dx * dx + dy * dy, eps2)

@@ -46,7 +46,7 @@ import numpy as np
 from . import kernels, kutta, rollup
 from .body import BodyState
 # Also named as flexfin.fluid.* by callers and tests.
-from .dense_solve import (_lu_factor, _lu_solve, _single_factors,  # noqa: F401
+from .dense_solve import (_inverse, _lu_factor, _lu_solve, _single_factors,  # noqa: F401
                           preconditioned_gmres, single_precision)
 from .near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
                         cut_correction)
@@ -219,7 +219,7 @@ class PanelMethod:
         # A foil whose panels all ride on one element (no hinge, or a hinge
         # at the leading edge) has a constant influence matrix: factorize once.
         self.rigid = len(self._groups) == 1 and self._deforming.size == 0
-        self._doublet = self._source = self._lu = None
+        self._doublet = self._source = self._inverse = None
         self._block_shape = None  # relative element angles of the current blocks [rad]
         self.reuse_angle = REUSE_ANGLE
         self._last_mu = None  # the last solve's surface potential (GMRES's start)
@@ -249,17 +249,19 @@ class PanelMethod:
         of its first (their shapes differ by ~1e-7 rad; the entries' change
         is first order in that, measured 1e-9 .. 2e-8 in Ct, Cp, eta), while
         their boundary conditions and panels stay exact.  A rigid foil's
-        matrix is built and factorized once."""
+        matrix is built and inverted once (:func:`dense_solve._inverse`:
+        its solves are then products).  Returns (doublet, source, the
+        rigid foil's inverse or None)."""
         q1 = body.nodes[:-1]
         q2 = body.nodes[1:]
         if self._doublet is None:
             self._doublet, self._source = kernels.panel_potential_matrices(body.colloc, q1, q2)
             if self.rigid:
-                self._lu = _lu_factor(self._doublet)
+                self._inverse = _inverse(self._doublet)
             self._block_shape = body.angles[1:] - body.angles[0]
         elif not self.rigid and self._blocks_moved(body):
             self._update_blocks(body.colloc, q1, q2)
-        return self._doublet, self._source, self._lu
+        return self._doublet, self._source, self._inverse
 
     def _blocks_moved(self, body: BodyState) -> bool:
         """True (and the blocks' pose noted) when an element has turned,
@@ -349,15 +351,15 @@ class PanelMethod:
     def solve(self, body: BodyState, wake, wake_phi: np.ndarray,
               history: PotentialHistory) -> FluidSolution:
         """Surface potential, pressure and loads for the current body and wake."""
-        doublet, source, lu = self.body_influence(body)
+        doublet, source, inverse = self.body_influence(body)
         sigma = np.einsum("ij,ij->i", body.normal, body.panel_vel - self.freestream)
         kq1, kq2 = wake.kutta_panel()
         kutta_col = kernels.doublet_potential_matrix(body.colloc, kq1, kq2)[:, 0]
         rhs = -(source @ sigma) - wake_phi
-        mu = self._solve_dirichlet(doublet, lu, kutta_col, rhs, self._guess(history))
+        mu = self._solve_dirichlet(doublet, inverse, kutta_col, rhs, self._guess(history))
         self._last_mu = mu
         if self.kutta_condition == "pressure":
-            return self._pressure_kutta(body, doublet, lu, kutta_col, mu, sigma, history)
+            return self._pressure_kutta(body, doublet, inverse, kutta_col, mu, sigma, history)
         mu_kutta = float(mu[-1] - mu[0])
         return self._loads(body, mu, sigma, mu_kutta, history.rate(mu))
 
@@ -370,12 +372,13 @@ class PanelMethod:
             return history.extrapolated()
         return self._last_mu
 
-    def _pressure_kutta(self, body, doublet, lu, kutta_col, mu, sigma, history):
+    def _pressure_kutta(self, body, doublet, inverse, kutta_col, mu, sigma, history):
         """The flow whose Kutta strength mu_K = mu_{N-1} - mu_0 + delta
         equalizes the two trailing-edge pressures (kutta.py, equation PK):
         mu(delta) = mu - delta z with A z = K (A the explicit system's
-        matrix, already factorized), delta by a quadratic fit and Newton steps."""
-        z = self._solve_dirichlet(doublet, lu, kutta_col, kutta_col)
+        matrix, already inverted or factorized), delta by a quadratic fit and
+        Newton steps."""
+        z = self._solve_dirichlet(doublet, inverse, kutta_col, kutta_col)
 
         def flow(delta):
             m = mu - delta * z
@@ -387,12 +390,13 @@ class PanelMethod:
             scale=float(np.max(np.abs(mu))), dynamic_pressure=q)
         return flow(delta)
 
-    def _solve_dirichlet(self, doublet, lu, kutta_col, rhs, guess=None):
+    def _solve_dirichlet(self, doublet, inverse, kutta_col, rhs, guess=None):
         """Solve (D + K e^T) mu = rhs, e = e_{N-1} - e_0 (explicit Kutta);
         ``guess``: a nearby solution, where an iterative solve can use it."""
         e = self._kutta_vector
-        if lu is not None:
-            y, z = _lu_solve(lu, np.column_stack([rhs, kutta_col])).T
+        if inverse is not None:  # a rigid foil: D^-1 kept (Sherman-Morrison for K e^T)
+            y = inverse @ rhs
+            z = inverse @ kutta_col
             return y - z * (e @ y) / (1.0 + e @ z)
         return self._solve_bending(doublet, kutta_col, rhs, guess)
 

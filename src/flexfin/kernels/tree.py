@@ -84,30 +84,37 @@ def _panel_tree(q1, q2, leaf=_LEAF):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _select(idx, key, a, b, m):
-    """Reorder idx[a:b] so that key[idx[m]] is the value of rank m - a in
-    it, with no larger key before m and no smaller after (quickselect,
-    O(b - a) on average: the k-d order needs medians, not a sort)."""
+def _select(key, other, idx, a, b, m):
+    """Reorder key[a:b] so that key[m] is the value of rank m - a in it,
+    with no larger key before m and no smaller after (quickselect, O(b - a)
+    on average: the k-d order needs medians, not a sort), moving ``other``
+    and ``idx`` alike (the points' other coordinate and their indices)."""
     lo = a
     hi = b - 1
     while lo < hi:
         mid = (lo + hi) // 2
         # median of three as the pivot, against sorted input
-        x0 = key[idx[lo]]
-        x1 = key[idx[mid]]
-        x2 = key[idx[hi]]
+        x0 = key[lo]
+        x1 = key[mid]
+        x2 = key[hi]
         pivot = max(min(x0, x1), min(max(x0, x1), x2))
         i = lo
         j = hi
         while i <= j:
-            while key[idx[i]] < pivot:
+            while key[i] < pivot:
                 i += 1
-            while key[idx[j]] > pivot:
+            while key[j] > pivot:
                 j -= 1
             if i <= j:
-                tmp = idx[i]
+                t = key[i]
+                key[i] = key[j]
+                key[j] = t
+                t = other[i]
+                other[i] = other[j]
+                other[j] = t
+                k = idx[i]
                 idx[i] = idx[j]
-                idx[j] = tmp
+                idx[j] = k
                 i += 1
                 j -= 1
         if m <= j:
@@ -132,10 +139,15 @@ def _spatial_order(x, y, leaf=_LEAF):
     wake's potential on 700 collocation points 11.4 -> 6.1 ms.  Sums are
     order-independent, so the kernels permute their points (or panels, by
     mid-point) into this order first.  Medians by selection, not sorting
-    (6400 wake nodes: ~0.3 ms instead of 2 ms).
+    (6400 wake nodes: ~0.3 ms instead of 2 ms), on copies of the
+    coordinates kept in the order as it forms (contiguous reads instead of
+    gathers through the permutation: 0.39 -> 0.32 ms at 4800 nodes, the
+    same permutation).
     """
     n = x.shape[0]
     order = np.arange(n)
+    xs = x.copy()
+    ys = y.copy()
     stack_a = np.empty(2 * n + 2, dtype=np.int64)
     stack_b = np.empty(2 * n + 2, dtype=np.int64)
     stack_a[0] = 0
@@ -152,13 +164,15 @@ def _spatial_order(x, y, leaf=_LEAF):
         y_lo = np.inf
         y_hi = -np.inf
         for k in range(a, b):
-            j = order[k]
-            x_lo = min(x_lo, x[j])
-            x_hi = max(x_hi, x[j])
-            y_lo = min(y_lo, y[j])
-            y_hi = max(y_hi, y[j])
+            x_lo = min(x_lo, xs[k])
+            x_hi = max(x_hi, xs[k])
+            y_lo = min(y_lo, ys[k])
+            y_hi = max(y_hi, ys[k])
         m = (a + b) // 2
-        _select(order, x if x_hi - x_lo >= y_hi - y_lo else y, a, b, m)
+        if x_hi - x_lo >= y_hi - y_lo:
+            _select(xs, ys, order, a, b, m)
+        else:
+            _select(ys, xs, order, a, b, m)
         stack_a[top] = a
         stack_b[top] = m
         stack_a[top + 1] = m

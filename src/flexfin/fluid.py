@@ -236,7 +236,7 @@ class PanelMethod:
         self._factor_pool = None
 
     # ---- influence -------------------------------------------------------
-    def body_influence(self, body: BodyState):
+    def body_influence(self, body: BodyState, threads: int | None = None):
         """Doublet and source influence of the body on its collocation points.
 
         Panels riding on one rigid element keep their mutual influence as the
@@ -251,7 +251,10 @@ class PanelMethod:
         their boundary conditions and panels stay exact.  A rigid foil's
         matrix is built and inverted once (:func:`dense_solve._inverse`:
         its solves are then products).  Returns (doublet, source, the
-        rigid foil's inverse or None)."""
+        rigid foil's inverse or None).  ``threads``: at most this many numba
+        threads for the blocks' update (1 while the roll-up's worker thread
+        sums the frozen wake, :meth:`Simulation._solve_coupled`: a second
+        thread would only share its core)."""
         q1 = body.nodes[:-1]
         q2 = body.nodes[1:]
         if self._doublet is None:
@@ -260,7 +263,7 @@ class PanelMethod:
                 self._inverse = _inverse(self._doublet)
             self._block_shape = body.angles[1:] - body.angles[0]
         elif not self.rigid and self._blocks_moved(body):
-            self._update_blocks(body.colloc, q1, q2)
+            self._update_blocks(body.colloc, q1, q2, threads)
         return self._doublet, self._source, self._inverse
 
     def _blocks_moved(self, body: BodyState) -> bool:
@@ -276,9 +279,20 @@ class PanelMethod:
         self._block_shape = shape.copy()
         return True
 
-    def _update_blocks(self, colloc, q1, q2) -> None:
-        kernels.update_panel_potentials(colloc, q1, q2, self._group_of_panel,
-                                        self._doublet, self._source)
+    def _update_blocks(self, colloc, q1, q2, threads: int | None = None) -> None:
+        if threads is None:
+            kernels.update_panel_potentials(colloc, q1, q2, self._group_of_panel,
+                                            self._doublet, self._source)
+            return
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(max(1, min(threads, before)))  # this thread's, restored
+        try:
+            kernels.update_panel_potentials(colloc, q1, q2, self._group_of_panel,
+                                            self._doublet, self._source)
+        finally:
+            numba.set_num_threads(before)
 
     @staticmethod
     def wake_potential(colloc: np.ndarray, wake) -> np.ndarray:
@@ -301,7 +315,7 @@ class PanelMethod:
             return np.zeros_like(colloc)
         return kernels.vortex_velocity_sum(colloc, positions, gamma, 0.0, wake.free_node_order)
 
-    def frozen_wake(self, colloc: np.ndarray, wake) -> "FrozenWake":
+    def frozen_wake(self, colloc: np.ndarray, wake, panels=None) -> "FrozenWake":
         """The free wake's potential near the points ``colloc``, frozen for a
         time step: its value and gradient there, for the Taylor expansion
 
@@ -329,20 +343,25 @@ class PanelMethod:
         panels: O(N) each).  The other panels' potential and gradient are
         summed in one pass (``kernels.doublet_potential_gradient_sum``: by
         the FMM, the gradient within 4 ``FMM_TOL`` sum_j |mu_j| l_j /
-        (2 pi |c - z_j|^2) of the end vortices' direct sum)."""
-        q1, q2, mu = wake.free_panels()
+        (2 pi |c - z_j|^2) of the end vortices' direct sum).
+
+        ``panels``: copies of ``wake.free_panels()`` (q1, q2, mu) to sum
+        instead of the wake's own arrays, for a second thread (flexfin.rollup,
+        ``SelfSumAhead.run_ahead``) while the main thread goes on; their k-d
+        order is then made from them (the same as the wake's)."""
+        q1, q2, mu = wake.free_panels() if panels is None else panels
         near = _near_panels(colloc, q1, q2, _EXACT_WAKE_REACH * _extent(colloc))
         if near.size:
             near[-1] = True
-        if not near.any():
-            return FrozenWake(colloc=colloc, potential=self.wake_potential(colloc, wake),
-                              gradient=self.wake_gradient(colloc, wake))
+        if not near.any():  # no free panel yet
+            return FrozenWake(colloc=colloc, potential=np.zeros(colloc.shape[0]),
+                              gradient=np.zeros_like(colloc))
         far_mu = np.where(near, 0.0, mu)
         # The potential and its gradient (the far panels' end vortices) in
         # one pass: the gradient's far field is the derivative of the
         # potential's local series (kernels.fmm, "The gradient").
-        potential, gradient = kernels.doublet_potential_gradient_sum(colloc, q1, q2, far_mu,
-                                                                     wake.free_panel_order)
+        order = wake.free_panel_order if panels is None else None
+        potential, gradient = kernels.doublet_potential_gradient_sum(colloc, q1, q2, far_mu, order)
         potential = potential + cut_correction(colloc, q1, q2, far_mu)
         return FrozenWake(colloc=colloc, potential=potential, gradient=gradient,
                           near=(wake, np.flatnonzero(near)))

@@ -25,6 +25,14 @@ The arithmetic is that of the one-thread sums, grouped differently:
 rounding-level changes for the exact sums, within the FMM's bound for
 the fast ones (docs/performance.md, "The roll-up in a second thread").
 
+In a coupled run the worker also sums, first, the next step's frozen
+wake (``PanelMethod.frozen_wake`` at the predicted pose, on copies of the
+free panels; :meth:`SelfSumAhead.run_ahead`, started by
+``Simulation._start_coupled_step`` at the end of a step), while the main
+thread updates the first iterate's influence blocks: one hinge at the
+paper's resolution, 8 cycles, 61.1 and 64.5 s against 70.9 and 75.9 s
+(alternating), the same numbers to the bit.
+
 The worker runs only where the process may use two or more numba threads
 (:func:`_spare_core`): a sweep worker given one core keeps the one-thread
 roll-up.  The main thread's parallel kernels keep their threads while S
@@ -60,6 +68,21 @@ class SelfSumAhead:
         self._future: Future | None = None
         self._count = -1
 
+    def run_ahead(self, fn, *args) -> Future | None:
+        """Run ``fn(*args)`` in the worker thread, before the sums started
+        after it; None where the worker is not enabled (no spare core).
+        For the next coupled step's frozen wake (``Simulation``): the
+        worker sums it while the main thread updates the first iterate's
+        influence blocks, then goes on to S."""
+        if not self.enabled:
+            return None
+        return self._worker().submit(fn, *args)
+
+    def _worker(self) -> ThreadPoolExecutor:
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexfin-rollup")
+        return self._pool
+
     def start(self, wake) -> None:
         """Start S for the wake as it stands at the beginning of a step:
         the velocity at nodes 0 .. m - 3 of their own vortices."""
@@ -68,10 +91,8 @@ class SelfSumAhead:
             return
         nodes = np.ascontiguousarray(wake.nodes[:count]).copy()
         gamma = wake.node_vortices()[:count]
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexfin-rollup")
-        self._future = self._pool.submit(kernels.vortex_self_sum_serial, nodes, gamma,
-                                         self.core_radius)
+        self._future = self._worker().submit(kernels.vortex_self_sum_serial, nodes, gamma,
+                                             self.core_radius)
         self._count = count
 
     def busy(self) -> bool:

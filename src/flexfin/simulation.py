@@ -11,7 +11,8 @@ import math
 import sys
 import time as wallclock
 from collections.abc import Callable
-from dataclasses import replace
+from concurrent.futures import Future
+from dataclasses import dataclass, replace
 
 from typing import TYPE_CHECKING
 
@@ -54,6 +55,20 @@ _DIVERGED_SPEED_RATIO = 1.0e3
 # What a numerical failure inside a step raises; see Simulation._numerics.
 _NUMERICAL_ERRORS = (np.linalg.LinAlgError, FloatingPointError, OverflowError,
                      ZeroDivisionError, ValueError)
+
+
+@dataclass
+class _StartedStep:
+    """The next coupled step's start, made at the end of the last one
+    (:meth:`Simulation._start_coupled_step`): the predicted state x0, the
+    body placed there (the wake attached to it) and its pose, and the
+    frozen wake being summed in the roll-up's worker thread."""
+
+    n: int
+    x0: np.ndarray
+    body: BodyState
+    pose: Pose
+    frozen: Future
 
 
 def _failed_quantity(exc: BaseException, phase: str) -> str | None:
@@ -111,6 +126,8 @@ class Simulation:
                                max_iterations=solver.fsi_max_iterations,
                                relaxation=solver.relaxation, partitioned=self.partitioned,
                                reuse_steps=_REUSE_STEPS if self.partitioned else 8)
+        # The next coupled step, begun at the end of the last one (_start_coupled_step).
+        self._started: _StartedStep | None = None
 
     # ---- one step --------------------------------------------------------
     def body_at(self, t: float, passive=None, pose=None) -> tuple[BodyState, Pose]:
@@ -172,12 +189,22 @@ class Simulation:
         prev = chain_state
         dt = self.dt
         np_ = self.n_passive
-        x0 = self._predict(prev)
-        body0, pose = self._place(t, wake, (x0[:np_], x0[np_:] / dt))
         # The free wake is frozen for the step, Taylor-updated as the body
         # moves during the iterations (its panels next to the body summed
         # exactly at each, PanelMethod.frozen_wake).
-        frozen = self.fluid.frozen_wake(body0.colloc, wake)
+        started, self._started = self._started, None
+        if started is not None and started.n == n:
+            x0, body0, pose = started.x0, started.body, started.pose
+            # The first iterate's influence blocks (its body is body0) while
+            # the worker thread sums the frozen wake; its solve finds them.
+            # In one thread: two took longer (their second shares the
+            # worker's core; one hinge, 4 cycles, 2.5 against 2.0 ms a step).
+            self.fluid.body_influence(body0, threads=1)
+            frozen = started.frozen.result()
+        else:
+            x0 = self._predict(prev)
+            body0, pose = self._place(t, wake, (x0[:np_], x0[np_:] / dt))
+            frozen = self.fluid.frozen_wake(body0.colloc, wake)
         if self.partitioned:
             # One BDF2 step over the fluid step (solver.structural_substeps is
             # not used; structure.advance_chain): with the added mass on its
@@ -208,6 +235,26 @@ class Simulation:
         out = self.coupler.solve(evaluate, x0, step=n, time=t)
         body, pose, sol, new = out.payload
         return body, pose, sol, new, out.iterations
+
+    def _start_coupled_step(self, n: int, wake: Wake, prev: ChainState,
+                            ahead: SelfSumAhead) -> None:
+        """Begin coupled step n at the end of step n - 1, once its wake has
+        rolled up: the predicted state, the body placed there (as
+        :meth:`_solve_coupled` would first do), and its frozen wake handed
+        to the roll-up's worker thread, ahead of the step's own
+        wake-on-wake sum.  The main thread then updates the first
+        iterate's influence blocks while the worker sums the frozen wake:
+        the same numbers as one after the other (the same calls on copies
+        of the same panels).  Nothing where the worker is not enabled or
+        the wake has no free panel yet."""
+        if not ahead.enabled or wake.n_nodes < 3:
+            return
+        np_ = self.n_passive
+        x0 = self._predict(prev)
+        body0, pose = self._place(n * self.dt, wake, (x0[:np_], x0[np_:] / self.dt))
+        panels = tuple(a.copy() for a in wake.free_panels())
+        frozen = ahead.run_ahead(self.fluid.frozen_wake, body0.colloc, wake, panels)
+        self._started = _StartedStep(n=n, x0=x0, body=body0, pose=pose, frozen=frozen)
 
     def _reference_acceleration(self, n: int, rates: np.ndarray, prev: ChainState) -> np.ndarray:
         """A(x): the passive accelerations at step n as the fluid's pressure
@@ -279,6 +326,7 @@ class Simulation:
         n_done = 0
         step = None
         ahead = SelfSumAhead(self.core_radius)
+        self._started = None
         try:
             for n in range(self.max_steps):
                 with self._numerics(n, "flow and structure", rec, n_done):
@@ -295,6 +343,9 @@ class Simulation:
                 bar.advance()
                 if self._finished(rec, n_done):
                     break
+                if self.n_passive and n + 1 < self.max_steps:
+                    with self._numerics(n + 1, "flow and structure", rec, n_done):
+                        self._start_coupled_step(n + 1, wake, step.chain, ahead)
                 if not self.prescribed_wake:
                     ahead.start(wake)  # the next step's wake-on-wake sum, alongside its solve
         except KeyboardInterrupt:

@@ -192,3 +192,33 @@ def test_a_process_of_one_numba_thread_starts_no_worker(monkeypatch):
         assert rollup._spare_core()
         on = Simulation(_small()).run(progress=False)
         assert float(on.metrics["Ct"]) == pytest.approx(float(off.metrics["Ct"]), rel=1e-11)
+
+
+def test_a_coupled_step_begun_ahead_gives_the_same_run_bit_for_bit(monkeypatch):
+    """Simulation._start_coupled_step (the next step's prediction, body and
+    frozen wake begun at the end of the last step, the frozen wake summed
+    in the roll-up's worker thread while the main thread updates the first
+    iterate's influence blocks in one thread) changes nothing: the same
+    histories, bit for bit, as each step begun in its own time; and the
+    frozen wakes were summed in the worker."""
+    import flexfin.fluid as fluid_module
+
+    case = _small("examples/one_hinge.toml")
+    threads = []
+    frozen_wake = fluid_module.PanelMethod.frozen_wake
+
+    def noting(self, *args, **kwargs):
+        threads.append(threading.current_thread().name)
+        return frozen_wake(self, *args, **kwargs)
+
+    monkeypatch.setattr(fluid_module.PanelMethod, "frozen_wake", noting)
+    ahead = Simulation(case).run(progress=False).dataset
+    in_worker = sum(name.startswith("flexfin-rollup") for name in threads)
+    assert in_worker == 2 * 20 - 1  # every coupled step (steps 1 .. 39; step 0 is the initial one)
+    threads.clear()
+    monkeypatch.setattr(Simulation, "_start_coupled_step", lambda self, *args: None)
+    own_time = Simulation(case).run(progress=False).dataset
+    assert threads and not any(name.startswith("flexfin-rollup") for name in threads)
+    for name in ("thrust", "lift", "power", "hinge_deflection", "fsi_iterations", "wake_x",
+                 "wake_y", "wake_mu"):
+        assert np.array_equal(ahead[name].values, own_time[name].values), name

@@ -199,6 +199,33 @@ FACTOR_AHEAD_STEPS = 2
 
 
 
+# Rows of the influence blocks per claim of a RowShare: 35 at 700 panels
+# (20 claims of ~0.1 ms for one hinge, each claim ~10 us of Python).
+_ROWS_PER_CLAIM = 35
+
+
+class RowShare:
+    """The rows 0 .. n - 1 of a matrix update, handed out ``chunk`` at a
+    time to whichever thread asks (:meth:`claim`, under a lock)."""
+
+    def __init__(self, n: int, chunk: int):
+        import threading
+
+        self.n = n
+        self.chunk = chunk
+        self._next = 0
+        self._lock = threading.Lock()
+
+    def claim(self) -> tuple[int, int] | None:
+        """(i0, i1), the next rows to do, or None when all are taken."""
+        with self._lock:
+            i0 = self._next
+            if i0 >= self.n:
+                return None
+            self._next = min(i0 + self.chunk, self.n)
+            return i0, self._next
+
+
 class PanelMethod:
     """Source-doublet panel solver for one foil and its wake."""
 
@@ -236,7 +263,7 @@ class PanelMethod:
         self._factor_pool = None
 
     # ---- influence -------------------------------------------------------
-    def body_influence(self, body: BodyState, threads: int | None = None):
+    def body_influence(self, body: BodyState):
         """Doublet and source influence of the body on its collocation points.
 
         Panels riding on one rigid element keep their mutual influence as the
@@ -251,10 +278,7 @@ class PanelMethod:
         their boundary conditions and panels stay exact.  A rigid foil's
         matrix is built and inverted once (:func:`dense_solve._inverse`:
         its solves are then products).  Returns (doublet, source, the
-        rigid foil's inverse or None).  ``threads``: at most this many numba
-        threads for the blocks' update (1 while the roll-up's worker thread
-        sums the frozen wake, :meth:`Simulation._solve_coupled`: a second
-        thread would only share its core)."""
+        rigid foil's inverse or None)."""
         q1 = body.nodes[:-1]
         q2 = body.nodes[1:]
         if self._doublet is None:
@@ -263,8 +287,28 @@ class PanelMethod:
                 self._inverse = _inverse(self._doublet)
             self._block_shape = body.angles[1:] - body.angles[0]
         elif not self.rigid and self._blocks_moved(body):
-            self._update_blocks(body.colloc, q1, q2, threads)
+            self._update_blocks(body.colloc, q1, q2)
         return self._doublet, self._source, self._inverse
+
+    def begin_block_update(self, body: BodyState) -> "RowShare | None":
+        """Where ``body``'s shape needs new blocks (:meth:`_blocks_moved`,
+        which notes the shape), their rows as a :class:`RowShare` for
+        :meth:`update_block_rows` (called by one thread or two; the matrices
+        are stale until every row is done), else None (a rigid foil, the
+        first call, which builds the whole matrices, or blocks still fit)."""
+        if self._doublet is None or self.rigid or not self._blocks_moved(body):
+            return None
+        return RowShare(self.n, _ROWS_PER_CLAIM)
+
+    def update_block_rows(self, body: BodyState, share: "RowShare") -> None:
+        """Update the rows of the blocks that ``share`` still holds, a claim
+        at a time (``kernels.update_panel_potential_rows``: each row the same
+        bits whichever thread does it), until none is left."""
+        q1 = body.nodes[:-1]
+        q2 = body.nodes[1:]
+        while (rows := share.claim()) is not None:
+            kernels.update_panel_potential_rows(body.colloc, q1, q2, self._group_of_panel,
+                                                self._doublet, self._source, *rows)
 
     def _blocks_moved(self, body: BodyState) -> bool:
         """True (and the blocks' pose noted) when an element has turned,
@@ -279,20 +323,9 @@ class PanelMethod:
         self._block_shape = shape.copy()
         return True
 
-    def _update_blocks(self, colloc, q1, q2, threads: int | None = None) -> None:
-        if threads is None:
-            kernels.update_panel_potentials(colloc, q1, q2, self._group_of_panel,
-                                            self._doublet, self._source)
-            return
-        import numba
-
-        before = numba.get_num_threads()
-        numba.set_num_threads(max(1, min(threads, before)))  # this thread's, restored
-        try:
-            kernels.update_panel_potentials(colloc, q1, q2, self._group_of_panel,
-                                            self._doublet, self._source)
-        finally:
-            numba.set_num_threads(before)
+    def _update_blocks(self, colloc, q1, q2) -> None:
+        kernels.update_panel_potentials(colloc, q1, q2, self._group_of_panel,
+                                        self._doublet, self._source)
 
     @staticmethod
     def wake_potential(colloc: np.ndarray, wake) -> np.ndarray:

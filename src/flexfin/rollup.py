@@ -29,9 +29,11 @@ In a coupled run the worker also sums, first, the next step's frozen
 wake (``PanelMethod.frozen_wake`` at the predicted pose, on copies of the
 free panels; :meth:`SelfSumAhead.run_ahead`, started by
 ``Simulation._start_coupled_step`` at the end of a step), while the main
-thread updates the first iterate's influence blocks: one hinge at the
-paper's resolution, 8 cycles, 61.1 and 64.5 s against 70.9 and 75.9 s
-(alternating), the same numbers to the bit.
+thread updates the first iterate's influence blocks, and then takes rows
+of that update too (``PanelMethod.update_block_rows``, claimed as they
+come): at the paper's resolution, 8 cycles, one hinge 65.4 s against
+74.1 and 77.0 s, two hinges 77.9 against 91.1 s (alternating with the
+code before), the same numbers to the bit.
 
 The worker runs only where the process may use two or more numba threads
 (:func:`_spare_core`): a sweep worker given one core keeps the one-thread

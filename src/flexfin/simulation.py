@@ -69,6 +69,11 @@ class _StartedStep:
     body: BodyState
     pose: Pose
     frozen: Future
+    # The first iterate's influence rows, shared by the worker (``rows``,
+    # after the frozen wake) and the main thread, or None where the blocks
+    # still fit.
+    share: object | None = None
+    rows: Future | None = None
 
 
 def _failed_quantity(exc: BaseException, phase: str) -> str | None:
@@ -196,10 +201,11 @@ class Simulation:
         if started is not None and started.n == n:
             x0, body0, pose = started.x0, started.body, started.pose
             # The first iterate's influence blocks (its body is body0) while
-            # the worker thread sums the frozen wake; its solve finds them.
-            # In one thread: two took longer (their second shares the
-            # worker's core; one hinge, 4 cycles, 2.5 against 2.0 ms a step).
-            self.fluid.body_influence(body0, threads=1)
+            # the worker thread sums the frozen wake, then shares their rows
+            # (its solve finds them done).
+            if started.share is not None:
+                self.fluid.update_block_rows(body0, started.share)
+                started.rows.result()
             frozen = started.frozen.result()
         else:
             x0 = self._predict(prev)
@@ -242,11 +248,13 @@ class Simulation:
         rolled up: the predicted state, the body placed there (as
         :meth:`_solve_coupled` would first do), and its frozen wake handed
         to the roll-up's worker thread, ahead of the step's own
-        wake-on-wake sum.  The main thread then updates the first
-        iterate's influence blocks while the worker sums the frozen wake:
-        the same numbers as one after the other (the same calls on copies
-        of the same panels).  Nothing where the worker is not enabled or
-        the wake has no free panel yet."""
+        wake-on-wake sum, then a share of the first iterate's influence
+        rows (``PanelMethod.begin_block_update``).  When the step begins the
+        main thread takes rows while the worker sums the frozen wake, and
+        the two take the rest as they come: the same numbers as one after
+        the other (the same calls on copies of the same panels; each row
+        the same bits whichever thread does it).  Nothing where the worker
+        is not enabled or the wake has no free panel yet."""
         if not ahead.enabled or wake.n_nodes < 3:
             return
         np_ = self.n_passive
@@ -254,7 +262,11 @@ class Simulation:
         body0, pose = self._place(n * self.dt, wake, (x0[:np_], x0[np_:] / self.dt))
         panels = tuple(a.copy() for a in wake.free_panels())
         frozen = ahead.run_ahead(self.fluid.frozen_wake, body0.colloc, wake, panels)
-        self._started = _StartedStep(n=n, x0=x0, body=body0, pose=pose, frozen=frozen)
+        share = self.fluid.begin_block_update(body0)
+        rows = None if share is None else ahead.run_ahead(self.fluid.update_block_rows, body0,
+                                                           share)
+        self._started = _StartedStep(n=n, x0=x0, body=body0, pose=pose, frozen=frozen,
+                                     share=share, rows=rows)
 
     def _reference_acceleration(self, n: int, rates: np.ndarray, prev: ChainState) -> np.ndarray:
         """A(x): the passive accelerations at step n as the fluid's pressure

@@ -679,6 +679,48 @@ def test_update_panel_potentials_refreshes_exactly_the_cross_group_entries():
     assert np.allclose(s[~same], s_full[~same], rtol=0, atol=1e-13)
 
 
+def test_the_update_by_row_shares_from_two_threads_is_the_one_call_update():
+    """update_panel_potential_rows over any split of the rows, and
+    fluid.PanelMethod.update_block_rows's RowShare claimed by two threads
+    at once, give the one-call update's entries bit for bit (each row the
+    same loops), every row once."""
+    import threading
+
+    from flexfin.fluid import RowShare
+    from flexfin.kernels import update_panel_potential_rows, update_panel_potentials
+    rng = np.random.default_rng(9)
+    theta = np.linspace(0, 2 * np.pi, 61)
+    nodes = np.column_stack([np.cos(theta), 0.2 * np.sin(theta)]) + 0.01 * rng.standard_normal((61, 2))
+    nodes[-1] = nodes[0]
+    q1, q2 = nodes[:-1], nodes[1:]
+    targets = 0.5 * (q1 + q2) * 0.98
+    group = np.repeat(np.array([0, 1, 2]), 20).astype(np.int64)
+    group[[19, 20, 39, 40]] = -1
+    ref_d, ref_s = np.full((60, 60), 3.0), np.full((60, 60), 3.0)
+    update_panel_potentials(targets, q1, q2, group, ref_d, ref_s)
+    d, s = np.full((60, 60), 3.0), np.full((60, 60), 3.0)
+    for i0, i1 in ((0, 7), (7, 8), (8, 41), (41, 60)):
+        update_panel_potential_rows(targets, q1, q2, group, d, s, i0, i1)
+    assert np.array_equal(d, ref_d) and np.array_equal(s, ref_s)
+    share = RowShare(60, 7)
+    claimed = []
+
+    def work():
+        while (rows := share.claim()) is not None:
+            claimed.append(rows)
+            update_panel_potential_rows(targets, q1, q2, group, d2, s2, *rows)
+
+    d2, s2 = np.full((60, 60), 3.0), np.full((60, 60), 3.0)
+    helpers = [threading.Thread(target=work) for _ in range(2)]
+    for h in helpers:
+        h.start()
+    for h in helpers:
+        h.join()
+    assert sorted(claimed) == [(i, min(i + 7, 60)) for i in range(0, 60, 7)]
+    assert np.array_equal(d2, ref_d) and np.array_equal(s2, ref_s)
+    assert share.claim() is None
+
+
 def test_update_panel_potentials_on_panels_that_do_not_chain():
     """Runs whose panels do not meet end to end (groups 0 and 2 here) take
     the panel-by-panel path, a chained run (group 1) the vectorized one:

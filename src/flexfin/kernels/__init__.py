@@ -103,7 +103,8 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from .. import jit_cache  # noqa: E402,F401  (a stale numba cache dropped before any kernel loads)
 
 from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
-                     panels_across_loop, panels_near_points, update_panel_potentials)
+                     panels_across_loop, panels_near_points, update_panel_potential_rows,
+                     update_panel_potentials)
 from .tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
                    source_velocity_tree)
 from .vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402
@@ -117,7 +118,8 @@ from .dispatch import (body_velocity_sum, doublet_potential_gradient_sum,  # noq
                        vortex_self_sum, vortex_self_sum_serial, vortex_velocity_sum)
 
 __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
-           "update_panel_potentials", "doublet_potential_sum", "source_velocity_sum",
+           "update_panel_potentials", "update_panel_potential_rows", "doublet_potential_sum",
+           "source_velocity_sum",
            "vortex_velocity_sum", "vortex_velocity_direct", "vortex_velocity_tree",
            "vortex_self_sum", "vortex_self_velocity", "doublet_potential_tree",
            "source_velocity_tree", "FMM_TOL", "vortex_velocity_fmm", "vortex_self_fmm",

@@ -191,30 +191,50 @@ def update_panel_potentials(targets, q1, q2, group, doublet, source):
     the logarithm :func:`_log_inplace` within 2.2e-16 of libm's), any other
     run panel by panel as :func:`panel_potential_matrices` does."""
     length, tx, ty = _panel_frames(q1, q2)
-    chained = _chained(q1, q2)
-    starts, stops, run_group, run_chained = _group_runs(group, chained)
+    starts, stops, run_group, run_chained = _group_runs(group, _chained(q1, q2))
     n_t = targets.shape[0]
-    n_p = q1.shape[0]
     n_chunks = min(_UPDATE_CHUNKS, n_t)
     for c in prange(n_chunks):
-        rx = np.empty(n_p + 1)
-        ry = np.empty(n_p + 1)
-        lg = np.empty(n_p + 1)
-        work = np.empty(n_p + 1, dtype=np.int64)
-        far = np.empty(n_p, dtype=np.bool_)
-        for i in range(c * n_t // n_chunks, (c + 1) * n_t // n_chunks):
-            own = group[i]
-            px = targets[i, 0]
-            py = targets[i, 1]
-            for r in range(starts.shape[0]):
-                if own >= 0 and run_group[r] == own:
-                    continue
-                if run_chained[r]:
-                    _potential_run(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
-                                   rx, ry, lg, work, far, doublet[i], source[i])
-                else:
-                    _potential_span(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
-                                    doublet[i], source[i])
+        _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_chained,
+                     group, doublet, source, c * n_t // n_chunks, (c + 1) * n_t // n_chunks)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def update_panel_potential_rows(targets, q1, q2, group, doublet, source, i0, i1):
+    """:func:`update_panel_potentials` for the rows (targets) i0 <= i < i1
+    alone, in the calling thread: each row's entries the same bits as
+    there (the same per-row loops), so that two threads may share the rows
+    in any way (``fluid.PanelMethod.update_block_rows``)."""
+    length, tx, ty = _panel_frames(q1, q2)
+    starts, stops, run_group, run_chained = _group_runs(group, _chained(q1, q2))
+    _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_chained,
+                 group, doublet, source, i0, i1)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_chained, group,
+                 doublet, source, i0, i1):
+    """Rows i0 <= i < i1 of :func:`update_panel_potentials` (its runs of
+    panels given), with work arrays of their own."""
+    n_p = q1.shape[0]
+    rx = np.empty(n_p + 1)
+    ry = np.empty(n_p + 1)
+    lg = np.empty(n_p + 1)
+    work = np.empty(n_p + 1, dtype=np.int64)
+    far = np.empty(n_p, dtype=np.bool_)
+    for i in range(i0, i1):
+        own = group[i]
+        px = targets[i, 0]
+        py = targets[i, 1]
+        for r in range(starts.shape[0]):
+            if own >= 0 and run_group[r] == own:
+                continue
+            if run_chained[r]:
+                _potential_run(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
+                               rx, ry, lg, work, far, doublet[i], source[i])
+            else:
+                _potential_span(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
+                                doublet[i], source[i])
 
 
 # update_panel_potentials' rows in this many chunks (each a thread's share,

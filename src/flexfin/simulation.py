@@ -198,6 +198,10 @@ class Simulation:
         # moves during the iterations (its panels next to the body summed
         # exactly at each, PanelMethod.frozen_wake).
         started, self._started = self._started, None
+        if started is not None and started.share is not None and started.n != n:
+            # not this step's (never so in a run): leave no row of the blocks stale
+            self.fluid.update_block_rows(started.body, started.share)
+            started.rows.result()
         if started is not None and started.n == n:
             x0, body0, pose = started.x0, started.body, started.pose
             # The first iterate's influence blocks (its body is body0) while

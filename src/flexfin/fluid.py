@@ -206,7 +206,9 @@ _ROWS_PER_CLAIM = 35
 
 class RowShare:
     """The rows 0 .. n - 1 of a matrix update, handed out ``chunk`` at a
-    time to whichever thread asks (:meth:`claim`, under a lock)."""
+    time to whichever thread asks (:meth:`claim`), each claim reported done
+    (:meth:`finish`) or failed (:meth:`fail`); :meth:`wait` returns once
+    every row is done (or raises a thread's error)."""
 
     def __init__(self, n: int, chunk: int):
         import threading
@@ -214,16 +216,36 @@ class RowShare:
         self.n = n
         self.chunk = chunk
         self._next = 0
-        self._lock = threading.Lock()
+        self._done = 0
+        self._error: BaseException | None = None
+        self._cond = threading.Condition()
 
     def claim(self) -> tuple[int, int] | None:
         """(i0, i1), the next rows to do, or None when all are taken."""
-        with self._lock:
+        with self._cond:
             i0 = self._next
-            if i0 >= self.n:
+            if i0 >= self.n or self._error is not None:
                 return None
             self._next = min(i0 + self.chunk, self.n)
             return i0, self._next
+
+    def finish(self, rows: tuple[int, int]) -> None:
+        with self._cond:
+            self._done += rows[1] - rows[0]
+            if self._done >= self.n:
+                self._cond.notify_all()
+
+    def fail(self, error: BaseException) -> None:
+        with self._cond:
+            self._error = error
+            self._cond.notify_all()
+
+    def wait(self) -> None:
+        with self._cond:
+            while self._done < self.n and self._error is None:
+                self._cond.wait()
+            if self._error is not None:
+                raise self._error
 
 
 class PanelMethod:
@@ -247,6 +269,9 @@ class PanelMethod:
         # at the leading edge) has a constant influence matrix: factorize once.
         self.rigid = len(self._groups) == 1 and self._deforming.size == 0
         self._doublet = self._source = self._inverse = None
+        # (body, RowShare) of a begun block update (begin_block_update),
+        # finished by the next body_influence.
+        self._pending = None
         self._block_shape = None  # relative element angles of the current blocks [rad]
         self.reuse_angle = REUSE_ANGLE
         self._last_mu = None  # the last solve's surface potential (GMRES's start)
@@ -279,6 +304,7 @@ class PanelMethod:
         matrix is built and inverted once (:func:`dense_solve._inverse`:
         its solves are then products).  Returns (doublet, source, the
         rigid foil's inverse or None)."""
+        self._finish_pending_rows()
         q1 = body.nodes[:-1]
         q2 = body.nodes[1:]
         if self._doublet is None:
@@ -295,10 +321,13 @@ class PanelMethod:
         which notes the shape), their rows as a :class:`RowShare` for
         :meth:`update_block_rows` (called by one thread or two; the matrices
         are stale until every row is done), else None (a rigid foil, the
-        first call, which builds the whole matrices, or blocks still fit)."""
+        first call, which builds the whole matrices, or blocks still fit).
+        The next :meth:`body_influence` takes the rows left and waits for
+        all of them, so that no caller sees the matrices half done."""
         if self._doublet is None or self.rigid or not self._blocks_moved(body):
             return None
-        return RowShare(self.n, _ROWS_PER_CLAIM)
+        self._pending = (body, RowShare(self.n, _ROWS_PER_CLAIM))
+        return self._pending[1]
 
     def update_block_rows(self, body: BodyState, share: "RowShare") -> None:
         """Update the rows of the blocks that ``share`` still holds, a claim
@@ -307,8 +336,22 @@ class PanelMethod:
         q1 = body.nodes[:-1]
         q2 = body.nodes[1:]
         while (rows := share.claim()) is not None:
-            kernels.update_panel_potential_rows(body.colloc, q1, q2, self._group_of_panel,
-                                                self._doublet, self._source, *rows)
+            try:
+                kernels.update_panel_potential_rows(body.colloc, q1, q2, self._group_of_panel,
+                                                    self._doublet, self._source, *rows)
+            except BaseException as error:
+                share.fail(error)
+                raise
+            share.finish(rows)
+
+    def _finish_pending_rows(self) -> None:
+        """Take the rows of a begun update that are left and wait for all
+        (another thread's claims included): the matrices are whole after."""
+        if self._pending is not None:
+            body, share = self._pending
+            self._pending = None
+            self.update_block_rows(body, share)
+            share.wait()
 
     def _blocks_moved(self, body: BodyState) -> bool:
         """True (and the blocks' pose noted) when an element has turned,

@@ -69,11 +69,6 @@ class _StartedStep:
     body: BodyState
     pose: Pose
     frozen: Future
-    # The first iterate's influence rows, shared by the worker (``rows``,
-    # after the frozen wake) and the main thread, or None where the blocks
-    # still fit.
-    share: object | None = None
-    rows: Future | None = None
 
 
 def _failed_quantity(exc: BaseException, phase: str) -> str | None:
@@ -198,18 +193,12 @@ class Simulation:
         # moves during the iterations (its panels next to the body summed
         # exactly at each, PanelMethod.frozen_wake).
         started, self._started = self._started, None
-        if started is not None and started.share is not None and started.n != n:
-            # not this step's (never so in a run): leave no row of the blocks stale
-            self.fluid.update_block_rows(started.body, started.share)
-            started.rows.result()
         if started is not None and started.n == n:
             x0, body0, pose = started.x0, started.body, started.pose
-            # The first iterate's influence blocks (its body is body0) while
-            # the worker thread sums the frozen wake, then shares their rows
-            # (its solve finds them done).
-            if started.share is not None:
-                self.fluid.update_block_rows(body0, started.share)
-                started.rows.result()
+            # The first iterate's influence blocks (its body is body0): the
+            # rows left by the worker, which sums the frozen wake first (its
+            # solve then finds them done).
+            self.fluid.body_influence(body0)
             frozen = started.frozen.result()
         else:
             x0 = self._predict(prev)
@@ -267,10 +256,9 @@ class Simulation:
         panels = tuple(a.copy() for a in wake.free_panels())
         frozen = ahead.run_ahead(self.fluid.frozen_wake, body0.colloc, wake, panels)
         share = self.fluid.begin_block_update(body0)
-        rows = None if share is None else ahead.run_ahead(self.fluid.update_block_rows, body0,
-                                                           share)
-        self._started = _StartedStep(n=n, x0=x0, body=body0, pose=pose, frozen=frozen,
-                                     share=share, rows=rows)
+        if share is not None:
+            ahead.run_ahead(self.fluid.update_block_rows, body0, share)
+        self._started = _StartedStep(n=n, x0=x0, body=body0, pose=pose, frozen=frozen)
 
     def _reference_acceleration(self, n: int, rates: np.ndarray, prev: ChainState) -> np.ndarray:
         """A(x): the passive accelerations at step n as the fluid's pressure

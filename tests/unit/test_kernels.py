@@ -709,6 +709,7 @@ def test_the_update_by_row_shares_from_two_threads_is_the_one_call_update():
         while (rows := share.claim()) is not None:
             claimed.append(rows)
             update_panel_potential_rows(targets, q1, q2, group, d2, s2, *rows)
+            share.finish(rows)
 
     d2, s2 = np.full((60, 60), 3.0), np.full((60, 60), 3.0)
     helpers = [threading.Thread(target=work) for _ in range(2)]
@@ -719,6 +720,13 @@ def test_the_update_by_row_shares_from_two_threads_is_the_one_call_update():
     assert sorted(claimed) == [(i, min(i + 7, 60)) for i in range(0, 60, 7)]
     assert np.array_equal(d2, ref_d) and np.array_equal(s2, ref_s)
     assert share.claim() is None
+    share.wait()  # every row reported done: returns at once
+    failed = RowShare(10, 4)
+    failed.claim()
+    failed.fail(ValueError("a row failed"))
+    assert failed.claim() is None
+    with pytest.raises(ValueError, match="a row failed"):
+        failed.wait()
 
 
 def test_update_panel_potentials_on_panels_that_do_not_chain():

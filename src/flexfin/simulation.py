@@ -201,8 +201,7 @@ class Simulation:
             self.fluid.body_influence(body0)
             frozen = started.frozen.result()
         else:
-            x0 = self._predict(prev)
-            body0, pose = self._place(t, wake, (x0[:np_], x0[np_:] / dt))
+            x0, body0, pose = self._predicted_body(t, wake, prev)
             frozen = self.fluid.frozen_wake(body0.colloc, wake)
         if self.partitioned:
             # One BDF2 step over the fluid step (solver.structural_substeps is
@@ -235,6 +234,15 @@ class Simulation:
         body, pose, sol, new = out.payload
         return body, pose, sol, new, out.iterations
 
+    def _predicted_body(self, t: float, wake: Wake, prev: ChainState):
+        """(x0, body, pose): a coupled step's predicted state
+        (:meth:`_predict`) and the body placed there at t, the wake
+        attached to it (:meth:`_place`)."""
+        x0 = self._predict(prev)
+        np_ = self.n_passive
+        body, pose = self._place(t, wake, (x0[:np_], x0[np_:] / self.dt))
+        return x0, body, pose
+
     def _start_coupled_step(self, n: int, wake: Wake, prev: ChainState,
                             ahead: SelfSumAhead) -> None:
         """Begin coupled step n at the end of step n - 1, once its wake has
@@ -250,9 +258,7 @@ class Simulation:
         is not enabled or the wake has no free panel yet."""
         if not ahead.enabled or wake.n_nodes < 3:
             return
-        np_ = self.n_passive
-        x0 = self._predict(prev)
-        body0, pose = self._place(n * self.dt, wake, (x0[:np_], x0[np_:] / self.dt))
+        x0, body0, pose = self._predicted_body(n * self.dt, wake, prev)
         panels = tuple(a.copy() for a in wake.free_panels())
         frozen = ahead.run_ahead(self.fluid.frozen_wake, body0.colloc, wake, panels)
         share = self.fluid.begin_block_update(body0)

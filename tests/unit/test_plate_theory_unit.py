@@ -68,11 +68,18 @@ def test_vacuum_frequencies_are_the_clamped_free_beam():
 def test_graded_vacuum_frequency_is_rayleighs_bound():
     """A linear EI(x) falling to 0.25 at the tip: the Galerkin frequencies
     converge from above (Rayleigh-Ritz) and lie between the uniform beams
-    of the tip's and the root's stiffness."""
+    of the tip's and the root's stiffness.
+
+    Monotone decrease is checked from 3 to 6 to 12 functions (decreases of
+    6.8e-4 and 1.4e-6), where it is far above rounding; from 12 to 24 the
+    exact decrease is below 1e-12 while the mass matrix's condition number
+    at 24 functions (2e10) lets the computed eigenvalue move by up to
+    eps cond(M) ~ 5e-6 relative (6e-11 above the 12-function value on one
+    machine, below it on another), so there only agreement is asserted."""
     prof = StiffnessProfile("linear", tip_ratio=0.25).ratio
     w = [vacuum_frequencies(chord=1.0, EI=1.0, mass=1.0, modes=n, profile=prof, count=1)[0]
          for n in (3, 6, 12, 24)]
-    assert all(a >= b - 1e-12 for a, b in zip(w, w[1:]))
+    assert w[0] > w[1] > w[2]
     assert w[-2] == pytest.approx(w[-1], rel=1e-8)
     b1 = clamped_free_beta(1)[0] ** 2
     assert 0.5 * b1 < w[-1] < b1

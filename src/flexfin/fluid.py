@@ -50,6 +50,7 @@ from .dense_solve import (_inverse, _lu_factor, _lu_solve, _single_factors,  # n
                           preconditioned_gmres, single_precision)
 from .near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
                         cut_correction)
+from .rigid_solve import RigidSolve
 
 
 @dataclass(frozen=True)
@@ -269,6 +270,7 @@ class PanelMethod:
         # at the leading edge) has a constant influence matrix: factorize once.
         self.rigid = len(self._groups) == 1 and self._deforming.size == 0
         self._doublet = self._source = self._inverse = None
+        self._rigid: RigidSolve | None = None  # a rigid foil's kept inverse (rigid_solve)
         # (body, RowShare) of a begun block update (begin_block_update),
         # finished by the next body_influence.
         self._pending = None
@@ -310,7 +312,9 @@ class PanelMethod:
         if self._doublet is None:
             self._doublet, self._source = kernels.panel_potential_matrices(body.colloc, q1, q2)
             if self.rigid:
-                self._inverse = _inverse(self._doublet)
+                self._rigid = RigidSolve(self._doublet, self._source, body.normal, body.mid,
+                                         float(np.hypot(*self.freestream)))
+                self._inverse = self._rigid.inverse
             self._block_shape = body.angles[1:] - body.angles[0]
         elif not self.rigid and self._blocks_moved(body):
             self._update_blocks(body.colloc, q1, q2)
@@ -450,8 +454,11 @@ class PanelMethod:
         sigma = np.einsum("ij,ij->i", body.normal, body.panel_vel - self.freestream)
         kq1, kq2 = wake.kutta_panel()
         kutta_col = kernels.doublet_potential_matrix(body.colloc, kq1, kq2)[:, 0]
-        rhs = -(source @ sigma) - wake_phi
-        mu = self._solve_dirichlet(doublet, inverse, kutta_col, rhs, self._guess(history))
+        if inverse is not None:  # no product with S: sigma in the rigid span (rigid_solve)
+            mu = self._rigid.solve(sigma, wake_phi, kutta_col, self._kutta_vector)
+        else:
+            rhs = -(source @ sigma) - wake_phi
+            mu = self._solve_dirichlet(doublet, inverse, kutta_col, rhs, self._guess(history))
         self._last_mu = mu
         if self.kutta_condition == "pressure":
             return self._pressure_kutta(body, doublet, inverse, kutta_col, mu, sigma, history)
@@ -488,11 +495,8 @@ class PanelMethod:
     def _solve_dirichlet(self, doublet, inverse, kutta_col, rhs, guess=None):
         """Solve (D + K e^T) mu = rhs, e = e_{N-1} - e_0 (explicit Kutta);
         ``guess``: a nearby solution, where an iterative solve can use it."""
-        e = self._kutta_vector
         if inverse is not None:  # a rigid foil: D^-1 kept (Sherman-Morrison for K e^T)
-            y = inverse @ rhs
-            z = inverse @ kutta_col
-            return y - z * (e @ y) / (1.0 + e @ z)
+            return self._rigid.solve_rhs(rhs, kutta_col, self._kutta_vector)
         return self._solve_bending(doublet, kutta_col, rhs, guess)
 
     def _solve_bending(self, doublet, kutta_col, rhs, guess=None):

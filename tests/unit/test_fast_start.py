@@ -43,3 +43,28 @@ def test_nothing_is_installed_after_dask_array_is_imported():
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
+
+
+F2PY_SCRIPT = """
+import sys
+from flexfin.cli.fast_start import defer_numpy_f2py
+assert defer_numpy_f2py()
+assert not defer_numpy_f2py()  # once is enough
+import scipy.linalg
+import numpy
+assert "numpy.f2py.crackfortran" not in sys.modules, "scipy's import loaded numpy.f2py"
+assert callable(numpy.f2py.run_main)  # the first use loads the real module
+assert "numpy.f2py.crackfortran" in sys.modules
+import numpy.f2py.crackfortran as crack
+assert crack is sys.modules["numpy.f2py.crackfortran"]
+from numpy import f2py
+assert f2py.get_include().endswith("src")
+print("ok")
+"""
+
+
+def test_scipy_does_not_load_numpy_f2py_and_f2py_still_works():
+    out = subprocess.run([sys.executable, "-c", F2PY_SCRIPT], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "ok"

@@ -1,4 +1,15 @@
-"""Start-up cost of one ``flexfin run``: xarray's probes for dask.
+"""Start-up cost of one ``flexfin run``: xarray's probes for dask, and
+numpy.f2py's import by scipy.
+
+**numpy.f2py.**  Importing scipy.linalg (the solver's LAPACK calls, and
+numba's BLAS bindings) imports scipy's array-API layer, which copies
+numpy's namespace attribute by attribute (``clone_module``) and so
+imports every lazily loaded numpy submodule, numpy.f2py among them
+(Fortran wrapping: 0.12 s, most of it compiling its regular
+expressions).  :func:`defer_numpy_f2py` puts a lazy module there first
+(``importlib.util.LazyLoader``, the standard library's recipe): the copy
+holds it without loading it, and the first use of anything in it loads
+the real module, so numpy.f2py works as before for whoever uses it.
 
 Wrapping an array, xarray asks ``isinstance(data, dask.array.Array)`` and
 imports dask (dask.array, and scipy.fftpack with it) to get that class:
@@ -58,6 +69,28 @@ def defer_dask_probe() -> bool:
         return False
     cache["dask"] = probe
     utils.is_dask_collection = _once_dask_is_imported(asks_dask)
+    return True
+
+
+def defer_numpy_f2py() -> bool:
+    """Make ``numpy.f2py`` a lazy module (module docstring) unless it is
+    imported already; True if installed now."""
+    if "numpy.f2py" in sys.modules:
+        return False
+    import importlib.util
+
+    import numpy
+
+    spec = importlib.util.find_spec("numpy.f2py")
+    if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+        return False
+    spec.loader = importlib.util.LazyLoader(spec.loader)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["numpy.f2py"] = module
+    spec.loader.exec_module(module)  # lazy: runs at the first attribute used
+    # numpy's own __getattr__ would otherwise import it again and loop:
+    # the attribute is what the import system sets after a real import.
+    numpy.f2py = module
     return True
 
 

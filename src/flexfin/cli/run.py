@@ -36,6 +36,9 @@ def run(
     "warnings" list names each with its reason.
     """
     the_case = load_case_or_exit(case, require_motion=True)
+    from .fast_start import defer_numpy_f2py
+
+    defer_numpy_f2py()  # scipy's import would load it for nothing (fast_start.py)
     if output is not None or figure is not None:
         # The run's Dataset is built only for a file (simulation.DeferredResult);
         # it makes no dask array: skip xarray's 0.4-s dask probes (fast_start.py).

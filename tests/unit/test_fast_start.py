@@ -30,19 +30,22 @@ print("ok")
 """
 
 
-def test_the_first_dataset_skips_dask_and_dask_arrays_stay_dask_arrays():
-    out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
+def _passes_in_a_fresh_interpreter(script: str) -> None:
+    """Run ``script`` in a new interpreter: it must exit 0 and print ok."""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "ok"
 
 
+def test_the_first_dataset_skips_dask_and_dask_arrays_stay_dask_arrays():
+    _passes_in_a_fresh_interpreter(SCRIPT)
+
+
 def test_nothing_is_installed_after_dask_array_is_imported():
-    script = ("import dask.array\nfrom flexfin.cli.fast_start import defer_dask_probe\n"
-              "assert not defer_dask_probe()\nprint('ok')")
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr[-2000:]
+    _passes_in_a_fresh_interpreter(
+        "import dask.array\nfrom flexfin.cli.fast_start import defer_dask_probe\n"
+        "assert not defer_dask_probe()\nprint('ok')")
 
 
 F2PY_SCRIPT = """
@@ -64,7 +67,4 @@ print("ok")
 
 
 def test_scipy_does_not_load_numpy_f2py_and_f2py_still_works():
-    out = subprocess.run([sys.executable, "-c", F2PY_SCRIPT], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip() == "ok"
+    _passes_in_a_fresh_interpreter(F2PY_SCRIPT)

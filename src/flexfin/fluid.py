@@ -51,6 +51,7 @@ from .dense_solve import (_inverse, _lu_factor, _lu_solve, _single_factors,  # n
 from .near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
                         cut_correction)
 from .rigid_solve import RigidSolve
+from .row_share import RowShare
 
 
 @dataclass(frozen=True)
@@ -197,56 +198,9 @@ REUSE_ANGLE = 1e-6
 # solver's threads sharing the cores).
 FACTOR_AHEAD_STEPS = 2
 
-
-
-
 # Rows of the influence blocks per claim of a RowShare: 35 at 700 panels
 # (20 claims of ~0.1 ms for one hinge, each claim ~10 us of Python).
 _ROWS_PER_CLAIM = 35
-
-
-class RowShare:
-    """The rows 0 .. n - 1 of a matrix update, handed out ``chunk`` at a
-    time to whichever thread asks (:meth:`claim`), each claim reported done
-    (:meth:`finish`) or failed (:meth:`fail`); :meth:`wait` returns once
-    every row is done (or raises a thread's error)."""
-
-    def __init__(self, n: int, chunk: int):
-        import threading
-
-        self.n = n
-        self.chunk = chunk
-        self._next = 0
-        self._done = 0
-        self._error: BaseException | None = None
-        self._cond = threading.Condition()
-
-    def claim(self) -> tuple[int, int] | None:
-        """(i0, i1), the next rows to do, or None when all are taken."""
-        with self._cond:
-            i0 = self._next
-            if i0 >= self.n or self._error is not None:
-                return None
-            self._next = min(i0 + self.chunk, self.n)
-            return i0, self._next
-
-    def finish(self, rows: tuple[int, int]) -> None:
-        with self._cond:
-            self._done += rows[1] - rows[0]
-            if self._done >= self.n:
-                self._cond.notify_all()
-
-    def fail(self, error: BaseException) -> None:
-        with self._cond:
-            self._error = error
-            self._cond.notify_all()
-
-    def wait(self) -> None:
-        with self._cond:
-            while self._done < self.n and self._error is None:
-                self._cond.wait()
-            if self._error is not None:
-                raise self._error
 
 
 class PanelMethod:

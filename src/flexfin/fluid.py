@@ -223,7 +223,7 @@ class PanelMethod:
         # A foil whose panels all ride on one element (no hinge, or a hinge
         # at the leading edge) has a constant influence matrix: factorize once.
         self.rigid = len(self._groups) == 1 and self._deforming.size == 0
-        self._doublet = self._source = self._inverse = None
+        self._doublet = self._source = None
         self._rigid: RigidSolve | None = None  # a rigid foil's kept inverse (rigid_solve)
         # (body, RowShare) of a begun block update (begin_block_update),
         # finished by the next body_influence.
@@ -268,11 +268,11 @@ class PanelMethod:
             if self.rigid:
                 self._rigid = RigidSolve(self._doublet, self._source, body.normal, body.mid,
                                          float(np.hypot(*self.freestream)))
-                self._inverse = self._rigid.inverse
             self._block_shape = body.angles[1:] - body.angles[0]
         elif not self.rigid and self._blocks_moved(body):
             self._update_blocks(body.colloc, q1, q2)
-        return self._doublet, self._source, self._inverse
+        inverse = None if self._rigid is None else self._rigid.inverse
+        return self._doublet, self._source, inverse
 
     def begin_block_update(self, body: BodyState) -> "RowShare | None":
         """Where ``body``'s shape needs new blocks (:meth:`_blocks_moved`,

@@ -87,4 +87,3 @@ class RigidSolve:
 def _sherman_morrison(y: np.ndarray, z: np.ndarray, e: np.ndarray) -> np.ndarray:
     """(D + K e^T)^-1 b from y = D^-1 b and z = D^-1 K."""
     return y - z * (e @ y) / (1.0 + e @ z)
-

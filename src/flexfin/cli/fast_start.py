@@ -5,8 +5,8 @@ numpy.f2py's import by scipy.
 numba's BLAS bindings) imports scipy's array-API layer, which copies
 numpy's namespace attribute by attribute (``clone_module``) and so
 imports every lazily loaded numpy submodule, numpy.f2py among them
-(Fortran wrapping: 0.12 s, most of it compiling its regular
-expressions).  :func:`defer_numpy_f2py` puts a lazy module there first
+(Fortran wrapping: 18 ms in a bare interpreter, 0.13 s in `flexfin
+run`'s import profile, most of it compiling regular expressions).  :func:`defer_numpy_f2py` puts a lazy module there first
 (``importlib.util.LazyLoader``, the standard library's recipe): the copy
 holds it without loading it, and the first use of anything in it loads
 the real module, so numpy.f2py works as before for whoever uses it.

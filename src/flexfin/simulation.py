@@ -29,7 +29,7 @@ from .fluid import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
 from .geometry import build_foil, section_area_properties
 from .structure import (FOLD_LIMIT_DEG, Chain, ChainState, actuator_load, advance_chain,
                         damping_power, folding_note, initial_chain_state,
-                        largest_hinge_deflection)
+                        largest_hinge_deflection, rigid_chain_state)
 from .kinematics import PitchHeave, Pose
 from .kutta import te_path_direction
 from .metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
@@ -171,9 +171,11 @@ class Simulation:
                     else frozen.potential_at(body.colloc))
         return body, pose, self.fluid.solve(body, wake, wake_phi, history)
 
-    def _solve_rigid(self, t, wake, history, chain_state):
+    def _solve_rigid(self, t, wake, history):
+        """A foil without hinges at t: the flow, and the chain in the driven
+        element's state at t (its actuator's load depends on it)."""
         body, pose, sol = self._flow_at(t, wake, history)
-        return body, pose, sol, chain_state, 1
+        return body, pose, sol, rigid_chain_state(self.chain, pose), 1
 
     def _solve_coupled(self, n, t, wake, history, chain_state):
         """One strongly coupled step: the hinge angles at t, the flow and the
@@ -378,7 +380,7 @@ class Simulation:
             state, body, pose, sol = self._initial_chain(wake, history)
             iterations = 1
         elif self.n_passive == 0:
-            body, pose, sol, state, iterations = self._solve_rigid(t, wake, history, last.chain)
+            body, pose, sol, state, iterations = self._solve_rigid(t, wake, history)
         else:
             try:
                 body, pose, sol, state, iterations = self._solve_coupled(

@@ -250,6 +250,16 @@ def initial_chain_state(chain: Chain, pose, q: np.ndarray,
     return ChainState(th, dth, ddth, load=np.asarray(q, dtype=float).copy())
 
 
+def rigid_chain_state(chain: Chain, pose) -> ChainState:
+    """The chain moving rigidly with the driven element at ``pose``: every
+    element's angle, rate and acceleration the driven one's.  A foil
+    without hinges is in this state at every step; its actuator's load
+    (:func:`actuator_load`) needs the pose of that step, not of t = 0."""
+    n = chain.lengths.size
+    return ChainState(np.full(n, pose.angle), np.full(n, pose.rate), np.full(n, pose.accel),
+                      load=np.zeros(n - 1))
+
+
 # A sub-step's solve stops when no angle changes by more than this [rad].
 CHAIN_TOL = 1e-14
 # Newton: a sub-step converges in 2-3 steps; more means rounding (stagnation).

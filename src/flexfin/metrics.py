@@ -111,10 +111,19 @@ def rigid_te_amplitude(motion, chord: float, samples: int = 2048) -> float:
     return float(np.max(y) - np.min(y))
 
 
-def periodic(series: dict[str, np.ndarray], steps_per_cycle: int, tolerance: float) -> bool:
-    """True when the cycle means of every series have settled.
+def periodic(coefficients: dict[str, np.ndarray], steps_per_cycle: int, tolerance: float,
+             amplitude: np.ndarray | None = None) -> bool:
+    """True when the cycle means of every dimensionless coefficient, and
+    the trailing edge's peak-to-peak amplitude, have settled.
 
-    With m_1, m_2, m_3 the means over the last three full cycles, the two
+    ``coefficients``: histories of dimensionless coefficients (the run
+    passes Ct(t) = thrust / (rho U^2 c / 2) and Cp(t) = power /
+    (rho U^3 c / 2)), so that the verdict does not depend on the units or
+    the speed.  ``amplitude``: the trailing edge's height over the chord,
+    y_TE(t) / c, or None.
+
+    With m_1, m_2, m_3 the means over the last three full cycles (for the
+    amplitude: its peak-to-peak A_1, A_2, A_3 in those cycles), the two
     changes d_1 = m_2 - m_1 and d_2 = m_3 - m_2 must both be below
     ``tolerance`` x ref, and where they show a monotone geometric approach
     (ratio r = d_2 / d_1 in (0, 1)) so must the change still to come,
@@ -123,22 +132,36 @@ def periodic(series: dict[str, np.ndarray], steps_per_cycle: int, tolerance: flo
     paper's kinematics: Ct drifts from 3.18 at cycle 5 to 4.05 at cycle 20),
     can make one cycle-to-cycle change small by chance.
 
-    The thrust mean can pass through zero, so its changes are measured
-    against ref = max(|Ct|, 0.05 |Cp|): a 0.5% criterion on a vanishing thrust
-    would never be met.
+    A coefficient's ref is max(|m_3|, 0.05 max_j |m_3 of coefficient j|):
+    with Ct and Cp, the thrust's is max(|Ct|, 0.05 |Cp|), since the thrust
+    mean can pass through zero and a 0.5 % criterion on a vanishing thrust
+    would never be met.  The amplitude's ref is max(A_3 / c, 1e-3): a
+    trailing edge that moves less than a thousandth of the chord (a pivot
+    at the trailing edge) is judged against that.
     """
-    n = len(next(iter(series.values())))
+    n = len(next(iter(coefficients.values())))
     if n < 3 * steps_per_cycle:
         return False
-    means = {k: np.array([float(np.mean(v[n - (j + 1) * steps_per_cycle:n - j * steps_per_cycle]))
-                          for j in (2, 1, 0)]) for k, v in series.items()}
-    scale = max(abs(m[-1]) for m in means.values())
-    for m in means.values():
-        ref = max(abs(m[-1]), 0.05 * scale)
-        d1, d2 = np.diff(m)
-        if ref == 0.0 or max(abs(d1), abs(d2)) > tolerance * ref:
-            return False
-        ratio = d2 / d1 if d1 != 0.0 else 0.0
-        if 0.0 < ratio < 1.0 and abs(d2) * ratio / (1.0 - ratio) > tolerance * ref:
-            return False
-    return True
+    cycles = [slice(n - (j + 1) * steps_per_cycle, n - j * steps_per_cycle) for j in (2, 1, 0)]
+    means = [np.array([float(np.mean(v[c])) for c in cycles]) for v in coefficients.values()]
+    scale = max(abs(m[-1]) for m in means)
+    if not all(_settled(m, max(abs(m[-1]), 0.05 * scale), tolerance) for m in means):
+        return False
+    if amplitude is None:
+        return True
+    heights = [float(np.ptp(amplitude[c])) for c in cycles]
+    return _settled(np.array(heights), max(heights[-1], _AMPLITUDE_FLOOR), tolerance)
+
+
+# The amplitude's reference in the periodicity test never falls below this
+# (A / c): see :func:`periodic`.
+_AMPLITUDE_FLOOR = 1e-3
+
+
+def _settled(m: np.ndarray, ref: float, tolerance: float) -> bool:
+    """Three cycle values m have settled against ``ref`` (:func:`periodic`)."""
+    d1, d2 = np.diff(m)
+    if ref == 0.0 or max(abs(d1), abs(d2)) > tolerance * ref:
+        return False
+    ratio = d2 / d1 if d1 != 0.0 else 0.0
+    return not (0.0 < ratio < 1.0 and abs(d2) * ratio / (1.0 - ratio) > tolerance * ref)

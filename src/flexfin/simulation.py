@@ -427,8 +427,10 @@ class Simulation:
         cycles = n_done // self.steps_per_cycle
         if cycles < self.case.solver.min_cycles:
             return False
-        series = {"thrust": -rec.force[:n_done, 0], "power": rec.power[:n_done]}
-        return periodic(series, self.steps_per_cycle, self.case.solver.periodic_tolerance)
+        q = 0.5 * self.density * self.speed**2 * self.case.foil.chord
+        series = {"Ct": -rec.force[:n_done, 0] / q, "Cp": rec.power[:n_done] / (q * self.speed)}
+        return periodic(series, self.steps_per_cycle, self.case.solver.periodic_tolerance,
+                        amplitude=rec.te[:n_done, 1] / self.case.foil.chord)
 
     @contextlib.contextmanager
     def _numerics(self, n: int, phase: str, rec: Record, n_done: int):

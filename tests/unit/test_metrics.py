@@ -120,3 +120,16 @@ def test_a_thrust_through_zero_is_judged_against_the_power():
     thrust = 1e-6 * np.arange(t.size) / SPC      # tiny drift of a vanishing mean
     power = 1.0 + 0.0 * t
     assert periodic({"thrust": thrust, "power": power}, SPC, 0.005)
+
+
+def test_a_growing_amplitude_is_not_periodic_though_the_means_are():
+    """The trailing edge's peak-to-peak A_1, A_2, A_3 = 0.10, 0.11, 0.12 c:
+    Ct and Cp settled, yet the run is not periodic."""
+    t = _cycles(3)
+    coefficients = {"Ct": 1.0 + np.sin(2 * math.pi * 2.0 * t), "Cp": 4.0 + 0.0 * t}
+    growing = 0.05 * (1.0 + 0.1 * np.floor(t * 2.0)) * np.sin(2 * math.pi * 2.0 * t)
+    assert periodic(coefficients, SPC, 0.005)
+    assert not periodic(coefficients, SPC, 0.005, amplitude=growing)
+    steady = 0.05 * np.sin(2 * math.pi * 2.0 * t)
+    assert periodic(coefficients, SPC, 0.005, amplitude=steady)
+    assert periodic(coefficients, SPC, 0.005, amplitude=0.0 * t)  # a TE at rest

@@ -1,4 +1,4 @@
-"""Cost of a [beam] plate against its number of hinges (issue #11 item 4).
+"""Cost of a [beam] plate against its number of hinges.
 
 Usage::
 

@@ -1,4 +1,4 @@
-"""Benchmark of ``flexfin optimize`` (issue #15's speed targets).
+"""Benchmark of ``flexfin optimize`` (its speed targets).
 
 Usage::
 
@@ -17,7 +17,7 @@ Usage::
   evaluations.seconds.nonlinear) and the whole run's. Target: < 600 s on 2.
 
 Each run goes into a new temporary folder. Medians of ``--repeats`` runs go
-to stdout (and ``--json``); docs/performance.md, "Optimization", quotes a run.
+to stdout (and ``--json``); docs/performance.md, "The linear model and optimization", quotes a run.
 """
 
 from __future__ import annotations

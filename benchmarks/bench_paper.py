@@ -7,7 +7,7 @@ Usage::
         [--cycles N] [--panels N] [--steps N] [--parts] [--json PATH]
     python benchmarks/bench_paper.py rigid --compare-sums [--rounds N] [--json PATH]
 
-Cases (issue #12): ``rigid`` the baseline (examples/baseline.toml), ``one``
+Cases: ``rigid`` the baseline (examples/baseline.toml), ``one``
 one hinge at lambda = 0.8 with Pi_k = 0.3 (examples/one_hinge.toml with
 those values), ``two`` the two-hinge example (0.2, 0.7, Pi_k 0.35).  Prints
 one JSON object: wall and CPU seconds (``time.process_time``: all threads
@@ -16,7 +16,8 @@ work, which a loaded machine distorts least), steps, coupling iterations
 per step, the bent-solve counters (GMRES solves, iterations,
 factorizations), Ct, Cp and eta as exact reprs, and the load average before
 and after.  ``PYTHONPATH=<other checkout>/src`` times another version of
-the package with the same script (the before/after of docs/performance.md).
+the package with the same script (the before/after pairs of
+docs/performance.md).
 
 ``--parts`` adds the CPU milliseconds per step of each part of the time
 loop (``parts_ms_per_step``: the wake's sums on the body once per step,
@@ -33,7 +34,7 @@ moved out of reach) and with the shipped switches (the fast multipole
 sums), alternating, in one process, and prints wall and CPU seconds of
 each (medians), their ratio, and the largest relative change of Ct, Cp
 and eta (the FMM's tolerance ``FMM_TOL`` is chosen so that it stays under
-1e-6, docs/performance.md, "Fast multipole sums").
+1e-6: docs/performance.md, "Switches that trade speed for accuracy").
 """
 
 from __future__ import annotations

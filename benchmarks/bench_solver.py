@@ -16,9 +16,9 @@ Measures
     cycle, 6 cycles), after warm-up.
 
 Every figure is the median of at least ``--repeats`` (>= 5) runs; growth
-ratios are ratios of medians.  The table is printed, and written to
-``docs/performance.md`` (unless ``--no-docs``), keeping the hand-written
-sections of that file (``## Flexible foils``, ``## Optimization history``).
+ratios are ratios of medians.  The tables are written to
+``docs/kernel_timings.md`` between its ``bench_solver`` markers (unless
+``--no-docs``), keeping the page's hand-written text around them.
 
 Kernel inputs are a real body (``Simulation.body_at``) and a wake laid along
 the path the trailing edge traced, one node per step at the stream speed
@@ -43,11 +43,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from perf_report import (fmt_time, preserved_sections, render_markdown, sweep_tables,
-                         warmup_table)
+from perf_report import fmt_time, render_markdown, sweep_tables, warmup_table, write_block
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ROOT / "docs" / "performance.md"
+DOCS = ROOT / "docs" / "kernel_timings.md"
 BASELINE_CASE = {"foil": {"panels": 150},
                  "solver": {"steps_per_cycle": 150, "max_cycles": 6, "min_cycles": 6}}
 TINY_CASE = {"foil": {"panels": 20},
@@ -347,7 +346,7 @@ def main(argv=None):
     if not args.no_docs:
         path = Path(args.docs)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(render_markdown(res, preserved_sections(path)))
+        write_block(path, render_markdown(res))
         print(f"wrote {path}", file=sys.stderr)
     if args.json:
         text = json.dumps(res, indent=2, default=str)

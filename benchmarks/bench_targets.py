@@ -1,5 +1,5 @@
-"""Issue #12's time targets, measured in one go and written into
-docs/performance.md (between the ``issue12_targets`` markers).
+"""The paper-resolution time targets, measured in one go and written into
+docs/performance.md (between the ``perf_targets`` markers).
 
 Usage::
 
@@ -41,7 +41,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "performance.md"
-START, END = "<!-- issue12_targets:start -->", "<!-- issue12_targets:end -->"
+START, END = "<!-- perf_targets:start -->", "<!-- perf_targets:end -->"
 PAPER_CASES = (  # (label, bench_paper arguments, target wall seconds)
     ("rigid", ["rigid"], 15.0),
     ("one hinge (0.8, Pi_k 0.3), IQN", ["one", "--coupling", "iqn"], 45.0),

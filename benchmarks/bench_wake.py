@@ -29,7 +29,7 @@ each the median of ``--repeats`` calls, the two methods alternating, with
 the FMM's largest difference from the exact sum relative to the largest
 value; the growth exponents (least-squares slope of log time against log M
 over the M >= 2000); and writes the table between the markers in
-docs/performance.md (unless ``--no-docs``).  Times are CPU times
+docs/kernel_timings.md (unless ``--no-docs``).  Times are CPU times
 (``time.process_time``); run with ``NUMBA_NUM_THREADS=1`` for
 single-threaded figures.
 
@@ -39,8 +39,7 @@ newest 6400 nodes (or all), the wall time of the sums of a step with 1 and
 roll-up's self FMM and the body's terms apart and in one parallel region
 (``fmm.rollup_velocity_fmm_in_order``), the self FMM alone, and the
 wake's potential and gradient on the 700 collocation points in one pass.
-Wall times, so only on an idle machine (docs/performance.md, "Wake sums:
-one order per step ...").
+Wall times, so only on an idle machine.
 """
 
 from __future__ import annotations
@@ -58,7 +57,7 @@ from flexfin import kernels
 from flexfin.kernels import dispatch
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ROOT / "docs" / "performance.md"
+DOCS = ROOT / "docs" / "kernel_timings.md"
 START, END = "<!-- bench_wake_fmm:start -->", "<!-- bench_wake_fmm:end -->"
 SIZES = (500, 1000, 2000, 4000, 6400, 10000)
 CORE = 0.005

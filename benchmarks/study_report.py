@@ -1,6 +1,5 @@
-"""The paper's whole study at its resolution against the default resolution
-(issue #12 item 5): what the resolution changes in each claim, and what the
-study cost.
+"""The paper's whole study at its resolution against the default resolution:
+what the resolution changes in each claim, and what the study cost.
 
 Usage::
 
@@ -11,15 +10,15 @@ Usage::
 ``--one`` / ``--two``: the sweep folders of ``examples/paper_one_hinge_fine.toml``
 and ``paper_two_hinges_fine.toml`` (700 panels, 800 steps per cycle);
 ``--two-dask``: the same two-hinge sweep run on a Dask cluster; ``--two-on
-dask``: ``--two`` itself ran on the Dask cluster, with no pool run (session
-6's study: its wall is the log's ``two-hinge dask`` entry).  The default
+dask``: ``--two`` itself ran on the Dask cluster, with no pool run (its
+wall is the log's ``two-hinge dask`` entry).  The default
 resolution (150 x 150) is read from ``--default-one`` / ``--default-two``
 (default: ``docs/figures/sweeps/one_hinge`` and ``two_hinges``, the folders
 ``flexfin figures`` left there) or, where a folder is missing, from
 ``docs/figures/figures_data.json`` (metrics only: no settling, cycles or
 times).  ``--log``: the study's log (lines ``start <sweep> <UTC time> load
 a b c commit X`` and ``end <sweep> rc=N wall=S s <UTC time> load a b c``,
-as the study's driver script wrote them; docs/performance.md, item 5) for the sweeps' wall times.
+as the study's driver script wrote them; docs/performance.md) for the sweeps' wall times.
 ``--rigid``: a rigid result file at the paper's resolution (for eta over the
 rigid eta).
 
@@ -28,8 +27,9 @@ on, and the cases not yet in are listed.  The peaks are those of
 ``flexfin figures`` (:func:`flexfin.paper_figures.resonance_peak`: the grid's
 maximum and the vertex of the parabola through it and its neighbours; the
 claims by :func:`flexfin.paper_figures.paper_claims`).  ``--write-docs``
-replaces the marked section of docs/results.md ("At the paper's
-resolution") and the marked body of docs/performance.md's item-5 section;
+replaces the marked section of docs/studies/paper.md ("At the paper's
+resolution") and the marked body of docs/performance.md's section "The
+paper's whole study at its resolution";
 ``--stage`` also stages exactly those regions on top of HEAD's version of
 each file (another engineer's uncommitted edits to it stay unstaged).
 Reads result files' attributes only: light on the CPU.
@@ -55,7 +55,7 @@ import numpy as np
 from flexfin.paper_figures import paper_claims, resonance_peak
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS_MD = ROOT / "docs" / "results.md"
+RESULTS_MD = ROOT / "docs" / "studies" / "paper.md"
 PERFORMANCE_MD = ROOT / "docs" / "performance.md"
 FIGURES_DATA = ROOT / "docs" / "figures" / "figures_data.json"
 DEFAULT_ONE = ROOT / "docs" / "figures" / "sweeps" / "one_hinge"
@@ -69,7 +69,7 @@ CLAIMS_POINTER = ("(The same claims at the paper's resolution, 700 panels and 80
                   "per cycle: section \"At the paper's resolution\" above.)")
 COST_START = "<!-- paper_study_cost:start -->"
 COST_END = "<!-- paper_study_cost:end -->"
-COST_HEADING = "### The paper's whole study at its resolution (item 5)"
+COST_HEADING = "### The paper's whole study at its resolution"
 
 ONE_DIMS = ("lambda", "pi_k")
 TWO_DIMS = ("pi_k",)
@@ -530,7 +530,7 @@ def _coverage(paper: Sweep | None, name: str) -> str:
 
 
 def render_results(report: Mapping[str, Any]) -> str:
-    """The body of docs/results.md's section (markdown)."""
+    """The body of docs/studies/paper.md's section (markdown)."""
     d1, p1 = report["default_one"], report["paper_one"]
     d2, p2 = report.get("default_two"), report.get("paper_two")
     lines = [RESULTS_HEADING, "",
@@ -879,7 +879,7 @@ def _settling_prose(report: Mapping[str, Any]) -> list[str]:
 
 
 def render_cost(report: Mapping[str, Any]) -> str:
-    """The body of docs/performance.md's item-5 section (markdown)."""
+    """The body of docs/performance.md's section on the study's cost (markdown)."""
     cost = report["cost"]
     if report.get("two_on") == "dask":
         how = ("the sweeps `flexfin sweep examples/paper_one_hinge_fine.toml -w 2` (90 cases, "

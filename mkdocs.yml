@@ -12,58 +12,35 @@ theme:
 strict: true
 validation:
   nav:
-    omitted_files: warn
-    not_found: warn
-  links:
-    not_found: warn
-    anchors: warn
-    unrecognized_links: warn
-exclude_docs: |
-  figures/sweeps/
-  *.json
-hooks:
-  - mkdocs_hooks.py
-markdown_extensions:
-  - toc:
-      permalink: true
-  - tables
-  - fenced_code
-  - admonition
-plugins:
-  - search
-  - mkdocstrings:
-      default_handler: python
-      handlers:
-        python:
-          paths: [src]
-          options:
-            extensions:
-              - mkdocs_hooks.py:RstRoles
-            docstring_style: google
-            show_source: false
-            show_root_heading: true
-            show_submodules: false
-            members_order: source
-            filters: ["!^_"]
-            heading_level: 2
-nav:
   - Home: index.md
-  - Tutorials:
-      - First flexible foil: tutorials/first_foil.md
-      - A sweep on a Dask cluster: tutorials/dask_sweep.md
   - User guide:
+      - Install and first run: install.md
       - Case files: cases.md
-      - Results: results.md
+      - Outputs: outputs.md
       - Sweep files and folders: sweeps.md
       - Sweeps on a cluster: cluster.md
       - The linear model: linear.md
-      - Plotting: plotting.md
       - Optimization: optimize.md
-  - Physics:
+      - Plotting: plotting.md
+      - "Tutorial: a first flexible foil": tutorials/first_foil.md
+      - "Tutorial: a sweep on a Dask cluster": tutorials/dask_sweep.md
+  - Theory and validation:
       - Theory: theory.md
+      - Coupling: coupling.md
       - Small-amplitude references: theory_small_amplitude.md
       - Validation: validation.md
-      - Performance: performance.md
+  - Studies:
+      - The questions: results.md
+      - "The paper's study, reproduced: do its claims hold?": studies/paper.md
+      - Which efficiency should designs be compared by?: studies/efficiency.md
+      - Where does the resonance go with amplitude?: studies/amplitude.md
+      - Which wake-model choices move the resonance at 5 deg?: studies/wake_model.md
+      - Why do some runs near the resonance never become periodic?: studies/deflected_wake.md
+      - Does EI(x) behave as its chain of hinges?: studies/graded.md
+      - Which stiffness design is best?: studies/design.md
+  - Performance:
+      - What a run costs: performance.md
+      - Kernel timings: kernel_timings.md
   - Developers:
       - Architecture: architecture.md
   - API reference: api.md

@@ -12,6 +12,41 @@ theme:
 strict: true
 validation:
   nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    unrecognized_links: warn
+exclude_docs: |
+  figures/sweeps/
+  *.json
+hooks:
+  - mkdocs_hooks.py
+markdown_extensions:
+  - toc:
+      permalink: true
+  - tables
+  - fenced_code
+  - admonition
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            extensions:
+              - mkdocs_hooks.py:RstRoles
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            show_submodules: false
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
+nav:
   - Home: index.md
   - User guide:
       - Install and first run: install.md

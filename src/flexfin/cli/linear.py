@@ -12,7 +12,7 @@ import typer
 from flexfin.errors import CaseError
 
 from .app import app
-from .common import (EXIT_CASE, emit_json, fail, json_number, load_case_or_exit, print_table,
+from .common import (EXIT_CASE, EXIT_OUTPUT, emit_json, fail, json_number, load_case_or_exit, print_table,
                      printed_summary, write_result)
 
 
@@ -69,15 +69,24 @@ def _plain(value: Any) -> Any:
     return value if isinstance(value, (str, bool)) or value is None else json_number(value)
 
 
+def _damping_cell(mode: dict) -> str:
+    """zeta +- its bound; "0 +- bound" where the bound covers zero (sign unknown)."""
+    zeta, bound = mode["damping_ratio"], mode["damping_ratio_error"]
+    if zeta is None or bound is None:
+        return f"{'n/a':>20}"
+    return f"{zeta:10.4g} +-{bound:8.2g}"
+
+
 def _print_modes(data: dict) -> None:
     kind = "vacuum" if data["vacuum"] else "coupled fluid-structure"
     typer.echo(f"{kind} modes (drive {data['drive_frequency']:.6g} Hz)")
-    typer.echo("mode  natural [Hz]  damped [Hz]  damping ratio  resonant Pi_k  "
+    typer.echo("mode  natural [Hz]   damped [Hz]  damping ratio +- bound  resonant Pi_k  "
                "shape (hinge deflection amplitudes)")
     for i, mode in enumerate(data["modes"]):
-        cells = [mode["natural_frequency"], mode["damped_frequency"], mode["damping_ratio"],
-                 mode["resonant_pi_k"]]
+        cells = [mode["natural_frequency"], mode["damped_frequency"]]
         text = "  ".join("n/a" if v is None else f"{v:12.6g}" for v in cells)
+        pi_k = mode["resonant_pi_k"]
+        text += "  " + _damping_cell(mode) + "  " + ("n/a" if pi_k is None else f"{pi_k:12.6g}")
         shape = ", ".join(f"{a:.3g}" for a in mode["shape_amplitude"])
         typer.echo(f"{i + 1:>4}  {text}  [{shape}]")
 
@@ -99,6 +108,7 @@ def modes(
     handled).
     """
     from flexfin.linear import modes as find_modes
+    from flexfin.linear.modal import ModeSearchError
 
     the_case = load_case_or_exit(case, require_motion=True)
     if not the_case.hinges:
@@ -108,6 +118,8 @@ def modes(
         data = _plain(find_modes(the_case, vacuum=vacuum).as_dict())
     except CaseError as err:
         fail(str(err), EXIT_CASE)
+    except ModeSearchError as err:  # a mode the search could not follow: say which, no traceback
+        fail(f"modes: {case}: {err}", EXIT_OUTPUT)
     if as_json:
         typer.echo(json.dumps(data, allow_nan=False))
     else:

@@ -39,6 +39,7 @@ at which a mode's damped frequency equals the case's drive frequency
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -48,11 +49,18 @@ from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
 from ..case import stiffness_from_pi_k
+from ..errors import FlexfinError
 from .fluid import fluid_transfer
-from .model import LinearModel, build_model
+from .model import (WAKE_LENGTH, WAKE_PANELS_PER_WAVELENGTH, LinearModel, build_model,
+                    make_wake)
 from .response import structure_rows
 
-__all__ = ["Mode", "ModeSet", "modes", "vacuum_modes", "resonant_pi_k"]
+__all__ = ["Mode", "ModeSet", "ModeSearchError", "modes", "vacuum_modes", "resonant_pi_k"]
+
+
+class ModeSearchError(FlexfinError, RuntimeError):
+    """A coupled mode that the search could not follow to its root (one
+    line: which mode, near which frequency, and why)."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +70,7 @@ class Mode:
 
     omega: complex
     shape: np.ndarray
+    error: float = 0.0  # bound on |omega - the model's root| [rad/s]
 
     @property
     def natural_frequency(self) -> float:
@@ -75,7 +84,26 @@ class Mode:
 
     @property
     def damping_ratio(self) -> float:
+        """zeta = Im(omega) / |omega| as found (see :attr:`reported_damping_ratio`)."""
         return self.omega.imag / abs(self.omega)
+
+    @property
+    def damping_error(self) -> float:
+        """Bound on the error of zeta: error / |omega| (|d Im w| <= |d w|,
+        and |omega| changes by at most as much)."""
+        return 2.0 * self.error / abs(self.omega)
+
+    @property
+    def damping_resolved(self) -> bool:
+        """Whether zeta differs from zero by more than its error bound."""
+        return abs(self.damping_ratio) > self.damping_error
+
+    @property
+    def reported_damping_ratio(self) -> float:
+        """zeta, or 0 where |zeta| is within its error bound (the sign is
+        then not known: never a negative ratio from rounding); a resolved
+        negative zeta (flutter) stays negative."""
+        return self.damping_ratio if self.damping_resolved else 0.0
 
 
 @dataclass(frozen=True)
@@ -91,7 +119,9 @@ class ModeSet:
         return {"vacuum": self.vacuum, "drive_frequency": self.drive_frequency,
                 "modes": [{"natural_frequency": m.natural_frequency,
                            "damped_frequency": m.damped_frequency,
-                           "damping_ratio": m.damping_ratio,
+                           "damping_ratio": m.reported_damping_ratio,
+                           "damping_ratio_error": m.damping_error,
+                           "damping_ratio_found": m.damping_ratio,
                            "shape_amplitude": np.abs(m.shape).tolist(),
                            "shape_phase_deg": np.degrees(np.angle(m.shape)).tolist(),
                            "resonant_pi_k": p}
@@ -152,19 +182,42 @@ def _local_eigenvalues(model: LinearModel, omega_trial: float, stiffness) -> np.
     return lam / 1j
 
 
-def _track(model, omega_trial: float, index: int, stiffness, iterations: int = 30) -> complex:
-    """Move the trial frequency to the tracked eigenvalue's real part."""
-    omega = complex(omega_trial)
+def _nearest(values: np.ndarray, target: complex) -> complex:
+    return complex(values[np.argmin(np.abs(values - target))])
+
+
+def _positive_local_eigenvalues(model, omega_trial: float, stiffness) -> np.ndarray:
+    lam = _local_eigenvalues(model, max(omega_trial, 1e-6), stiffness)
+    return np.sort_complex(lam[np.isfinite(lam) & (lam.real > 0)])
+
+
+def _follow(model, seed: complex, stiffness, iterations: int = 40) -> complex:
+    """Move the trial frequency to the real part of the local eigenvalue
+    nearest to the last one, until it settles (|change| < 1e-6 |omega|).
+
+    The branch is followed by identity (nearest eigenvalue), not by its rank
+    among the eigenvalues: ranks swap as the trial frequency moves, and a
+    rank-followed search once ended on another mode's root (the same root
+    reached twice) or ran away to frequencies far beyond the model's range."""
+    omega = complex(seed)
     for _ in range(iterations):
-        lam = _local_eigenvalues(model, max(omega.real, 1e-6), stiffness)
-        lam = np.sort_complex(lam[lam.real > 0])
-        if lam.size <= index:
-            break
-        new = lam[index]
+        lam = _positive_local_eigenvalues(model, omega.real, stiffness)
+        if lam.size == 0:
+            raise ModeSearchError(f"no positive frequency near {omega.real / (2 * math.pi):.4g} Hz")
+        new = _nearest(lam, omega)
         if abs(new - omega) < 1e-6 * abs(new):
             return new
         omega = new
     return omega
+
+
+def _track(model, omega_trial: float, index: int, stiffness) -> complex:
+    """Guess of mode ``index`` (rank by damped frequency among the local
+    eigenvalues at ``omega_trial``), followed by :func:`_follow`."""
+    lam = _positive_local_eigenvalues(model, omega_trial, stiffness)
+    if lam.size <= index:
+        raise ModeSearchError(f"mode {index + 1} has no positive frequency at the drive")
+    return _follow(model, lam[index], stiffness)
 
 
 def _secant(function, omega0: complex, tol: float = 1e-11, max_iter: int = 60) -> complex:
@@ -180,11 +233,13 @@ def _secant(function, omega0: complex, tol: float = 1e-11, max_iter: int = 60) -
         w0, f0 = w1, f1
         w1 = w1 + step
         if not np.isfinite(w1) or w1.real <= 0.0:
-            raise RuntimeError(f"mode search left the positive frequencies near {omega0:.6g} rad/s")
+            raise ModeSearchError(f"the root search left the positive frequencies "
+                                  f"(started at {omega0.real / (2 * math.pi):.6g} Hz)")
         f1 = function(w1)
         if abs(w1 - w0) < tol * abs(w1):
             return w1
-    raise RuntimeError(f"mode search did not converge near omega = {omega0:.6g} rad/s")
+    raise ModeSearchError(f"the root search did not converge "
+                          f"(started at {omega0.real / (2 * math.pi):.6g} Hz)")
 
 
 #: Polynomial continuation of the fluid transfer: relative half-width of the
@@ -194,7 +249,7 @@ FIT_DEGREE = 10
 FIT_SAMPLES = 16
 
 
-def _fitted_transfer(model: LinearModel, center: float):
+def _fitted_transfer(model: LinearModel, center: float, degree: int = FIT_DEGREE):
     """H_pp continued off the real axis by a least-squares polynomial in
     omega through Chebyshev samples of [1 -+ FIT_HALF_WIDTH] center (the
     transfer is analytic there; its nearest singularity is the wake's branch
@@ -204,13 +259,13 @@ def _fitted_transfer(model: LinearModel, center: float):
     w = center * (1.0 + FIT_HALF_WIDTH * u)
     h = fluid_transfer(model, w).q_transfer(model)[:, :, 2:]
     x = u  # fit in the scaled variable (well conditioned)
-    vander = np.polynomial.chebyshev.chebvander(x, FIT_DEGREE)
+    vander = np.polynomial.chebyshev.chebvander(x, degree)
     coef, *_ = np.linalg.lstsq(vander, h.reshape(FIT_SAMPLES, -1), rcond=None)
     shape = h.shape[1:]
 
     def transfer(omega: complex) -> np.ndarray:
         xi = (omega / center - 1.0) / FIT_HALF_WIDTH
-        return (np.polynomial.chebyshev.chebvander(np.array([xi]), FIT_DEGREE) @ coef).reshape(shape)
+        return (np.polynomial.chebyshev.chebvander(np.array([xi]), degree) @ coef).reshape(shape)
     return transfer
 
 
@@ -218,7 +273,16 @@ def _structure_pp(model: LinearModel, omega: complex, stiffness) -> np.ndarray:
     return structure_rows(model, np.array([omega], dtype=complex), stiffness)[0][:, 2:]
 
 
-def _polish(model, omega0: complex, stiffness, method: str = "fit") -> complex:
+def _finite_det(matrix: np.ndarray, omega: complex) -> complex:
+    with np.errstate(all="ignore"):
+        value = np.linalg.det(matrix)
+    if not np.isfinite(value):
+        raise ModeSearchError(f"non-finite determinant at {omega.real / (2 * math.pi):.4g} Hz")
+    return value
+
+
+def _polish(model, omega0: complex, stiffness, method: str = "fit",
+            degree: int = FIT_DEGREE) -> complex:
     """Root of det Z near omega0: ``"fit"`` re-centres the polynomial
     continuation on the root's real part until it stays put; ``"exact"``
     (freestream wake only) uses the closed-form continuation of the wake."""
@@ -227,42 +291,180 @@ def _polish(model, omega0: complex, stiffness, method: str = "fit") -> complex:
             with np.errstate(all="ignore"):
                 value = np.linalg.det(_coupled_matrix(model, w, stiffness))
             if not np.isfinite(value):
-                raise RuntimeError(f"non-finite determinant at omega = {w:.4g} rad/s")
+                raise ModeSearchError(f"non-finite determinant at {w.real / (2 * math.pi):.4g} Hz")
             return value
         return _secant(det, omega0)
     omega = omega0
     for _ in range(20):
         center = omega.real
-        fitted = _fitted_transfer(model, center)
-        omega = _secant(lambda w: np.linalg.det(_structure_pp(model, w, stiffness) - fitted(w)),
+        fitted = _fitted_transfer(model, center, degree)
+        omega = _secant(lambda w: _finite_det(_structure_pp(model, w, stiffness) - fitted(w), w),
                         omega)
         if abs(omega.real - center) < 1e-3 * center:
             return omega
-    raise RuntimeError(f"mode search did not settle near omega = {omega0:.6g} rad/s")
+    raise ModeSearchError(f"the fitted fluid did not settle on a root "
+                          f"(started at {omega0.real / (2 * math.pi):.6g} Hz)")
 
 
-def _mode_at(model, omega: complex, stiffness) -> Mode:
+#: Degree of the second polynomial continuation whose root, against the
+#: default one's, bounds the continuation's error (:func:`_root`).
+CHECK_DEGREE = FIT_DEGREE - 2
+#: Relative error floor of a root: the secant's stopping tolerance (1e-11)
+#: plus the fluid transfer's rounding, 1e-10 relative (its central-
+#: difference sensitivities, docs/linear.md Sec. 1), taken 10 times.
+ROOT_ERROR_FLOOR = 1e-9
+#: Two converged roots are one mode when they lie within DEDUPLICATE |omega|
+#: plus both error bounds of each other (the follow step settles to 1e-6).
+DEDUPLICATE = 1e-6
+
+
+def _root(model, guess: complex, stiffness, method: str = "fit") -> tuple[complex, float]:
+    """Root of det Z near ``guess`` and a bound on its error [rad/s].
+
+    "fit": the root with the degree-FIT_DEGREE continuation, polished again
+    with a degree-CHECK_DEGREE one; their distance bounds the continuation's
+    truncation (the error falls geometrically with the degree, so the lower
+    degree's error dominates the difference).  Both: plus ROOT_ERROR_FLOOR |omega|."""
+    omega = _polish(model, guess, stiffness, method)
+    error = ROOT_ERROR_FLOOR * abs(omega)
+    if method == "fit":
+        check = _polish(model, omega, stiffness, method, degree=CHECK_DEGREE)
+        error += abs(check - omega)
+    return omega, error
+
+
+def _mode_at(model, omega: complex, stiffness, error: float = 0.0) -> Mode:
     z = _coupled_matrix(model, omega, stiffness)
-    _, _, vh = np.linalg.svd(z)
-    return Mode(omega=complex(omega), shape=_relative_shape(np.conj(vh[-1])))
+    try:
+        _, _, vh = np.linalg.svd(z)
+    except np.linalg.LinAlgError as err:
+        raise ModeSearchError(f"no mode shape at {omega.real / (2 * math.pi):.6g} Hz ({err})") from None
+    return Mode(omega=complex(omega), shape=_relative_shape(np.conj(vh[-1])), error=float(error))
+
+
+def _same_root(a: tuple[complex, float], b: tuple[complex, float]) -> bool:
+    return abs(a[0] - b[0]) <= DEDUPLICATE * abs(a[0]) + a[1] + b[1]
+
+
+def _all_roots(model, stiffness, method: str) -> list[tuple[complex, float]]:
+    """Every coupled mode (n_passive of them), distinct.
+
+    Seeds: the local eigenvalues at the drive frequency; each is followed
+    (:func:`_follow`) and polished (:func:`_root`).  A seed that ends on a
+    root already found, or that cannot be followed, is replaced by the
+    local eigenvalues at the roots found so far (the local problem there
+    holds every mode, the nearby ones accurately), until n_passive distinct
+    roots are found or no untried seed is left."""
+    n = model.n_passive
+    drive = 2.0 * math.pi * model.case.motion.frequency
+    seeds = list(_positive_local_eigenvalues(model, drive, stiffness))
+    found: list[tuple[complex, float]] = []
+    tried: list[complex] = []
+    why = "no seed"
+    reseeded = set()
+    while len(found) < n:
+        if not seeds:
+            fresh = [r for r in found if r[0] not in reseeded]
+            for r in fresh:
+                reseeded.add(r[0])
+                seeds += [lam for lam in _positive_local_eigenvalues(model, r[0].real, stiffness)
+                          if all(abs(lam - f[0]) > 1e-3 * abs(lam) for f in found)
+                          and all(abs(lam - t) > 1e-3 * abs(lam) for t in tried)]
+            if not seeds:
+                break
+        seed = seeds.pop(0)
+        tried.append(seed)
+        try:
+            root = _root(model, _follow(model, seed, stiffness), stiffness, method)
+        except _NOT_FOLLOWED as err:
+            why = str(err)
+            continue
+        if not any(_same_root(root, f) for f in found):
+            found.append(root)
+    if len(found) < n:
+        have = ", ".join(f"{r[0].real / (2 * math.pi):.6g}" for r in sorted(found, key=lambda r: r[0].real))
+        raise ModeSearchError(f"found {len(found)} of the {n} coupled modes (at {have or 'none'} Hz); "
+                              f"the others could not be followed: {why}")
+    return found
 
 
 def coupled_modes(model: LinearModel, stiffness=None, guesses=None, method: str = "fit") -> tuple:
     """Coupled modes for hinge stiffnesses (default the case's), lowest
-    damped frequency first; ``guesses``: complex omegas to start from;
+    damped frequency first, distinct (:func:`_same_root`); ``guesses``:
+    complex omegas to start from (one mode each; duplicates dropped);
     ``method``: "fit" (polynomial continuation of H) or "exact" (the
-    closed-form continuation; freestream wake only)."""
+    closed-form continuation; freestream wake only).  Raises
+    :class:`ModeSearchError` for a mode that cannot be followed."""
     if method == "exact" and type(model.wake).__name__ != "FreestreamWake":
         raise ValueError('method="exact" needs the freestream wake (its continuation is closed form)')
-    n = model.n_passive
-    if n == 0:
+    if model.n_passive == 0:
         return ()
-    drive = 2.0 * math.pi * model.case.motion.frequency
     if guesses is None:
-        guesses = [_track(model, drive, i, stiffness) for i in range(n)]
-    roots = [_polish(model, g, stiffness, method) for g in guesses]
-    roots.sort(key=lambda w: w.real)
-    return tuple(_mode_at(model, w, stiffness) for w in roots)
+        roots = _all_roots(model, stiffness, method)
+    else:
+        roots = []
+        for g in guesses:
+            root = _root(model, g, stiffness, method)
+            if not any(_same_root(root, r) for r in roots):
+                roots.append(root)
+    roots = _with_wake_error(model, roots, stiffness, method)
+    roots.sort(key=lambda r: r[0].real)
+    return tuple(_mode_at(model, w, stiffness, err) for w, err in roots)
+
+
+#: Convected wake for the modes: panels per wavelength at the highest
+#: frequency it resolves (as model.WAKE_PANELS_PER_WAVELENGTH), and the most
+#: panels it may have over its length (memory: panels x body panels x 16 B).
+WAKE_PANEL_BUDGET = 10_000
+
+
+def resolved_frequency(model: LinearModel) -> float:
+    """Highest frequency [Hz] at which the model's wake has
+    WAKE_PANELS_PER_WAVELENGTH panels per wavelength (inf: closed form)."""
+    x = getattr(model.wake, "x", None)
+    if x is None:
+        return math.inf
+    return model.speed / (WAKE_PANELS_PER_WAVELENGTH * float(np.max(np.diff(x))))
+
+
+def _with_wake(model: LinearModel, max_frequency: float) -> LinearModel:
+    """The model with its convected wake rebuilt for ``max_frequency`` [Hz]."""
+    wake = make_wake("convected", model.body, model.base, model.speed, model.chord,
+                     max_frequency, WAKE_LENGTH)
+    return dataclasses.replace(model, wake=wake)
+
+
+def _with_wake_error(model, roots, stiffness, method: str) -> list:
+    """Add the wake's resolution to the error bound of the roots above the
+    frequency the convected wake resolves: the root polished again with
+    wake panels twice as long; their distance (not divided by the 2^2 - 1 of
+    an h^2 error: the panels may be longer than the wavelength there) is
+    added to the bound."""
+    top = resolved_frequency(model)
+    high = [r for r in roots if r[0].real / (2.0 * math.pi) > top]
+    if not high:
+        return list(roots)
+    coarse = _with_wake(model, top / 2.0)
+    out = [r for r in roots if r not in high]
+    for omega, error in high:
+        try:
+            check = _polish(coarse, omega, stiffness, method)
+        except _NOT_FOLLOWED:
+            raise ModeSearchError(f"the mode at {omega.real / (2 * math.pi):.6g} Hz lies beyond "
+                                  f"the frequencies the wake resolves ({top:.4g} Hz) and its "
+                                  f"error could not be bounded") from None
+        out.append((omega, error + abs(check - omega)))
+    return out
+
+
+def _wake_frequency(model: LinearModel) -> float:
+    """The frequency [Hz] the modes' wake is built for: the highest vacuum
+    mode (the fluid's added mass lowers every coupled mode below it), at
+    most what WAKE_PANEL_BUDGET panels resolve over the wake's length."""
+    vacuum = max((m.natural_frequency for m in vacuum_modes(model)), default=0.0)
+    budget = model.speed * WAKE_PANEL_BUDGET / (WAKE_PANELS_PER_WAVELENGTH * WAKE_LENGTH
+                                                 * model.chord)
+    return max(min(vacuum, budget), 4.0 * model.case.motion.frequency)
 
 
 def first_coupled_mode(model: LinearModel, stiffness=None, method: str = "fit") -> Mode:
@@ -342,6 +544,10 @@ def modes(case, vacuum: bool = False, *, wake: str = "convected",
     drive frequency (``resonance=False`` skips that search)."""
     with threadpool_limits(limits=1, user_api="blas"):  # small solves: threads only cost
         model = build_model(case, wake=wake, max_frequency=4.0 * case.motion.frequency)
+        if wake == "convected" and not vacuum:
+            top = _wake_frequency(model)
+            if top > 4.0 * case.motion.frequency:
+                model = _with_wake(model, top)
         found = vacuum_modes(model) if vacuum else coupled_modes(model)
         # A [beam]'s springs follow from one EI(x), not from one Pi_k for all
         # hinges: "the Pi_k at which a mode resonates" has no meaning there.

@@ -50,14 +50,48 @@ __all__ = ["planar_wake_potential", "planar_wake_potential_discretized", "Convec
            "convected_wake"]
 
 
+#: |t| above which e^t E_1(t) is summed from its asymptotic series (the
+#: optimally truncated series errs by about e^{-|t|}: below 1e-17 here) and
+#: below which scipy's E_1 is used (|Re t| <= |t| keeps e^t finite there).
+_ASYMPTOTIC_FROM = 40.0
+_ASYMPTOTIC_TERMS = 40
+
+
+def scaled_exp1(t: np.ndarray) -> np.ndarray:
+    r"""e^t E_1(t), complex t off the negative real axis, without overflow.
+
+    The product of scipy's e^t and E_1(t) overflows once |Re t| > 709
+    (a high frequency: kappa p_y > 709), although the product itself is
+    about 1/t.  For |t| >= 40 it is the asymptotic series
+    sum_k (-1)^k k! / t^{k+1} (valid for |arg t| < 3 pi / 2; the sheet's
+    arguments have Im t > 0), stopped at its smallest term."""
+    t = np.asarray(t, dtype=complex)
+    out = np.empty_like(t)
+    far = np.abs(t) >= _ASYMPTOTIC_FROM
+    near = ~far
+    if np.any(near):
+        out[near] = np.exp(t[near]) * exp1(t[near])
+    if np.any(far):
+        tf = t[far]
+        term = 1.0 / tf
+        total = term.copy()
+        for k in range(1, _ASYMPTOTIC_TERMS):
+            term = term * (-k / tf)
+            total += term
+        out[far] = total
+    return out
+
+
 def _tail_integral(points: np.ndarray, start: float, kappa: np.ndarray) -> np.ndarray:
     """(1/2pi) int_start^inf e^{-i kappa (x - start)} p_y/|x - z|^2 dx,
-    shape (n_kappa, n_points); ``kappa`` complex or real, nonzero."""
+    shape (n_kappa, n_points); ``kappa`` complex or real, nonzero.
+
+    I(z) = e^{-i kappa (z - start)} E_1(i kappa (start - z)) = e^t E_1(t)
+    with t = i kappa (start - z), evaluated by :func:`scaled_exp1`."""
     z = points[:, 0] + 1j * points[:, 1]
     k = np.asarray(kappa, dtype=complex)[:, None]
-    i_z = np.exp(-1j * k * (z - start)) * exp1(1j * k * (start - z))
-    zb = np.conj(z)
-    i_zb = np.exp(-1j * k * (zb - start)) * exp1(1j * k * (start - zb))
+    i_z = scaled_exp1(1j * k * (start - z))
+    i_zb = scaled_exp1(1j * k * (start - np.conj(z)))
     return (i_z - i_zb) / (4j * np.pi)
 
 

@@ -334,7 +334,14 @@ def _root(model, guess: complex, stiffness, method: str = "fit") -> tuple[comple
 
 
 def _mode_at(model, omega: complex, stiffness, error: float = 0.0) -> Mode:
-    z = _coupled_matrix(model, omega, stiffness)
+    """The mode at root ``omega``: its shape is the null vector of Z(omega),
+    with H continued as the root was found (the convected wake evaluated
+    directly at a decaying omega grows like e^{Im(omega) tau} and
+    overflows: NaN, and an SVD that does not converge)."""
+    if hasattr(model.wake, "tau"):
+        z = _structure_pp(model, omega, stiffness) - _fitted_transfer(model, omega.real)(omega)
+    else:
+        z = _coupled_matrix(model, omega, stiffness)
     try:
         _, _, vh = np.linalg.svd(z)
     except np.linalg.LinAlgError as err:

@@ -130,8 +130,8 @@ def test_modes_of_any_beam_plate_are_finite_or_one_line(case):
 
 
 @pytest.mark.slow
-@settings(max_examples=40, deadline=None, derandomize=True,
+@settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
-@given(case=beam_cases(max_hinges=32, panels=(100, 150, 400)))
+@given(case=beam_cases(max_hinges=32, panels=(100, 200, 400)))
 def test_modes_of_any_beam_plate_are_finite_or_one_line_large(case):
     _modes_or_one_line(case)

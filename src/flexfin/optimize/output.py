@@ -28,7 +28,7 @@ import numpy as np
 from flexfin._version import __version__
 from flexfin.optimize.evaluate import CASES, JOURNAL
 from flexfin.optimize.search import Record, SearchOutcome
-from flexfin.optimize.spec import OptimizeError
+from flexfin.optimize.spec import HISTORY_FIELDS, OptimizeError
 
 __all__ = ["MANIFEST", "FORMAT", "check_folder", "write_manifest", "history_dataset",
            "summary", "write_outputs"]
@@ -94,8 +94,11 @@ def history_dataset(problem, outcome: SearchOutcome, attrs: dict[str, Any]):
         data[v.name] = (dim, np.array([r.evaluation.values[v.name] for r in records], dtype=float),
                         {"case_key": v.key, "min": v.low, "max": v.high})
     for key in _metric_names(records):
-        data[key] = (dim, np.array([r.evaluation.metrics.get(key, math.nan) for r in records],
-                                   dtype=float))
+        # A metric never replaces a design variable or a history field
+        # (names are refused at load; a solver's new run fact is kept apart).
+        name = key if key not in data and key not in HISTORY_FIELDS else f"metric_{key}"
+        data[name] = (dim, np.array([r.evaluation.metrics.get(key, math.nan) for r in records],
+                                    dtype=float))
     data["model"] = (dim, np.array([r.evaluation.model for r in records], dtype=str))
     data["phase"] = (dim, np.array([r.phase for r in records], dtype=str))
     data["run"] = (dim, np.array([r.run for r in records], dtype=np.int64))

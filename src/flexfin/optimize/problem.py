@@ -199,16 +199,32 @@ def _variable(var, i: int, base, source: str, model: str) -> DesignVariable:
     return variable
 
 
+def _overlap_key(key: str) -> str:
+    """The key a variable sets, as the overlap rule compares it: a table
+    point ``beam.table[i]`` is a part of ``beam.table``."""
+    return "beam.table" if _TABLE_POINT.fullmatch(key) else key
+
+
 def _refuse_overlaps(variables: Sequence[DesignVariable], source: str) -> None:
+    """The sweeps' rule (docs/sweeps.md, "One value, one owner"): two
+    variables that reach one case value are refused (``hinge[*].pi_k`` and
+    ``hinge[1].pi_k``; ``beam.table[1]`` and ``beam.table[01]``, one point;
+    ``beam.table`` and a point of it), else best.toml would hold one
+    variable's value where summary.json reports the other's."""
     from flexfin.case import updates_overlap
 
-    plain = [v for v in variables if not _TABLE_POINT.fullmatch(v.key)]
-    for i, var in enumerate(plain):
-        for other in plain[:i]:
-            if updates_overlap(var.key, other.key):
+    for i, var in enumerate(variables):
+        for other in variables[:i]:
+            points = [_TABLE_POINT.fullmatch(k) for k in (var.key, other.key)]
+            if all(points):
+                clash = int(points[0].group(1)) == int(points[1].group(1))
+            else:
+                clash = updates_overlap(_overlap_key(var.key), _overlap_key(other.key))
+            if clash:
                 raise OptimizeError(f"optimize error: {source}: variables \"{other.name}\" and "
                                     f"\"{var.name}\" set the same case value (keys "
-                                    f"{other.key!r} and {var.key!r})")
+                                    f"{other.key!r} and {var.key!r}); give each value one "
+                                    "variable")
 
 
 def build_problem(spec: OptimizeSpec, source: str, base_dir: Path) -> Problem:

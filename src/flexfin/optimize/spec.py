@@ -9,8 +9,10 @@ the base case (its key, its allowed range, the model's reach).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import re
+import sys
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -20,11 +22,12 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexfin.errors import FlexfinError
 from flexfin.sweep.spec import base_file_or_table
-from flexfin.results import METRIC_KEYS
+from flexfin.results import INFO_KEYS, METRIC_KEYS
 from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, file_errors,
                                first_error, join_path, pydantic_message, unknown_key)
 
-__all__ = ["OptimizeError", "OBJECTIVE_METRICS", "Constraint", "Variable", "Objective",
+__all__ = ["OptimizeError", "OBJECTIVE_METRICS", "HISTORY_FIELDS", "RESERVED_NAMES",
+           "reserved_name", "Constraint", "Variable", "Objective",
            "OptimizerConfig", "OptimizeSpec", "parse_spec", "read_optimize_file"]
 
 OBJECTIVE_METRICS = METRIC_KEYS + ("Cp_damping",)
@@ -34,6 +37,19 @@ solvers give (docs/cases.md, "Outputs")."""
 _CONSTRAINT = re.compile(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=)\s*"
                          r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+HISTORY_FIELDS = ("evaluation", "model", "phase", "run", "generation", "status", "case_id",
+                  "feasible", "violation")
+"""The history Dataset's own variables beside the design variables and metrics."""
+
+RESERVED_NAMES = frozenset(OBJECTIVE_METRICS + INFO_KEYS + HISTORY_FIELDS)
+_PER_HINGE = re.compile(r"deflection_(amplitude|phase_deg)_\d+")
+
+
+def reserved_name(name: str) -> bool:
+    """Is ``name`` a metric, a run fact or a history field (history.nc's
+    variables share one namespace with the design variables)?"""
+    return name in RESERVED_NAMES or _PER_HINGE.fullmatch(name) is not None
 
 
 class OptimizeError(FlexfinError):
@@ -61,7 +77,12 @@ class Constraint:
         if match is None:
             raise ValueError(f"constraint {text!r} must read METRIC >= NUMBER or "
                              "METRIC <= NUMBER (e.g. \"Ct >= 1.0\")")
-        return cls(_metric(match.group(1)), match.group(2), float(match.group(3)))
+        bound = float(match.group(3))
+        if not math.isfinite(bound):
+            # 1e400 reads as inf: a bound no design can violate (or meet).
+            raise ValueError(f"constraint {text!r}: the bound {match.group(3)} is not a finite "
+                             f"number (allowed: |bound| <= {sys.float_info.max:.4g})")
+        return cls(_metric(match.group(1)), match.group(2), bound)
 
     def violation(self, value: float) -> float:
         """How far ``value`` lies on the wrong side, relative to the bound
@@ -88,6 +109,9 @@ class Variable(StrictModel):
     def _identifier(cls, name):
         if name is not None and not _NAME.fullmatch(name):
             raise ValueError(f"name {name!r} must be an identifier (letters, digits, _)")
+        if name is not None and reserved_name(name):
+            raise ValueError(f"name {name!r} is taken by a metric or a history field of "
+                             "history.nc; choose another")
         return name
 
     @model_validator(mode="after")

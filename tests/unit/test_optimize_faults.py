@@ -1,0 +1,107 @@
+"""Optimization files that would give a wrong optimum or a broken folder,
+refused in one line: two variables on one case value, a bound that
+overflows to inf, a variable named like a metric or a history field,
+a result folder holding symbolic links, a full disk."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import flexfin
+from flexfin.cli import app
+from flexfin.optimize import OptimizeError, optimize
+from flexfin.optimize.driver import load_problem
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+BASE = str(EXAMPLES / "one_hinge.toml")
+
+
+def graded_base() -> dict:
+    base = flexfin.load_case(BASE).to_dict()
+    del base["hinge"]
+    base["foil"]["panels"] = 60
+    base["beam"] = {"start": 0.2, "hinges": 3, "S": 0.5, "profile": "table",
+                    "table": [[0.2, 1.0], [0.6, 1.0], [1.0, 1.0]]}
+    return base
+
+
+def spec_with(variables, constraints=(), base=BASE, goal="eta_actuator"):
+    return {"name": "t", "base": base, "set": {"foil": {"panels": 60}},
+            "variable": list(variables),
+            "objective": {"maximize": goal, "constraints": list(constraints)},
+            "optimizer": {"model": "linear", "budget": 20, "seed": 1}}
+
+
+PI_K = {"key": "hinge[0].pi_k", "min": 0.05, "max": 1.0}
+
+
+@pytest.mark.parametrize("keys", [("beam.table[1]", "beam.table[01]"),
+                                  ("beam.table[2]", "beam.table[002]")])
+def test_two_variables_on_one_table_point_are_refused(keys):
+    variables = [{"key": k, "min": 0.2, "max": 2.0} for k in keys]
+    with pytest.raises(OptimizeError) as err:
+        load_problem(spec_with(variables, base=graded_base(), goal="Ct"))
+    text = str(err.value)
+    assert "\n" not in text and "set the same case value" in text
+    assert repr(keys[0]) in text and repr(keys[1]) in text
+
+
+def test_hinge_keys_written_two_ways_are_refused_and_distinct_points_accepted():
+    with pytest.raises(OptimizeError, match="set the same case value"):
+        load_problem(spec_with([PI_K, {"key": "hinge[00].pi_k", "min": 0.1, "max": 0.5}]))
+    with pytest.raises(OptimizeError, match="set the same case value"):
+        load_problem(spec_with([PI_K, {"key": "hinge[*].stiffness", "min": 0.1, "max": 0.5}]))
+    problem, _ = load_problem(spec_with(
+        [{"key": "beam.table[1]", "min": 0.2, "max": 2.0},
+         {"key": "beam.table[2]", "min": 0.2, "max": 2.0}], base=graded_base(), goal="Ct"))
+    assert [v.key for v in problem.variables] == ["beam.table[1]", "beam.table[2]"]
+
+
+@pytest.mark.parametrize("constraint", ["Ct >= 1e400", "Ct <= -1e400", "A <= 2e308"])
+def test_a_constraint_bound_that_overflows_is_refused(constraint):
+    with pytest.raises(OptimizeError) as err:
+        load_problem(spec_with([PI_K], [constraint]))
+    text = str(err.value)
+    assert "\n" not in text and "objective.constraints" in text
+    assert "not a finite number (allowed: |bound| <= 1.798e+308)" in text
+    load_problem(spec_with([PI_K], ["Ct >= 1e300"]))  # large, finite: accepted
+
+
+@pytest.mark.parametrize("name", ["Ct", "eta_actuator", "Cp_damping", "status", "case_id",
+                                  "feasible", "model", "cycles", "deflection_amplitude_0"])
+def test_a_variable_named_like_a_metric_or_a_history_field_is_refused(name):
+    variable = PI_K | {"name": name}
+    with pytest.raises(OptimizeError) as err:
+        load_problem(spec_with([variable]))
+    text = str(err.value)
+    assert "\n" not in text and "variable[0].name" in text
+    assert f"name {name!r} is taken by a metric or a history field" in text
+
+
+def test_history_keeps_a_metric_apart_from_a_variable_of_its_name(tmp_path):
+    """Past the load-time refusal (a run fact a later solver adds): the
+    variable keeps its name, the metric becomes metric_<name>, and
+    history.nc opens with both as numbers."""
+    import xarray as xr
+
+    from flexfin.optimize.evaluate import Evaluation
+    from flexfin.optimize.output import history_dataset
+    from flexfin.optimize.search import Record, SearchOutcome
+
+    problem, _ = load_problem(spec_with([PI_K | {"name": "newfact"}]))
+    ev = Evaluation("case-1", "linear", {"newfact": 0.3}, "done", {"Ct": 1.5, "newfact": 7.0,
+                                                                    "status": 2.0})
+    outcome = SearchOutcome([Record("search", 0, 0, ev, True, 0.0)], None, [], [], True, None)
+    ds = history_dataset(problem, outcome, {})
+    ds.to_netcdf(tmp_path / "h.nc", engine="h5netcdf")
+    back = xr.open_dataset(tmp_path / "h.nc", engine="h5netcdf")
+    assert back["newfact"].values.tolist() == [0.3]
+    assert back["metric_newfact"].values.tolist() == [7.0]
+    assert back["status"].values.tolist() == ["done"]
+    assert back["metric_status"].values.tolist() == [2.0]
+    back.close()

@@ -119,10 +119,16 @@ def open_result(path: str | os.PathLike) -> Result:
     return Result(metrics=metrics, info=info, dataset=ds)
 
 
-def read_summary(path: str | os.PathLike) -> dict[str, float] | None:
+def read_summary(path: str | os.PathLike, case_id: str | None = None) -> dict[str, float] | None:
     """Metrics and numeric run facts of a result file, from its attributes
     alone; None if the file does not exist, does not open or holds no
-    metrics (a finished case is one whose file opens with its metrics)."""
+    metrics (a finished case is one whose file opens with its metrics).
+
+    ``case_id``: the case the file must hold (a sweep's or an optimizer's
+    case file, named by its id): a file whose stored ``sweep_case_id`` is
+    another (a file copied over another, a plain run's result) is None too,
+    so that its case runs again.
+    """
     path = Path(path)
     if not path.is_file():
         return None
@@ -136,6 +142,8 @@ def read_summary(path: str | os.PathLike) -> dict[str, float] | None:
     except Exception:  # any unreadable file is simply not finished
         return None
     if "metric_Ct" not in attrs:
+        return None
+    if case_id is not None and _text(attrs.get("sweep_case_id")) != case_id:
         return None
     out = {key[len("metric_"):]: float(np.asarray(value, dtype=float).ravel()[0])
            for key, value in attrs.items() if key.startswith("metric_")}
@@ -151,6 +159,13 @@ def read_summary(path: str | os.PathLike) -> dict[str, float] | None:
     except ValueError:
         pass
     return out
+
+
+def _text(value: Any) -> str | None:
+    """An HDF5 string attribute as str (h5py gives str or bytes)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    return value if isinstance(value, str) else None
 
 
 # --------------------------------------------------------------------------

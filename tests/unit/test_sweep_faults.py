@@ -99,8 +99,9 @@ def http_server():
 
 
 @contextlib.contextmanager
-def closing_server():
-    """A TCP port that accepts and hangs up at once."""
+def closing_server(greeting: bytes = b""):
+    """A TCP port that accepts, sends ``greeting`` and hangs up at once (with
+    a greeting: a proxy that answers an unroutable address itself)."""
     listener = socket.socket()
     listener.bind(("127.0.0.1", 0))
     listener.listen()
@@ -110,6 +111,8 @@ def closing_server():
         while not stop.is_set():
             with contextlib.suppress(OSError):
                 connection, _ = listener.accept()
+                with contextlib.suppress(OSError):
+                    connection.sendall(greeting)
                 connection.close()
 
     threading.Thread(target=serve, daemon=True).start()
@@ -120,7 +123,7 @@ def closing_server():
         listener.close()
 
 
-@pytest.mark.parametrize("server", ["http", "hang-up", "missing-file"])
+@pytest.mark.parametrize("server", ["http", "hang-up", "proxy", "missing-file"])
 def test_a_scheduler_address_that_is_no_scheduler_fails_in_one_line_with_exit_4(
         tmp_path, server):
     sweep = tiny_sweep_file(tmp_path)
@@ -128,13 +131,22 @@ def test_a_scheduler_address_that_is_no_scheduler_fails_in_one_line_with_exit_4(
     if server == "missing-file":
         where = contextlib.nullcontext(str(tmp_path / "no-such-scheduler.json"))
     else:
-        where = http_server() if server == "http" else closing_server()
+        where = (http_server() if server == "http" else
+                 closing_server(b"HTTP/1.1 502 Bad Gateway\r\n\r\n" if server == "proxy"
+                                else b""))
     with where as port:
         address = port if server == "missing-file" else f"tcp://127.0.0.1:{port}"
         code, lines, seconds = flexfin("sweep", str(sweep), "-o", str(out),
                                        "--scheduler", address, timeout=60)
     assert code == 4, lines
     assert len(lines) == 1 and lines[0].startswith("scheduler error: "), lines
+    if server != "missing-file":
+        assert "cannot reach the Dask scheduler" in lines[0], lines
+    # "HTTP/1.1" read as a Dask frame length is 3.5e18 bytes: numpy's
+    # MemoryError must not be the reason given.
+    assert "MemoryError" not in lines[0] and "EiB" not in lines[0], lines
+    if server == "proxy":
+        assert "does not speak Dask's protocol" in lines[0], lines
     # It gives up after the 5 s connect timeout instead of hanging (the
     # subprocess would be killed at 60 s); the bound leaves a loaded
     # machine room for the interpreter's start-up (10.8 s seen at load 15).
@@ -318,3 +330,74 @@ class _Worker:
 
 def tomlish_tiny_case() -> str:
     return "[foil]\npanels = 40\n[motion]\npitch_amplitude_deg = 5.0\n"
+
+
+# --------------------------------------------------------------------------
+# One case, one label; the stored case checked on resume
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("values", [["NACA0012", "naca0012"], ["naca0012", " naca0012"],
+                                    ["teardrop", "Teardrop"], ["naca0012", "NACA 0012"]])
+@pytest.mark.parametrize("labelled", [False, True])
+def test_two_spellings_of_one_section_are_one_value_refused(values, labelled):
+    axis = {"key": "foil.section", "values": values}
+    if labelled:
+        axis["labels"] = ["a", "b"]
+    with pytest.raises(SweepError) as err:
+        plan_sweep({"base": {"foil": {"panels": 40}}, "axis": [axis]})
+    text = str(err.value)
+    assert "\n" not in text and 'axis[0] ("foil.section")' in text
+    assert "appears twice on the axis (points 0 and 1" in text
+
+
+def test_section_coordinates_are_the_names_the_cases_hold():
+    plan = plan_sweep({"base": {"foil": {"panels": 40}},
+                       "axis": [{"key": "foil.section", "values": ["NACA0012", " Teardrop"]}]})
+    assert [c.values["foil_section"] for c in plan.cases] == ["naca0012", "teardrop"]
+    assert [c.case().foil.section for c in plan.cases] == ["naca0012", "teardrop"]
+    assert len({c.id for c in plan.cases}) == 2
+
+
+def test_two_grid_points_that_give_one_case_are_refused():
+    """Hinge tables that differ only by a default the case fills in: one
+    case, two labels."""
+    same = [[{"position": 0.5, "pi_k": 0.3}], [{"position": 0.5, "pi_k": 0.3, "damping": 0.0}]]
+    with pytest.raises(SweepError) as err:
+        plan_sweep({"base": {"foil": {"panels": 40}},
+                    "axis": [{"key": "hinge", "values": same, "labels": ["a", "b"]}]})
+    text = str(err.value)
+    assert "\n" not in text and 'axis "hinge" = "a" and "b" give one and the same case' in text
+
+
+def test_an_empty_hinge_list_on_a_beam_base_is_refused_not_run_as_the_beam():
+    """hinge = [] labelled "rigid" on a [beam] base was the beam's case."""
+    base = {"foil": {"panels": 60}, "beam": {"start": 0.2, "hinges": 3, "S": 0.5}}
+    with pytest.raises(SweepError) as err:
+        plan_sweep({"base": base, "axis": [{"key": "hinge", "labels": ["rigid", "one"],
+                                            "values": [[], [{"position": 0.6, "pi_k": 0.4}]]}]})
+    text = str(err.value)
+    assert "\n" not in text and 'axis "hinge" gives an invalid case 1 of 2 (hinge = "rigid")' \
+        in text and "the case has a [beam]" in text
+    plan = plan_sweep({"base": {"foil": {"panels": 60}},  # without a beam: what the label says
+                       "axis": [{"key": "hinge", "labels": ["rigid", "one"],
+                                 "values": [[], [{"position": 0.6, "pi_k": 0.4}]]}]})
+    assert [len(c.case().hinges) for c in plan.cases] == [0, 1]
+
+
+def test_a_resume_reruns_a_case_whose_file_holds_another_case(tmp_path, monkeypatch):
+    """A case file copied over another: its stored case id is not its name."""
+    import shutil
+
+    log = tmp_path / "calls.log"
+    monkeypatch.setenv("FLEXFIN_FAKE_LOG", str(log))
+    out = tmp_path / "out"
+    spec = freq_sweep([1.0, 2.0])
+    first = run_sweep(spec, out, workers=0, runner=fake_runner)
+    assert first["Ct"].values.tolist() == [1.0, 2.0]
+    files = first["file"].values.tolist()
+    shutil.copyfile(out / files[0], out / files[1])
+    log.write_text("")
+    again = run_sweep(spec, out, workers=0, runner=fake_runner)
+    assert again.attrs["cases_run"] == 1 and again.attrs["cases_reused"] == 1
+    assert log.read_text().split() == ["2.0"]
+    assert again["Ct"].values.tolist() == [1.0, 2.0]

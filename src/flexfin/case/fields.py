@@ -24,6 +24,12 @@ _REFUSAL = "flexfin_refusal"
 _NACA = re.compile(r"naca(\d)(\d)(\d\d)")
 
 
+def section_name(text: str) -> str:
+    """A section name as the case reads it: trimmed, lower case, no spaces
+    (" NACA 0012" -> "naca0012")."""
+    return text.strip().lower().replace(" ", "")
+
+
 def _fmt_bound(x: float) -> str:
     return f"{x:g}"
 

@@ -185,6 +185,12 @@ class Case(_Config):
         """
         data = self.to_dict()
         apply_updates(data, dict(updates), Case)
+        if "hinge" in updates and data.get("beam") is not None:
+            # hinge = [] passes the "[[hinge]] or [beam]" check, yet the case
+            # keeps the beam's hinges: a grid point labelled rigid that is not.
+            raise CaseError("hinge", updates["hinge"], "the case has a [beam], whose "
+                            "elements are its hinges (beam.hinges); a hinge list neither "
+                            "replaces nor removes them: use a base without [beam]")
         return case_from_dict(data)
 
 

@@ -11,7 +11,7 @@ from pydantic import Field, field_validator, model_validator
 
 from flexfin.errors import CaseError
 
-from .fields import _NACA, PiKForm, _Config, _field, _refuse
+from .fields import _NACA, PiKForm, _Config, _field, _refuse, section_name
 
 PI_K_LIMITS = (1e-4, 1e3)
 PI_K_WHY = "from nearly rigid to nearly free (docs/cases.md, Limits)"
@@ -60,7 +60,7 @@ class FoilConfig(_Config):
         if not isinstance(data, Mapping) or not isinstance(data.get("section"), str):
             return data
         data = dict(data)
-        data["section"] = data["section"].strip().lower().replace(" ", "")
+        data["section"] = section_name(data["section"])
         match = _NACA.fullmatch(data["section"])
         if match and "thickness" not in data:
             data["thickness"] = int(match.group(3)) / 100.0

@@ -14,7 +14,7 @@ from pydantic import BaseModel
 from flexfin.errors import CaseError
 from flexfin.tomlmodel import model_in
 
-from .fields import _NACA
+from .fields import _NACA, section_name
 
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\d+|\*)\])*)")
 _PAIRED_KEYS = {"pi_k": "stiffness", "stiffness": "pi_k"}
@@ -68,8 +68,8 @@ def _apply_update(data: dict[str, Any], key: str, value: Any, root: type[BaseMod
         if parts[0] == "hinge" and leaf in _PAIRED_KEYS:
             # A hinge takes pi_k or stiffness: the new one replaces the old.
             node.pop(_PAIRED_KEYS[leaf], None)
-    if parts == ["foil", "section"] and isinstance(value, str) and _NACA.fullmatch(
-            value.strip().lower().replace(" ", "")):
+    if parts == ["foil", "section"] and isinstance(value, str) \
+            and _NACA.fullmatch(section_name(value)):
         # A new NACA section brings its own thickness unless one is set too;
         # apply_updates puts an explicit foil.thickness back afterwards.
         data["foil"].pop("thickness", None)
@@ -109,7 +109,7 @@ def _normalized_path(key: str) -> list[str | int]:
 
 def _sets_naca(values: Any) -> bool:
     values = values if isinstance(values, (list, tuple)) else [values]
-    return any(isinstance(v, str) and _NACA.fullmatch(v.strip().lower().replace(" ", ""))
+    return any(isinstance(v, str) and _NACA.fullmatch(section_name(v))
                for v in values)
 
 

@@ -165,7 +165,7 @@ class Evaluator:
         folder = self._cases_folder()
         tasks = []
         for cid, (values, case) in todo.items():
-            if read_summary(folder / f"{cid}.nc") is not None:
+            if read_summary(folder / f"{cid}.nc", cid) is not None:
                 continue  # run before a kill, not yet in the journal
             record = read_error(folder / f"{cid}.error.json")
             if record is not None and record.get("kind") in ("simulation", "error"):
@@ -183,7 +183,7 @@ class Evaluator:
                 bar.close()
         out = {}
         for cid, (values, _case) in todo.items():
-            summary = read_summary(folder / f"{cid}.nc")
+            summary = read_summary(folder / f"{cid}.nc", cid)
             if summary is not None:
                 metrics = {k: v for k, v in summary.items() if math.isfinite(v)}
                 out[cid] = Evaluation(cid, "nonlinear", values, "done", metrics)

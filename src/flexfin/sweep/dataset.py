@@ -54,7 +54,7 @@ def _case_states(folder: Path, cases: Sequence[Mapping[str, Any]]) -> dict[str, 
         cid = case["id"]
         if cid in states:
             continue
-        found = read_summary(folder / case["file"])
+        found = read_summary(folder / case["file"], cid)
         if found is not None:
             states[cid] = ("done", found, "")
         else:

@@ -245,6 +245,16 @@ def _unreachable(address: str, timeout: float, err: BaseException) -> SchedulerE
                           f"within {timeout:g} s: {reason[:300]}{hint}")
 
 
+def _not_dask(address: str, timeout: float, err: BaseException) -> SchedulerError:
+    """What answers is not Dask: its bytes read as Dask's frame header give
+    nonsense (an HTTP proxy's "HTTP/1.1" read as a frame length of 3.5e18:
+    a MemoryError; others a ValueError). Said as such, not as numpy's error."""
+    return SchedulerError(f"scheduler error: cannot reach the Dask scheduler {address} within "
+                          f"{timeout:g} s: what answers there does not speak Dask's protocol "
+                          "(a proxy, a web server or another service?); give the scheduler's "
+                          "tcp:// or tls:// address or its scheduler file")
+
+
 def _probe(where: str, address: str, security, timeout: float) -> None:
     """Ask ``where`` who it is, in a thread of its own with a hard deadline."""
     import asyncio
@@ -278,6 +288,8 @@ def _probe(where: str, address: str, security, timeout: float) -> None:
             raise SchedulerError(f"scheduler error: cannot reach the Dask scheduler {address} "
                                  f"within {timeout:g} s: no Dask answer (is it a Dask "
                                  "scheduler's address, not its dashboard's?)")
+        if not isinstance(err, OSError):  # not a connection's failure (those are OSErrors)
+            raise _not_dask(address, timeout, err) from None
         raise _unreachable(address, timeout, err)
     kind = reply.get("type") if isinstance(reply, dict) else None
     if kind != "Scheduler":
@@ -419,7 +431,7 @@ def _failed_future_outcome(task: Task, err: Exception) -> dict[str, Any] | None:
 
     from flexfin.results import read_summary
 
-    done = read_summary(task.nc_path)
+    done = read_summary(task.nc_path, task.id)
     if done is not None:
         return {"id": task.id, "status": "done", "metrics": done}
     if isinstance(err, (OSError, CancelledError)):

@@ -306,7 +306,24 @@ def _grid_cases(base, axes: Sequence[SweepAxis], source: str,
         toml_text = case.to_toml()
         cases.append(SweepCase(index=tuple(index), values=values, updates=updates,
                                case_toml=toml_text, id=case_id(toml_text, solver)))
+    _refuse_one_case_twice(cases, axes, source)
     return tuple(cases)
+
+
+def _refuse_one_case_twice(cases: Sequence[SweepCase], axes: Sequence[SweepAxis],
+                           source: str) -> None:
+    """Two grid points whose cases are one (values the case reads alike,
+    e.g. two spellings of a name) would show one result under two labels."""
+    first: dict[str, SweepCase] = {}
+    for case in cases:
+        other = first.setdefault(case.id, case)
+        if other is case:
+            continue
+        where = [f'"{a.name}" = {_format_value(a.coordinate(i))} and '
+                 f"{_format_value(a.coordinate(j))}"
+                 for a, i, j in zip(axes, other.index, case.index) if i != j]
+        raise SweepError(f"sweep error: {source}: axis {'; axis '.join(where)} give one and "
+                         "the same case (one result under two labels): give each value once")
 
 
 def _grid_point(axes: Sequence[SweepAxis], index: Sequence[int]) -> tuple[dict, dict]:

@@ -122,12 +122,28 @@ def _check_name(name: str | None) -> str | None:
     return name
 
 
+def _as_the_case_reads(data: Any) -> Any:
+    """An axis or zipped key as read, its ``foil.section`` names as the case
+    reads them (" NACA0012" -> "naca0012"): compared so, two spellings of
+    one section are one value (refused as a duplicate), and the coordinate
+    agrees with the case."""
+    if not isinstance(data, Mapping) or data.get("key") != "foil.section" \
+            or not isinstance(data.get("values"), list):
+        return data
+    from flexfin.case.fields import section_name  # here: flexfin.case loads numpy
+
+    return dict(data) | {"values": [section_name(v) if isinstance(v, str) else v
+                                    for v in data["values"]]}
+
+
 class _ValueSource(StrictModel):
     """Fields shared by an axis and a zipped key: a name, values or a range."""
 
     name: str | None = None
     values: list[Any] | None = None
     range: Range | None = None
+
+    _normalized = model_validator(mode="before")(_as_the_case_reads)
 
     @field_validator("name")
     @classmethod
@@ -164,6 +180,20 @@ class AxisKey(_ValueSource):
         return self.name or default_name(self.key)
 
 
+def _refuse_repeated_points(members: Sequence[AxisKey]) -> None:
+    """Two points of one axis that set the same values (labelled or not)
+    would run one case under two labels."""
+    columns = [m.resolved() for m in members]
+    seen: dict[str, int] = {}
+    for i, point in enumerate(zip(*columns)):
+        text = json.dumps(point, sort_keys=True)
+        if text in seen:
+            shown = point[0] if len(point) == 1 else list(point)
+            raise ValueError(f"value {short(shown)} appears twice on the axis (points "
+                             f"{seen[text]} and {i}, compared as the case reads them)")
+        seen[text] = i
+
+
 class Axis(_ValueSource):
     """One ``[[axis]]``: a key with values or a range, or a ``zip`` of keys."""
 
@@ -191,6 +221,7 @@ class Axis(_ValueSource):
             if (self.values is None) == (self.range is None):
                 raise ValueError("give exactly one of values = [...] or range = {start, stop, num}")
         size = len(self.members[0].resolved())
+        _refuse_repeated_points(self.members)
         if self.labels is not None:
             if len(self.labels) != size:
                 raise ValueError(f"{len(self.labels)} labels for {size} values")

@@ -257,7 +257,7 @@ def cases_to_run(plan: SweepPlan, folder: Path,
         if case.id in seen:
             continue
         seen.add(case.id)
-        if read_summary(folder / case.file) is not None:
+        if read_summary(folder / case.file, case.id) is not None:
             done += 1
             continue
         record = read_error(folder / case.error_file)

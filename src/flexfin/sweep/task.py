@@ -92,7 +92,7 @@ def run_case_task(task: Task) -> dict[str, Any]:
     Never raises for a failure of the case itself: every Exception becomes
     an error record, so one case never stops the others.
     """
-    done = read_summary(task.nc_path)
+    done = read_summary(task.nc_path, task.id)
     if done is not None:  # already there (a rerun after a lost pool): keep it
         return {"id": task.id, "status": "done", "metrics": done, "reused": True}
     start = time.perf_counter()
@@ -115,7 +115,9 @@ def run_case_task(task: Task) -> dict[str, Any]:
     try:
         commit, dirty = git_state()
         result.dataset.attrs.update(task.attrs)
-        result.dataset.attrs.update({"case_toml": task.case_toml, "flexfin_version": __version__,
+        # The id the file is named by: a resume checks it (results.read_summary).
+        result.dataset.attrs.update({"sweep_case_id": task.id, "case_toml": task.case_toml,
+                                     "flexfin_version": __version__,
                                      "git_commit": commit, "git_dirty": dirty,
                                      "sweep_host": socket.gethostname()})
         result.to_netcdf(task.nc_path)

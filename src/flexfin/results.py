@@ -75,7 +75,7 @@ class Result:
         ds.attrs["info_json"] = json.dumps(self.info)
         tmp = path.with_name(path.name + ".tmp")
         try:
-            data = _netcdf_bytes(ds)
+            data = netcdf_bytes(ds)
             with open(tmp, "wb") as stream:
                 stream.write(data)
             os.replace(tmp, path)
@@ -86,7 +86,7 @@ class Result:
         return path
 
 
-def _netcdf_bytes(ds: xr.Dataset) -> memoryview:
+def netcdf_bytes(ds: xr.Dataset) -> memoryview:
     """The NetCDF (HDF5) file of ``ds``, built in memory.
 
     Only plain file I/O touches the disk, so a full disk is one clean

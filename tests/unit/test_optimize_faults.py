@@ -105,3 +105,106 @@ def test_history_keeps_a_metric_apart_from_a_variable_of_its_name(tmp_path):
     assert back["status"].values.tolist() == ["done"]
     assert back["metric_status"].values.tolist() == [2.0]
     back.close()
+
+
+# --------------------------------------------------------------------------
+# The result folder: symbolic links, a full disk
+# --------------------------------------------------------------------------
+
+def opt_file(folder: Path, budget: int = 20) -> Path:
+    path = folder / "opt.toml"
+    path.write_text(f'name = "t"\nbase = "{BASE}"\n[set]\nfoil = {{ panels = 60 }}\n'
+                    '[[variable]]\nkey = "hinge[0].pi_k"\nmin = 0.05\nmax = 1.0\n'
+                    f'[objective]\nmaximize = "eta_actuator"\n[optimizer]\nbudget = {budget}\n')
+    return path
+
+
+@pytest.mark.parametrize("name", ["evaluations.jsonl", "history.nc", "cases"])
+def test_a_symbolic_link_in_the_result_folder_is_refused_and_its_target_untouched(
+        tmp_path, name):
+    outside = tmp_path / "outside"
+    outside.mkdir() if name == "cases" else outside.write_text("mine\n")
+    out = tmp_path / "o"
+    first = CliRunner().invoke(app, ["optimize", str(opt_file(tmp_path)), "-o", str(out),
+                                     "--no-figures", "-q"])
+    assert first.exit_code == 0, first.output
+    target = out / name
+    if target.is_dir():
+        import shutil
+
+        shutil.rmtree(target)
+    elif target.exists():
+        target.unlink()
+    target.symlink_to(outside)
+    result = CliRunner().invoke(app, ["optimize", str(opt_file(tmp_path)), "-o", str(out),
+                                      "--no-figures", "-q"])
+    lines = result.output.strip().splitlines()
+    assert result.exit_code == 2 and len(lines) == 1, result.output
+    assert f"{target} is a symbolic link" in lines[0]
+    assert outside.is_dir() and not list(outside.iterdir()) if name == "cases" \
+        else outside.read_text() == "mine\n"
+
+
+def test_the_journal_is_appended_whole_lines_or_not_at_all(tmp_path, monkeypatch):
+    """A full disk in the middle of an append: the journal is cut back to
+    its former end (no half line for the next append to glue onto)."""
+    import errno
+    import os
+
+    from flexfin.optimize.evaluate import append_lines
+
+    journal = tmp_path / "evaluations.jsonl"
+    append_lines(journal, '{"a": 1}\n')
+    real_write = os.write
+
+    def full(fd, data):
+        real_write(fd, data[:5])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "write", full)
+    with pytest.raises(OSError):
+        append_lines(journal, '{"b": 2}\n{"c": 3}\n')
+    monkeypatch.setattr(os, "write", real_write)
+    assert journal.read_text() == '{"a": 1}\n'
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(journal)
+    with pytest.raises(OSError):
+        append_lines(link, '{"d": 4}\n')
+    assert journal.read_text() == '{"a": 1}\n'
+
+
+@pytest.mark.parametrize("leave_kib, figures", [(6, False), (24, False), (90, True)])
+def test_optimize_onto_a_full_disk_says_one_line_exits_1_and_leaves_no_half_file(
+        tmp_path, leave_kib, figures):
+    """A tmpfs filled but for a few KiB: the manifest (6), the journal or
+    history.nc (24), a figure (90) cannot be written. (history.nc written by
+    HDF5 itself onto a full disk could end in a segmentation fault.)"""
+    import subprocess
+    import sys
+
+    import xarray as xr
+
+    from test_sweep_faults import fill, mounted_tmpfs
+
+    spec = opt_file(tmp_path)
+    with mounted_tmpfs(tmp_path / "disk", "1m") as disk:
+        fill(disk, leave_kib * 1024)
+        out = disk / "o"
+        proc = subprocess.run([sys.executable, "-m", "flexfin", "optimize", str(spec), "-o",
+                               str(out), "-q"] + ([] if figures else ["--no-figures"]),
+                              capture_output=True, text=True, timeout=300)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 1, proc.stderr
+        assert len(lines) == 1 and "No space left on device" in lines[0], lines
+        assert lines[0].startswith("error: cannot write"), lines
+        names = [p.name for p in out.iterdir()] if out.exists() else []
+        assert not [n for n in names if n.endswith(".tmp")], names
+        for line in (out / "evaluations.jsonl").read_text().splitlines() \
+                if "evaluations.jsonl" in names else []:
+            json.loads(line)
+        if "history.nc" in names:
+            xr.open_dataset(out / "history.nc", engine="h5netcdf").close()
+        if "best.toml" in names:
+            flexfin.load_case(out / "best.toml")
+        if "summary.json" in names:
+            json.loads((out / "summary.json").read_text())

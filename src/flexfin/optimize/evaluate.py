@@ -73,11 +73,33 @@ class EvaluationStore:
         for ev in new:
             self._known[(ev.model, ev.id)] = ev
         if self.folder is not None and new:
-            with open(self.folder / JOURNAL, "a", encoding="utf-8") as f:
-                f.write("".join(ev.to_json() + "\n" for ev in new))
+            append_lines(self.folder / JOURNAL, "".join(ev.to_json() + "\n" for ev in new))
 
     def __len__(self) -> int:
         return len(self._known)
+
+
+def append_lines(path: Path, text: str) -> None:
+    """Append whole lines to ``path``, never through a symbolic link
+    (``O_NOFOLLOW``); a write that fails (a full disk) is cut back to the
+    file's former end, so no half line is left for the next append to
+    glue onto."""
+    import os
+
+    flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) \
+        | getattr(os, "O_CLOEXEC", 0)
+    fd = os.open(path, flags, 0o644)
+    try:
+        end = os.fstat(fd).st_size
+        data = text.encode("utf-8")
+        try:
+            while data:
+                data = data[os.write(fd, data):]
+        except OSError:
+            os.ftruncate(fd, end)
+            raise
+    finally:
+        os.close(fd)
 
 
 def _finite_metrics(metrics: Mapping[str, Any]) -> dict[str, float]:

@@ -93,7 +93,7 @@ def plot_front(path: Path, history, front_ids: list[str], best_id: str | None,
     ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -170,5 +170,17 @@ def plot_deflection(path: Path, case, title: str, run_file: Path | None = None) 
     b.set_ylabel("w/c")
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_png(fig, path)
     plt.close(fig)
+
+
+def save_png(fig, path: Path) -> None:
+    """The figure as PNG, drawn in memory and written whole (a full disk:
+    one OSError, no half-written image left)."""
+    import io
+
+    from flexfin.sweep.store import write_atomic
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120)
+    write_atomic(Path(path), buffer.getvalue())

@@ -40,7 +40,11 @@ _OWN = {MANIFEST, "optimize.toml", "base.toml", JOURNAL, CASES, "history.nc", "b
 
 
 def check_folder(folder: Path) -> None:
-    """A new or empty folder, or an optimization's (a rerun resumes there)."""
+    """A new or empty folder, or an optimization's (a rerun resumes there),
+    without symbolic links in it or in ``cases/``: the journal is appended
+    to, so a link would make flexfin write into the file it points to,
+    outside the folder (the sweep's ``.lock`` is refused so too)."""
+    _refuse_links(folder)
     if (folder / MANIFEST).is_file():
         try:
             manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
@@ -57,6 +61,18 @@ def check_folder(folder: Path) -> None:
         raise OptimizeError(f"optimize error: {folder}: holds files that are not an "
                             f"optimization's ({', '.join(foreign[:3])}); choose a new or empty "
                             "folder with -o")
+
+
+def _refuse_links(folder: Path) -> None:
+    cases = folder / CASES
+    entries = list(folder.iterdir())
+    if cases.is_dir() and not cases.is_symlink():
+        entries += list(cases.iterdir())
+    link = next((p for p in sorted(entries) if p.is_symlink()), None)
+    if link is not None:
+        raise OptimizeError(f"optimize error: {folder}: {link} is a symbolic link; flexfin "
+                            "does not follow links inside a result folder: remove it, or "
+                            "choose another folder")
 
 
 def write_manifest(folder: Path, problem, text: str) -> None:
@@ -165,8 +181,11 @@ def write_outputs(folder: Path, problem, outcome: SearchOutcome, info: dict[str,
     """history.nc, summary.json, best.toml, front.json."""
     from flexfin.sweep.store import write_atomic
 
-    dataset.to_netcdf(folder / "history.nc.tmp", engine="h5netcdf")
-    (folder / "history.nc.tmp").replace(folder / "history.nc")
+    from flexfin.results import netcdf_bytes
+
+    # Built in memory, written with plain file I/O: a full disk is one
+    # OSError, never HDF5 failing to close a half-written file (a crash).
+    write_atomic(folder / "history.nc", bytes(netcdf_bytes(dataset)))
     write_atomic(folder / "summary.json", json.dumps(info, indent=1))
     if outcome.front:
         write_atomic(folder / "front.json", json.dumps(info["front"], indent=1))

@@ -13,9 +13,7 @@ import math
 import os
 import re
 import sys
-import tomllib
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
@@ -23,8 +21,8 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from flexfin.errors import FlexfinError
 from flexfin.sweep.spec import base_file_or_table
 from flexfin.results import INFO_KEYS, METRIC_KEYS
-from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, file_errors,
-                               first_error, join_path, pydantic_message, unknown_key)
+from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
+                               join_path, pydantic_message, read_toml, unknown_key)
 
 __all__ = ["OptimizeError", "OBJECTIVE_METRICS", "HISTORY_FIELDS", "RESERVED_NAMES",
            "reserved_name", "Constraint", "Variable", "Objective",
@@ -265,8 +263,7 @@ def parse_spec(data: Any, source: str = "<spec>") -> OptimizeSpec:
 def read_optimize_file(path: str | os.PathLike) -> tuple[OptimizeSpec, str]:
     """The validated spec of a file, and the file's text."""
     name = str(path)
-    with file_errors("optimization",
-                     lambda reason: OptimizeError(f"optimize error: {name}: {reason}")):
-        text = Path(path).read_text(encoding="utf-8")
-        data = tomllib.loads(text)
+    # The case file's reader: a FIFO, a device or a file over 1 MiB refused.
+    data, text = read_toml(path, "optimization",
+                           lambda reason: OptimizeError(f"optimize error: {name}: {reason}"))
     return parse_spec(data, name), text

@@ -11,7 +11,6 @@ import json
 import math
 import os
 import re
-import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -20,8 +19,8 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexfin.results import INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.errors import SweepError
-from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, file_errors,
-                               first_error, join_path, pydantic_message, unknown_key)
+from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
+                               join_path, pydantic_message, read_toml, unknown_key)
 
 __all__ = ["RESERVED_NAMES", "MAX_CASES", "Range", "AxisKey", "Axis", "SweepSpec",
            "default_name", "load_sweep", "parse_spec", "read_sweep_file", "check_grid_size",
@@ -418,7 +417,7 @@ def load_sweep(path: str | os.PathLike, *, max_cases: int | None = MAX_CASES) ->
 def read_sweep_file(path: Path, max_cases: int | None = MAX_CASES) -> tuple[SweepSpec, str]:
     """The validated sweep of a file, and the file's text."""
     name = str(path)
-    with file_errors("sweep", lambda reason: SweepError(f"sweep error: {name}: {reason}")):
-        text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
+    # The case file's reader: a FIFO, a device or a file over 1 MiB refused.
+    data, text = read_toml(path, "sweep",
+                           lambda reason: SweepError(f"sweep error: {name}: {reason}"))
     return parse_spec(data, name, max_cases), text

@@ -79,12 +79,13 @@ def make_folder(folder: Path) -> None:
                                f"{err.strerror or err}") from None
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write under a temporary name, then rename: never a half-written file,
-    and no temporary one left when the write fails (a full disk)."""
+def write_atomic(path: Path, data: str | bytes) -> None:
+    """Write ``data`` (text as UTF-8) under a temporary name, then rename:
+    never a half-written file, and no temporary one left when the write
+    fails (a full disk)."""
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
     try:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

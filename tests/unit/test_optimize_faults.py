@@ -208,3 +208,27 @@ def test_optimize_onto_a_full_disk_says_one_line_exits_1_and_leaves_no_half_file
             flexfin.load_case(out / "best.toml")
         if "summary.json" in names:
             json.loads((out / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("command", ["sweep", "optimize"])
+@pytest.mark.parametrize("kind", ["fifo", "device", "large"])
+def test_sweep_and_optimization_files_get_the_case_files_guard(tmp_path, command, kind):
+    """A FIFO blocked forever, /dev/zero read until memory ran out, a 2 MB
+    file was accepted: each is now one line, exit 2, nothing read."""
+    import os
+
+    if kind == "fifo":
+        path = tmp_path / "f.toml"
+        os.mkfifo(path)
+        reason = "is a FIFO (named pipe), not a"
+    elif kind == "device":
+        path, reason = Path("/dev/zero"), "is a device, not a"
+    else:
+        path = tmp_path / "big.toml"
+        path.write_text("# padding\n" * 200_000)  # 2 MB
+        reason = "over 1024 KiB: too large for a"
+    result = CliRunner().invoke(app, [command, str(path), "-o", str(tmp_path / "o")])
+    lines = result.output.strip().splitlines()
+    assert result.exit_code == 2 and len(lines) == 1, result.output
+    assert str(path) in lines[0] and reason in lines[0], lines
+    assert not (tmp_path / "o").exists()

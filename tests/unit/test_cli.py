@@ -345,3 +345,34 @@ def test_ctrl_c_during_a_run_keeps_what_was_computed(tmp_path, monkeypatch):
     assert len(result.stderr.strip().splitlines()) == 1
     from flexfin.results import open_result
     assert open_result(tmp_path / "out.partial.nc").dataset.sizes["time"] == 29
+
+
+def test_sigterm_during_a_run_is_ctrl_c_the_partial_result_kept(tiny_case, tmp_path,
+                                                                fake_solver):
+    """SIGTERM (what batch schedulers send) reaches the run as Ctrl-C: the
+    solver's KeyboardInterrupt becomes RunInterrupted with its steps, saved
+    as .partial.nc, exit 130."""
+    import os
+    import signal
+    import time
+
+    from flexfin.errors import RunInterrupted
+
+    partial = FakeResult()
+
+    def simulate(case, progress=None):
+        try:  # as simulation.py's time loop does
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            raise RunInterrupted(12, 0.3, partial) from None
+        raise AssertionError("SIGTERM did not interrupt the run")
+
+    fake_solver.simulate = simulate
+    before = signal.getsignal(signal.SIGTERM)
+    out = tmp_path / "run.nc"
+    result = invoke("run", tiny_case, "-o", out)
+    assert result.exit_code == 130, result.output
+    assert "run interrupted after 12 steps" in result.stderr
+    assert partial.written == [tmp_path / "run.partial.nc"]
+    assert signal.getsignal(signal.SIGTERM) == before  # restored after the command

@@ -232,3 +232,58 @@ def test_sweep_and_optimization_files_get_the_case_files_guard(tmp_path, command
     assert result.exit_code == 2 and len(lines) == 1, result.output
     assert str(path) in lines[0] and reason in lines[0], lines
     assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------
+# SIGTERM (what batch schedulers send) is Ctrl-C
+# --------------------------------------------------------------------------
+
+def _terminate_when(proc, ready, stream_fd=None, timeout=120.0) -> bytes:
+    """Wait for ``ready()`` (reading ``stream_fd`` meanwhile), SIGTERM the
+    process, wait for it; what it wrote on ``stream_fd``."""
+    import os
+    import select
+    import signal
+    import time
+
+    seen = b""
+    deadline = time.monotonic() + timeout
+    sent = False
+    while proc.poll() is None and time.monotonic() < deadline:
+        if stream_fd is not None and select.select([stream_fd], [], [], 0.1)[0]:
+            try:
+                seen += os.read(stream_fd, 65536)
+            except OSError:
+                break
+        elif stream_fd is None:
+            time.sleep(0.1)
+        if not sent and ready(seen):
+            time.sleep(0.3)
+            proc.send_signal(signal.SIGTERM)
+            sent = True
+    proc.wait(timeout=60)
+    assert sent, "the process ended before it was ready"
+    return seen
+
+
+def test_sigterm_stops_optimize_like_ctrl_c_without_a_resource_tracker_warning(tmp_path):
+    import subprocess
+    import sys
+
+    spec = tmp_path / "opt.toml"
+    spec.write_text(f'name = "t"\nbase = "{BASE}"\n'
+                    "[set]\nfoil = { panels = 40 }\nsolver = { steps_per_cycle = 20, "
+                    "max_cycles = 200, min_cycles = 200 }\n"
+                    '[[variable]]\nkey = "hinge[0].pi_k"\nmin = 0.05\nmax = 1.0\n'
+                    '[objective]\nmaximize = "Ct"\n[optimizer]\nmodel = "nonlinear"\n'
+                    "budget = 10\n")
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "flexfin", "optimize", str(spec), "-o",
+                             str(out), "-q", "--workers", "1"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)
+    _terminate_when(proc, lambda _: (out / "cases").is_dir())
+    lines = proc.stderr.read().decode().strip().splitlines()
+    proc.stderr.close()
+    assert proc.returncode == 130, lines
+    assert len(lines) == 1 and lines[0].startswith("interrupted:"), lines
+    assert not list((out / "cases").glob("*.tmp"))

@@ -3,9 +3,13 @@ JSON and table output, writing results and figures."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import signal
 import textwrap
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, NoReturn, Optional
 
@@ -19,6 +23,27 @@ EXIT_CASE = 2
 EXIT_SIMULATION = 3
 EXIT_SCHEDULER = 4  # sweep only: the Dask scheduler cannot be reached or was lost
 EXIT_INTERRUPTED = 130
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Treat SIGTERM (what batch schedulers and ``kill`` send) as Ctrl-C
+    while the command runs: a KeyboardInterrupt in the main thread, so a
+    run keeps its steps as ``.partial.nc``, a sweep or an optimization stops
+    its worker pool and keeps what finished (exit 130), instead of dying
+    with nothing saved and the pool's semaphores leaked."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def fail(message: str, code: int) -> NoReturn:

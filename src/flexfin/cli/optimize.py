@@ -10,11 +10,12 @@ from typing import Annotated, Optional
 import typer
 
 from .app import app
-from .common import EXIT_CASE, fail
+from .common import EXIT_CASE, fail, sigterm_as_interrupt
 from .sweep import _no_workers_with_scheduler, _sweep_exit_codes
 
 
 @app.command()
+@sigterm_as_interrupt()
 def optimize(
     opt_file: Annotated[Path, typer.Argument(help="Optimization file (TOML).",
                                              show_default=False)],

@@ -13,10 +13,11 @@ from flexfin.errors import RunInterrupted, SimulationError
 from .app import app
 from .common import (CP_NOTE, CP_NOTE_FLEXIBLE, EXIT_INTERRUPTED, UNITS_NOTE, _report_failure,
                      emit_json, fail, load_case_or_exit, partial_path, print_table,
-                     printed_summary, write_figure, write_result)
+                     printed_summary, sigterm_as_interrupt, write_figure, write_result)
 
 
 @app.command()
+@sigterm_as_interrupt()
 def run(
     case: Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)],
     output: Annotated[Optional[Path], typer.Option(

@@ -12,10 +12,11 @@ from flexfin.errors import CaseError
 
 from .app import app
 from .common import (EXIT_CASE, EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_SCHEDULER, EXIT_SIMULATION,
-                     fail)
+                     fail, sigterm_as_interrupt)
 
 
 @app.command()
+@sigterm_as_interrupt()
 def sweep(
     sweep_file: Annotated[Path, typer.Argument(help="Sweep file (TOML).", show_default=False)],
     output: Annotated[Optional[str], typer.Option(

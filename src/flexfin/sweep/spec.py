@@ -11,7 +11,6 @@ import json
 import math
 import os
 import re
-import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -20,8 +19,8 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexfin.results import INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.errors import SweepError
-from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, file_errors,
-                               first_error, join_path, pydantic_message, unknown_key)
+from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
+                               join_path, pydantic_message, read_toml, unknown_key)
 
 __all__ = ["RESERVED_NAMES", "MAX_CASES", "Range", "AxisKey", "Axis", "SweepSpec",
            "default_name", "load_sweep", "parse_spec", "read_sweep_file", "check_grid_size",
@@ -122,12 +121,28 @@ def _check_name(name: str | None) -> str | None:
     return name
 
 
+def _as_the_case_reads(data: Any) -> Any:
+    """An axis or zipped key as read, its ``foil.section`` names as the case
+    reads them (" NACA0012" -> "naca0012"): compared so, two spellings of
+    one section are one value (refused as a duplicate), and the coordinate
+    agrees with the case."""
+    if not isinstance(data, Mapping) or data.get("key") != "foil.section" \
+            or not isinstance(data.get("values"), list):
+        return data
+    from flexfin.case.fields import section_name  # here: flexfin.case loads numpy
+
+    return dict(data) | {"values": [section_name(v) if isinstance(v, str) else v
+                                    for v in data["values"]]}
+
+
 class _ValueSource(StrictModel):
     """Fields shared by an axis and a zipped key: a name, values or a range."""
 
     name: str | None = None
     values: list[Any] | None = None
     range: Range | None = None
+
+    _normalized = model_validator(mode="before")(_as_the_case_reads)
 
     @field_validator("name")
     @classmethod
@@ -164,6 +179,20 @@ class AxisKey(_ValueSource):
         return self.name or default_name(self.key)
 
 
+def _refuse_repeated_points(members: Sequence[AxisKey]) -> None:
+    """Two points of one axis that set the same values (labelled or not)
+    would run one case under two labels."""
+    columns = [m.resolved() for m in members]
+    seen: dict[str, int] = {}
+    for i, point in enumerate(zip(*columns)):
+        text = json.dumps(point, sort_keys=True)
+        if text in seen:
+            shown = point[0] if len(point) == 1 else list(point)
+            raise ValueError(f"value {short(shown)} appears twice on the axis (points "
+                             f"{seen[text]} and {i}, compared as the case reads them)")
+        seen[text] = i
+
+
 class Axis(_ValueSource):
     """One ``[[axis]]``: a key with values or a range, or a ``zip`` of keys."""
 
@@ -191,6 +220,7 @@ class Axis(_ValueSource):
             if (self.values is None) == (self.range is None):
                 raise ValueError("give exactly one of values = [...] or range = {start, stop, num}")
         size = len(self.members[0].resolved())
+        _refuse_repeated_points(self.members)
         if self.labels is not None:
             if len(self.labels) != size:
                 raise ValueError(f"{len(self.labels)} labels for {size} values")
@@ -387,7 +417,7 @@ def load_sweep(path: str | os.PathLike, *, max_cases: int | None = MAX_CASES) ->
 def read_sweep_file(path: Path, max_cases: int | None = MAX_CASES) -> tuple[SweepSpec, str]:
     """The validated sweep of a file, and the file's text."""
     name = str(path)
-    with file_errors("sweep", lambda reason: SweepError(f"sweep error: {name}: {reason}")):
-        text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
+    # The case file's reader: a FIFO, a device or a file over 1 MiB refused.
+    data, text = read_toml(path, "sweep",
+                           lambda reason: SweepError(f"sweep error: {name}: {reason}"))
     return parse_spec(data, name, max_cases), text

@@ -24,7 +24,7 @@ from .beam import uniform_mass_properties
 from .body import BodyState, body_state, generalized_forces, make_layout
 from .errors import RunInterrupted, SimulationError
 from .coupling import Coupler
-from .discretization import steady_drag_coefficient
+from .discretization import panel_error_estimates, steady_drag_coefficient
 from .fluid import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
 from .geometry import build_foil, section_area_properties
 from .structure import (FOLD_LIMIT_DEG, Chain, ChainState, actuator_load, advance_chain,
@@ -509,6 +509,8 @@ class Simulation:
                 rigid_amplitude=rigid_te_amplitude(self.motion, case.foil.chord))
         else:
             metrics = {}
+        drag = steady_drag_coefficient(case.foil.section, case.foil.thickness,
+                                       self.geometry.n_panels, case.solver.collocation_shift)
         info = {"cycles": n / self.steps_per_cycle, "steps": n,
                 "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
                 "fsi_fallback_steps": self.coupler.fallback_steps,
@@ -520,9 +522,11 @@ class Simulation:
                             / (0.5 * self.density * self.speed**2 * case.foil.chord)
                             if n >= self.steps_per_cycle else math.nan),
                 "panels": self.geometry.n_panels,
-                "Cd_discretization": steady_drag_coefficient(
-                    case.foil.section, case.foil.thickness, self.geometry.n_panels,
-                    case.solver.collocation_shift),
+                "Cd_discretization": drag,
+                # Relative discretization errors of Cp and Ct (discretization.py).
+                **panel_error_estimates(case, self.geometry.n_panels,
+                                        metrics.get("Ct", math.nan), metrics.get("Cp", math.nan),
+                                        drag),
                 "wall_time_s": wall_time}
         return DeferredResult(metrics, info, lambda: self._dataset(rec, body, wake))
 

@@ -1,5 +1,5 @@
-"""``foil.panels = "auto"`` removes the discretization drag's bias from a
-thin foil's thrust (docs/cases.md, "Panels")."""
+"""``foil.panels = "auto"`` meets its accuracy target: Cp and Ct within 2 %
+of the panel-converged values (docs/cases.md, "Panels")."""
 
 import math
 
@@ -7,21 +7,40 @@ import pytest
 
 import flexfin
 from flexfin.case.model import case_from_dict
-from flexfin.theory.theodorsen import garrick
+
+
+def run(thickness, pitch_deg, panels):
+    """Rigid teardrop pitching about its LE at the paper's f c / U = 2.87,
+    150 steps per cycle (4 cycles at 5 deg, 3 at 0.2 deg: as measured)."""
+    data = flexfin.load_case("examples/baseline.toml").to_dict()
+    data["foil"].update(thickness=thickness, panels=panels)
+    data["motion"]["pitch_amplitude_deg"] = pitch_deg
+    cycles = 4 if pitch_deg > 1.0 else 3
+    data["solver"].update(max_cycles=cycles, min_cycles=cycles)
+    return flexfin.simulate(case_from_dict(data))
+
+
+def converged(values):
+    """Richardson extrapolation from runs at N, 2N, 4N with their observed
+    order (clamped to [0.5, 2]; measured 0.54-2.2)."""
+    a, b, c = values
+    order = math.log2((a - b) / (b - c)) if (a - b) * (b - c) > 0 else 0.75
+    order = min(max(order, 0.5), 2.0)
+    return c + (c - b) / (2.0 ** order - 1.0)
 
 
 @pytest.mark.slow
-def test_auto_panels_bring_a_thin_foil_to_garrick():
-    """t/c 0.02, 1 deg LE pitch, f c/U = 1: at 150 panels Ct is 10.7 % below
-    Garrick (the steady drag, 12 % of it); "auto" (550 panels) brings Ct
-    within 2 % (measured -0.97 %) and Cp within 3 % (measured +2.0 %)."""
-    data = flexfin.load_case("examples/pitch_thin.toml").to_dict()
-    data["foil"].update(thickness=0.02, panels="auto")
-    data["motion"].update(frequency=1.0)
-    data["solver"].update(max_cycles=6, steps_per_cycle=100)
-    case = case_from_dict(data)
-    ref = garrick(chord=0.1, speed=0.1, frequency=1.0, pitch_amplitude=math.radians(1.0))
-    result = flexfin.simulate(case)
-    assert result.info["panels"] == case.panel_count == 550
-    assert result.metrics["Ct"] == pytest.approx(ref.Ct, rel=0.02)
-    assert result.metrics["Cp"] == pytest.approx(ref.Cp, rel=0.03)
+@pytest.mark.parametrize(("thickness", "pitch_deg"), [(0.02, 5.0), (0.12, 5.0),
+                                                      (0.02, 0.2), (0.12, 0.2)])
+def test_auto_is_within_two_percent_of_the_converged_cp_and_ct(thickness, pitch_deg):
+    """Thin and thick sections at the paper's kinematics and at small
+    amplitude (measured at the auto counts 250, 500, 1300, 1900: Cp +1.1 to
+    +1.5 %, Ct -0.6 to +1.4 %)."""
+    auto = run(thickness, pitch_deg, "auto")
+    refined = [run(thickness, pitch_deg, n).metrics for n in (600, 1200, 2400)]
+    for name in ("Cp", "Ct"):
+        reference = converged([m[name] for m in refined])
+        assert auto.metrics[name] == pytest.approx(reference, rel=0.02), name
+    # The run's own estimate is of the size of its error (within 1 %).
+    cp_error = auto.metrics["Cp"] / converged([m["Cp"] for m in refined]) - 1.0
+    assert abs(auto.info["Cp_panel_error_estimate"] - abs(cp_error)) < 0.01

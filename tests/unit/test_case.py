@@ -49,7 +49,7 @@ def test_defaults_are_the_paper_baseline():
     assert (case.fluid.density, case.fluid.speed) == (1000.0, 0.1)
     assert (case.foil.chord, case.foil.section, case.foil.thickness) == (0.1, "teardrop", 0.1)
     assert (case.foil.panels, case.foil.density, case.foil.pi_k_form) == ("auto", 1000.0, "corrected")
-    assert case.panel_count == 150  # "auto" keeps the paper's resolution for its section
+    assert case.panel_count == 450  # "auto": 1.5 % in Cp with the explicit Kutta condition
     assert (case.motion.frequency, case.motion.pitch_amplitude_deg) == (2.87, 5.0)
     assert (case.motion.pivot, case.motion.heave_amplitude, case.motion.heave_phase_deg) == \
         (0.0, 0.0, 90.0)

@@ -49,7 +49,7 @@ def one_hinge(cycles: int):
 
 
 def timed(case) -> tuple[float, dict]:
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     start = time.perf_counter()
     result = simulate(case, progress=False)

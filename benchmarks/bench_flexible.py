@@ -64,7 +64,7 @@ def make_case(file, coupling, cycles):
 
 
 def timed(case):
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     t0 = time.perf_counter()
     result = Simulation(case).run(progress=False)
@@ -76,15 +76,15 @@ class Timers:
     only, so nested parts are not counted twice)."""
 
     WRAPPED = {
-        "influence": [("flexfin.fluid", "PanelMethod", "body_influence")],
-        "solve": [("flexfin.fluid", "PanelMethod", "_solve_dirichlet")],
-        "loads": [("flexfin.fluid", "PanelMethod", "_loads"),
-                  ("flexfin.simulation", None, "generalized_forces")],
-        "structure": [("flexfin.simulation", None, "advance_chain")],
-        "body": [("flexfin.simulation", "Simulation", "body_at")],
-        "wake": [("flexfin.fluid", "PanelMethod", "wake_potential"),
-                 ("flexfin.fluid", "PanelMethod", "wake_gradient"),
-                 ("flexfin.simulation", "Simulation", "_convect")],
+        "influence": [("flexfin.fluid.panel_method", "PanelMethod", "body_influence")],
+        "solve": [("flexfin.fluid.panel_method", "PanelMethod", "_solve_dirichlet")],
+        "loads": [("flexfin.fluid.panel_method", "PanelMethod", "_loads"),
+                  ("flexfin.simulation.loop", None, "generalized_forces")],
+        "structure": [("flexfin.simulation.loop", None, "advance_chain")],
+        "body": [("flexfin.simulation.loop", "Simulation", "body_at")],
+        "wake": [("flexfin.fluid.panel_method", "PanelMethod", "wake_potential"),
+                 ("flexfin.fluid.panel_method", "PanelMethod", "wake_gradient"),
+                 ("flexfin.simulation.loop", "Simulation", "_convect")],
     }
 
     def __init__(self):

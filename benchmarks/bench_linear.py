@@ -38,7 +38,7 @@ def tasks(case):
     from flexfin.linear import solve_linear
     from flexfin.linear.maps import linear_map
     from flexfin.linear.modal import modes
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     pi_k = np.geomspace(0.02, 1.5, 200)
     k = np.linspace(0.25, 5.0, 200)

@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.compare_sums:
         return compare_sums(args)
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     case = paper_case(args.case, args.coupling, args.cycles, args.panels, args.steps)
     # compile / load the kernels outside the timing
@@ -134,8 +134,8 @@ def _count_parts(sim) -> dict:
     """Wrap the time loop's parts of ``sim`` with CPU-time counters
     {name: [seconds, calls]} (instance attributes, and the functions the
     simulation module calls by name; undone by nothing: one run per process)."""
-    import flexfin.fluid as fluid_module
-    import flexfin.simulation as sim_module
+    import flexfin.fluid.panel_method as fluid_module
+    import flexfin.simulation.loop as sim_module
 
     counters: dict[str, list] = {}
 
@@ -195,7 +195,7 @@ def _parts_per_step(counters: dict, cpu: float, steps: int) -> dict:
 
 def _timed_run(case):
     """(wall s, CPU s, {Ct, Cp, eta}) of one run after the warm-up."""
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     sim = Simulation(case)
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -209,7 +209,7 @@ def compare_sums(args) -> int:
     import statistics
 
     from flexfin.kernels import dispatch, fmm
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     case = paper_case(args.case, args.coupling, args.cycles, args.panels, args.steps)
     shipped = {name: getattr(dispatch, name) for name in

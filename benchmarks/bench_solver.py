@@ -150,7 +150,7 @@ for name, call in calls.items():
     t = time.perf_counter(); call(); first[name] = time.perf_counter() - t
 t = time.perf_counter()
 from flexfin.case import case_from_dict
-from flexfin.simulation import Simulation
+from flexfin.simulation.loop import Simulation
 t_import_sim = time.perf_counter() - t
 case = case_from_dict(json.loads(%(case)r))
 t = time.perf_counter(); Simulation(case).run(progress=False); run1 = time.perf_counter() - t
@@ -212,7 +212,7 @@ def make_inputs(n_panels, n_wake):
     import numpy as np
 
     from flexfin.case import case_from_dict
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     case = case_from_dict({"foil": {"panels": n_panels},
                            "solver": {"steps_per_cycle": 150, "max_cycles": 6, "min_cycles": 6}})
@@ -279,7 +279,7 @@ def timed_run(case_dict):
     and this step's solve; the first also holds the set-up."""
     from flexfin.case import case_from_dict
     from flexfin.errors import SimulationError
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     stamps = [time.perf_counter()]
     error = None

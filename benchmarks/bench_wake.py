@@ -77,7 +77,7 @@ def real_wake(path, m: int):
 
 def make_wake(path, cycles: int) -> None:
     from flexfin.case import load_case
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     case = load_case(ROOT / "examples" / "baseline.toml").with_updates(
         {"foil.panels": 150, "solver.steps_per_cycle": 800, "solver.max_cycles": cycles,
@@ -88,7 +88,7 @@ def make_wake(path, cycles: int) -> None:
 
 def paper_body():
     """Nodes and collocation points of the baseline's teardrop at 700 panels."""
-    from flexfin.geometry import build_foil
+    from flexfin.foil.geometry import build_foil
 
     nodes = build_foil(0.1, "teardrop", 0.1, PANELS).nodes
     return nodes, 0.5 * (nodes[1:] + nodes[:-1])

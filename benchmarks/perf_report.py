@@ -76,7 +76,7 @@ def warmup_table(w):
     for k, label in [("process_wall_s", "fresh interpreter, whole script"),
                      ("import_kernels_s", "import flexfin.kernels"),
                      ("jit_s", "compile / load of the kernels (first calls + first tiny run - second)"),
-                     ("import_simulation_s", "import flexfin.simulation, flexfin.case"),
+                     ("import_simulation_s", "import flexfin.simulation.loop, flexfin.case"),
                      ("first_tiny_run_s", "first tiny run (20 panels, 8 steps)"),
                      ("second_tiny_run_s", "second tiny run")]:
         rows.append([label, fmt_time(w["cold"][k]), fmt_time(w["warm"][k])])

@@ -24,9 +24,9 @@ rigid eta).
 
 Works on a study still running: every number says how many cases it rests
 on, and the cases not yet in are listed.  The peaks are those of
-``flexfin figures`` (:func:`flexfin.paper_figures.resonance_peak`: the grid's
+``flexfin figures`` (:func:`flexfin.studies.paper.resonance_peak`: the grid's
 maximum and the vertex of the parabola through it and its neighbours; the
-claims by :func:`flexfin.paper_figures.paper_claims`).  ``--write-docs``
+claims by :func:`flexfin.studies.paper.paper_claims`).  ``--write-docs``
 replaces the marked section of docs/studies/paper.md ("At the paper's
 resolution") and the marked body of docs/performance.md's section "The
 paper's whole study at its resolution";
@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from flexfin.paper_figures import paper_claims, resonance_peak
+from flexfin.studies.paper import paper_claims, resonance_peak
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS_MD = ROOT / "docs" / "studies" / "paper.md"
@@ -1199,7 +1199,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     args = parser.parse_args(argv)
     rigid_eta = None
     if args.rigid:
-        from flexfin.results import read_summary
+        from flexfin.results.result import read_summary
         summary = read_summary(args.rigid)
         if summary is None:
             raise SystemExit(f"error: --rigid {args.rigid}: not a finished result file")
@@ -1212,7 +1212,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     print()
     print(render_cost(report))
     if args.json:
-        from flexfin.studies import write_json
+        from flexfin.studies.runner import write_json
         write_json(Path(args.json), report)
     if args.write_docs:
         write_docs(report, args.stage)

@@ -25,7 +25,7 @@ from flexfin.errors import SimulationError
 from flexfin.linear.maps import linear_metrics
 from flexfin.linear.modal import first_coupled_mode
 from flexfin.linear.model import build_model
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 BASE = load_case(Path(__file__).with_name("graded_plate.toml"))
 PROFILES = {

@@ -12,7 +12,7 @@ Public API::
     fig = flexfin.plot_result(result, "out.png")   # a matplotlib Figure
 """
 
-from ._version import __version__
+from flexfin._version import __version__
 
 _PLOTS = ("plot_result", "plot_wake", "plot_histories", "plot_bending", "plot_sweep",
           "save_figure")
@@ -30,21 +30,21 @@ def __getattr__(name):
     # Lazy imports keep `import flexfin` (and the CLI's --help) fast: numba
     # kernels compile or load from cache only when a simulation needs them.
     if name == "load_case":
-        from .case import load_case
+        from flexfin.case import load_case
         return load_case
     if name == "simulate":
-        from .simulation import simulate
+        from flexfin.simulation.loop import simulate
         return simulate
     if name in ("Result", "open_result"):
-        from . import results
+        from flexfin.results import result as results
         return getattr(results, name)
     if name in ("run_sweep", "open_sweep"):
-        from . import sweep
+        from flexfin import sweep
         return getattr(sweep, name)
     if name in _PLOTS:  # matplotlib loads only when a figure is asked for
-        from . import plots
+        from flexfin import plots
         return getattr(plots, name)
     if name == "optimize":
-        from .optimize import optimize
+        from flexfin.optimize import optimize
         return optimize
     raise AttributeError(f"module 'flexfin' has no attribute {name!r}")

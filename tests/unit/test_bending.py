@@ -1,4 +1,4 @@
-"""How a flexible foil bends (flexfin.bending) and what a run stores of it:
+"""How a flexible foil bends (flexfin.structure.bending) and what a run stores of it:
 deflection of the chord line, hinge curvature, bending energy."""
 
 from __future__ import annotations
@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from flexfin import bending
+from flexfin.structure import bending
 from flexfin.case import case_from_dict
-from flexfin.results import last_cycles
-from flexfin.simulation import simulate
+from flexfin.results.result import last_cycles
+from flexfin.simulation.loop import simulate
 
 TINY = {"steps_per_cycle": 20, "max_cycles": 8, "min_cycles": 2}
 

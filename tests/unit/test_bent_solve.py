@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from flexfin.body import body_state, make_layout
-from flexfin.dense_solve import _lu_factor, single_precision
-from flexfin.fluid import PanelMethod, preconditioned_gmres
-from flexfin.geometry import build_foil
+from flexfin.foil.body import body_state, make_layout
+from flexfin.fluid.dense_solve import _lu_factor, single_precision
+from flexfin.fluid.panel_method import PanelMethod, preconditioned_gmres
+from flexfin.foil.geometry import build_foil
 
 BOUND = 1e-11  # forward error, relative
 RESIDUAL = 1e-13  # backward error, relative (fluid._GMRES_TOL)
@@ -66,7 +66,7 @@ def test_single_precision_factors_reproduce_the_matrix_to_single_precision():
     the matrix to ~n eps_32 (here within 1e-5 of its largest entry), in the
     form GMRES takes (column-major float32, 1-based int32 pivots), and as a
     preconditioner of the matrix itself GMRES converges in a few iterations."""
-    from flexfin.dense_solve import _single_factors
+    from flexfin.fluid.dense_solve import _single_factors
 
     rng = np.random.default_rng(5)
     n = 300
@@ -168,9 +168,11 @@ def test_a_run_that_refactorizes_behind_gives_the_same_numbers_each_time(monkeyp
     import threading
     from pathlib import Path
 
-    from flexfin import fluid, rollup
+    from flexfin.fluid import panel_method as fluid
+
+    from flexfin.fluid import rollup
     from flexfin.case import load_case
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     root = Path(__file__).resolve().parents[2]
     case = load_case(root / "examples" / "one_hinge.toml").with_updates(

@@ -24,6 +24,7 @@ from flexfin.case import (
     stiffness_from_pi_k,
 )
 from flexfin.errors import CaseError, ConvergenceError, FlexfinError, SimulationError
+from flexfin.fluid.discretization import panel_count
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 PAPER = {"density": 1000.0, "chord": 0.1, "frequency": 2.87}
@@ -49,7 +50,7 @@ def test_defaults_are_the_paper_baseline():
     assert (case.fluid.density, case.fluid.speed) == (1000.0, 0.1)
     assert (case.foil.chord, case.foil.section, case.foil.thickness) == (0.1, "teardrop", 0.1)
     assert (case.foil.panels, case.foil.density, case.foil.pi_k_form) == ("auto", 1000.0, "corrected")
-    assert case.panel_count == 450  # "auto": 1.5 % in Cp with the explicit Kutta condition
+    assert panel_count(case) == 450  # "auto": 1.5 % in Cp with the explicit Kutta condition
     assert (case.motion.frequency, case.motion.pitch_amplitude_deg) == (2.87, 5.0)
     assert (case.motion.pivot, case.motion.heave_amplitude, case.motion.heave_phase_deg) == \
         (0.0, 0.0, 90.0)

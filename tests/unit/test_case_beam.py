@@ -9,8 +9,9 @@ import pytest
 
 from flexfin.case import case_from_dict, load_case
 from flexfin.errors import CaseError
-from flexfin.geometry import build_foil
-from flexfin.simulation import make_chain, simulate
+from flexfin.foil.geometry import build_foil
+from flexfin.simulation.loop import simulate
+from flexfin.structure.chain import make_chain
 
 TINY = {"foil": {"panels": 60},
         "solver": {"steps_per_cycle": 40, "max_cycles": 2, "min_cycles": 2, "coupling": "iqn"}}

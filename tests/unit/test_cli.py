@@ -1,6 +1,6 @@
 """The ``flexfin`` command line (SPEC Sec. 7).
 
-Most tests replace the solver by a stand-in (a fake ``flexfin.simulation``
+Most tests replace the solver by a stand-in (a fake ``flexfin.simulation.loop``
 module) so that the command's own behaviour is checked in milliseconds:
 exit codes, the JSON line, files written, failures. The tests marked
 "solver" run the real one on a tiny case.
@@ -24,7 +24,7 @@ from typer.testing import CliRunner
 import flexfin
 from flexfin.cli import app, json_number, partial_path
 from flexfin.errors import SimulationError
-from flexfin.results import Result
+from flexfin.results.result import Result
 
 METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
                "A", "A_star", "Ct_prime", "Cp_prime", "St")
@@ -89,11 +89,11 @@ class FakeResult(Result):
 
 @pytest.fixture
 def fake_solver(monkeypatch):
-    """Replace flexfin.simulation; records the calls, returns a FakeResult.
+    """Replace flexfin.simulation.loop; records the calls, returns a FakeResult.
 
     Set ``solver.error`` to make simulate raise it instead.
     """
-    module = types.ModuleType("flexfin.simulation")
+    module = types.ModuleType("flexfin.simulation.loop")
     module.calls = []
     module.error = None
     module.result = FakeResult(eta=math.nan)
@@ -105,7 +105,7 @@ def fake_solver(monkeypatch):
         return module.result
 
     module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "flexfin.simulation", module)
+    monkeypatch.setitem(sys.modules, "flexfin.simulation.loop", module)
     return module
 
 
@@ -278,10 +278,10 @@ def test_python_dash_m_flexfin_version():
 def _solver_exists() -> bool:
     # Skip only while the module is not written yet; once it exists, an
     # import error in it must fail these tests, not skip them.
-    return importlib.util.find_spec("flexfin.simulation") is not None
+    return importlib.util.find_spec("flexfin.simulation.loop") is not None
 
 
-needs_solver = pytest.mark.skipif(not _solver_exists(), reason="flexfin.simulation not written yet")
+needs_solver = pytest.mark.skipif(not _solver_exists(), reason="flexfin.simulation.loop not written yet")
 
 
 @needs_solver
@@ -324,7 +324,7 @@ def test_a_run_that_is_not_periodic_warns(tmp_path):
 def test_ctrl_c_during_a_run_keeps_what_was_computed(tmp_path, monkeypatch):
     """The solver's loop is interrupted in its 30th step (as Ctrl-C would):
     one line, exit 130, the 29 steps completed in OUT.partial.nc."""
-    import flexfin.simulation as simulation
+    import flexfin.simulation.loop as simulation
 
     calls = {"n": 0}
     original = simulation.Simulation._record
@@ -343,7 +343,7 @@ def test_ctrl_c_during_a_run_keeps_what_was_computed(tmp_path, monkeypatch):
     assert result.exit_code == 130
     assert result.stderr.strip().startswith("run interrupted after 29 steps")
     assert len(result.stderr.strip().splitlines()) == 1
-    from flexfin.results import open_result
+    from flexfin.results.result import open_result
     assert open_result(tmp_path / "out.partial.nc").dataset.sizes["time"] == 29
 
 

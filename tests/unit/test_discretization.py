@@ -1,5 +1,5 @@
 """The body discretization's steady drag and ``foil.panels = "auto"``
-(flexfin.discretization; docs/cases.md, "Panels")."""
+(flexfin.fluid.discretization; docs/cases.md, "Panels")."""
 
 import math
 
@@ -9,12 +9,13 @@ import pytest
 import flexfin
 from flexfin.errors import CaseError
 from flexfin.case.model import case_from_dict
-from flexfin.discretization import (AUTO_CEILING, AUTO_CP_TARGET, AUTO_FLOOR, AUTO_FRACTION,
+from flexfin.fluid.discretization import (AUTO_CEILING, AUTO_CP_TARGET, AUTO_FLOOR, AUTO_FRACTION,
                                     AUTO_STEP, CP_ERROR_TABLE, CP_TABLE_PANELS,
                                     CP_TABLE_STROUHAL, CP_TABLE_THICKNESS, auto_panels,
                                     cp_panel_error, steady_drag_coefficient, strouhal,
                                     thrust_scale)
-from flexfin.discretization import _cp_panels
+from flexfin.fluid.discretization import _cp_panels
+from flexfin.fluid.discretization import panel_count
 
 
 def thin_pitch(**solver):
@@ -87,9 +88,9 @@ def test_auto_for_the_paper_case_and_its_neighbours():
     baseline 450 (explicit Kutta) or 150 (pressure Kutta); small amplitude
     (0.2 deg) needs 1800 for Cp."""
     assert strouhal(paper()) == pytest.approx(0.5, rel=1e-3)
-    assert paper().panel_count == 450
-    assert paper(kutta="pressure").panel_count == AUTO_FLOOR
-    assert paper(thickness=0.02).panel_count == 250
+    assert panel_count(paper()) == 450
+    assert panel_count(paper(kutta="pressure")) == AUTO_FLOOR
+    assert panel_count(paper(thickness=0.02)) == 250
     assert _cp_panels(paper(pitch_amplitude_deg=0.2)) == 1800
 
 
@@ -111,7 +112,7 @@ def test_auto_takes_the_fewest_panels_whose_drag_is_below_the_target():
     data = thin_pitch()
     data["solver"]["kutta"] = "pressure"
     case = case_from_dict(data)
-    n = case.panel_count
+    n = panel_count(case)
     target = AUTO_FRACTION * thrust_scale(case)
     assert math.isclose(thrust_scale(case), 5.09e-3, rel_tol=1e-2)  # Garrick's Ct here
     assert n > _cp_panels(case)
@@ -123,7 +124,7 @@ def test_auto_takes_the_fewest_panels_whose_drag_is_below_the_target():
 def test_explicit_panels_are_kept_and_bad_ones_refused():
     data = thin_pitch()
     data["foil"]["panels"] = 120
-    assert case_from_dict(data).panel_count == 120
+    assert panel_count(case_from_dict(data)) == 120
     for bad in ("many", 121, True, 10):
         data["foil"]["panels"] = bad
         with pytest.raises(CaseError, match='foil.panels.*"auto" or an even integer'):

@@ -36,7 +36,7 @@ def test_pages_left_out_of_the_nav_are_found(tmp_path):
 
 def test_rst_roles_become_code():
     convert = _hooks().rst_roles_to_markdown
-    assert convert("see :class:`flexfin.case.Case` and :func:`~flexfin.simulation.simulate`") \
+    assert convert("see :class:`flexfin.case.Case` and :func:`~flexfin.simulation.loop.simulate`") \
         == "see `flexfin.case.Case` and `simulate`"
     assert convert("keys :data:`METRIC_KEYS`; :py:meth:`Result.to_netcdf`") \
         == "keys `METRIC_KEYS`; `Result.to_netcdf`"
@@ -61,7 +61,7 @@ def test_the_site_builds_strict_with_every_page(tmp_path):
     api = (site / "api.html").read_text()
     # The API reference holds the public functions, from their docstrings,
     # with the roles of the docstrings rewritten.
-    for name in ("flexfin.case.load_case", "flexfin.simulation.simulate",
-                 "flexfin.sweep.run_sweep", "flexfin.results.Result"):
+    for name in ("flexfin.case.load_case", "flexfin.simulation.loop.simulate",
+                 "flexfin.sweep.run_sweep", "flexfin.results.result.Result"):
         assert f'id="{name}"' in api, name
     assert ":class:`" not in api and ":func:`" not in api

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flexfin.evidence_figures import evidence_data, parabola_peak, plot_wake_evidence
+from flexfin.studies.evidence import evidence_data, parabola_peak, plot_wake_evidence
 
 SCAN = [0.14, 0.18, 0.22, 0.26, 0.30, 0.34]
 FOILS = ["rigid", "fig2_l0.8_pk0.3"] + [f"l0_pk{p:.2f}" for p in SCAN]
@@ -54,7 +54,7 @@ def test_full_mode_runs_every_evidence_sweep_with_the_files_own_resolution(tmp_p
     never overridden by the common keys."""
     from types import SimpleNamespace
 
-    from flexfin.evidence_figures import wake_evidence
+    from flexfin.studies.evidence import wake_evidence
 
     calls = {}
     res = ["p150_s150", "p226_s150", "p300_s150", "p150_s225", "p150_s300"]

@@ -19,7 +19,7 @@ import pytest
 from flexfin import kernels
 from flexfin.case import case_from_dict
 from flexfin.kernels import dispatch, fmm, tree
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 TWO_PI = 2.0 * np.pi
 ROUNDING = 1e-13

@@ -15,7 +15,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from flexfin import paper_figures, studies
+from flexfin.studies import paper as paper_figures
+
+from flexfin.studies import runner as studies
 from flexfin.cli import app
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -149,7 +151,7 @@ def test_json_ready_is_strict_json():
 
 
 def test_render_falls_back_to_gif_when_ffmpeg_fails(tmp_path, monkeypatch):
-    from flexfin import animate
+    from flexfin.studies import animate
 
     monkeypatch.setattr(animate, "ffmpeg_exe", lambda: str(tmp_path / "no-ffmpeg"))
     x = np.linspace(0.0, 0.1, 11)

@@ -1,4 +1,4 @@
-"""One fluid solve (flexfin.fluid): surface differentiation, the time
+"""One fluid solve (flexfin.fluid.panel_method): surface differentiation, the time
 derivative of the potential, and the steady flow about a symmetric foil."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexfin.body import body_state, make_layout
-from flexfin.fluid import PanelMethod, PotentialHistory, surface_derivative
-from flexfin.geometry import build_foil
-from flexfin.wake import Wake
+from flexfin.foil.body import body_state, make_layout
+from flexfin.fluid.panel_method import PanelMethod, PotentialHistory, surface_derivative
+from flexfin.foil.geometry import build_foil
+from flexfin.fluid.wake import Wake
 
 
 def test_the_surface_derivative_is_second_order_on_a_nonuniform_loop():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexfin.geometry import build_foil, chord_stations, half_thickness
+from flexfin.foil.geometry import build_foil, chord_stations, half_thickness
 
 
 def test_teardrop_profile():
@@ -91,7 +91,7 @@ def test_bent_body_does_not_fold_at_the_hinge(panels):
     """A 0.9 rad bend at x/c 0.8 (the paper's Fig. 2 foil bends that far in
     its start-up): with a kink at the hinge node only, the inner-side panels
     of 700 panels crossed from 0.7 rad on."""
-    from flexfin.body import body_state, make_layout
+    from flexfin.foil.body import body_state, make_layout
     g = build_foil(0.1, "teardrop", 0.1, panels, (0.8,))
     body = body_state(make_layout(g, 0.01), np.zeros(2), np.zeros(2), np.array([0.0, 0.9]),
                       np.zeros(2))

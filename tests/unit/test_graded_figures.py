@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flexfin import graded_figures
-from flexfin.graded_figures import collapse, graded_data, graded_study, resonance_s
+from flexfin.studies import graded as graded_figures
+from flexfin.studies.graded import collapse, graded_data, graded_study, resonance_s
 
 PROFILES = ["uniform", "linear_0.25", "power_1", "power_2", "power_3"]
 S = np.geomspace(20.0, 400.0, 12)  # the sweep's grid

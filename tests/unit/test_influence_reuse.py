@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from flexfin import kernels
-from flexfin.body import body_state, make_layout
+from flexfin.foil.body import body_state, make_layout
 from flexfin.case import load_case
-from flexfin.fluid import REUSE_ANGLE, PanelMethod
-from flexfin.geometry import build_foil
-from flexfin.simulation import Simulation
+from flexfin.fluid.panel_method import REUSE_ANGLE, PanelMethod
+from flexfin.foil.geometry import build_foil
+from flexfin.simulation.loop import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 RESULTS = 1e-6  # relative, Ct, Cp, eta (issue #12)
@@ -87,7 +87,7 @@ def test_reusing_the_blocks_across_steps_would_be_seen(exact_metrics):
 def test_near_wake_panels_are_those_with_an_end_within_reach():
     """fluid._near_panels (kernels.panels_near_points) against all (end,
     point) distances."""
-    from flexfin.fluid import _near_panels
+    from flexfin.fluid.panel_method import _near_panels
 
     rng = np.random.default_rng(5)
     points = np.column_stack([np.linspace(0.0, 0.1, 300), 0.005 * rng.normal(size=300)])
@@ -107,7 +107,7 @@ def test_near_wake_panels_are_those_with_an_end_within_reach():
 def test_a_steps_first_solve_starts_from_the_potentials_extrapolated_in_time():
     """PotentialHistory.extrapolated: exact for a quadratic history once three
     steps exist (then linear, then constant); d mu/dt still from two."""
-    from flexfin.fluid import PotentialHistory
+    from flexfin.fluid.panel_method import PotentialHistory
 
     dt = 0.01
     history = PotentialHistory(dt)

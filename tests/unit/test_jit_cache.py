@@ -1,4 +1,4 @@
-"""flexfin.jit_cache: numba's cache of the kernels dropped when any kernel
+"""flexfin.kernels.jit_cache: numba's cache of the kernels dropped when any kernel
 module's source changes (numba itself only checks each function's own
 file)."""
 
@@ -8,7 +8,7 @@ import subprocess
 import sys
 import textwrap
 
-from flexfin import jit_cache
+from flexfin.kernels import jit_cache
 
 
 def _package(tmp_path):

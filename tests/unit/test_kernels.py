@@ -686,7 +686,7 @@ def test_the_update_by_row_shares_from_two_threads_is_the_one_call_update():
     same loops), every row once."""
     import threading
 
-    from flexfin.fluid import RowShare
+    from flexfin.fluid.panel_method import RowShare
     from flexfin.kernels import update_panel_potential_rows, update_panel_potentials
     rng = np.random.default_rng(9)
     theta = np.linspace(0, 2 * np.pi, 61)
@@ -774,7 +774,7 @@ def test_the_panels_across_a_polygon_are_those_of_the_vectorized_test():
     pass) against near_wake's all-pairs numpy test: random segments about
     a thin ellipse, with zero strengths, horizontal segments and segments
     whose boxes miss the body's among them; the same indices."""
-    from flexfin.near_wake import _cross_loop
+    from flexfin.fluid.near_wake import _cross_loop
 
     rng = np.random.default_rng(21)
     th = np.linspace(0.0, 2.0 * np.pi, 300, endpoint=False)

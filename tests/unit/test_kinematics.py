@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from flexfin.kinematics import PitchHeave
+from flexfin.foil.kinematics import PitchHeave
 
 
 @pytest.fixture

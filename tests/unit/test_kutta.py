@@ -9,9 +9,9 @@ import pytest
 
 from flexfin.case import case_from_dict
 from flexfin.errors import CaseError
-from flexfin.kutta import (KuttaError, PRESSURE_TOLERANCE, solve_pressure_kutta,
+from flexfin.fluid.kutta import (KuttaError, PRESSURE_TOLERANCE, solve_pressure_kutta,
                            te_path_direction, te_pressure_jump)
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 # The default fluid: rho = 1000 kg/m^3, U = 0.1 m/s.
 Q = 0.5 * 1000.0 * 0.1 ** 2

@@ -11,12 +11,12 @@ import xarray as xr
 
 from flexfin.case import case_from_dict
 from flexfin.errors import CaseError
-from flexfin.fluid import surface_derivative
+from flexfin.fluid.panel_method import surface_derivative
 from flexfin.linear import NotLinearizableError, build_model, check_linearizable, solve_linear
 from flexfin.linear.maps import linear_map, linear_metrics
 from flexfin.linear.modal import coupled_modes, first_coupled_mode, modes
 from flexfin.linear.wake import planar_wake_potential, planar_wake_potential_discretized
-from flexfin.simulation import Simulation
+from flexfin.simulation.loop import Simulation
 
 POINTS = np.array([[0.05, 0.003], [0.099, -0.0001], [0.02, -0.01], [0.0999, 0.00002]])
 

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from flexfin.case import load_case
 from flexfin.cli import app
 from flexfin.linear import modes, solve_linear
-from flexfin.results import METRIC_KEYS
+from flexfin.results.result import METRIC_KEYS
 from flexfin.sweep import SweepError, plan_sweep, run_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -69,8 +69,8 @@ def test_modes_of_a_beam_plate_list_its_modes_without_a_resonant_pi_k():
 
 
 def test_vacuum_modes_are_the_structure_s_own():
-    from flexfin.geometry import build_foil
-    from flexfin.simulation import make_chain
+    from flexfin.foil.geometry import build_foil
+    from flexfin.structure.chain import make_chain
 
     case = load_case(EXAMPLES / "two_hinges.toml")
     data = last_json(invoke("modes", EXAMPLES / "two_hinges.toml", "--vacuum", "--json"))

@@ -1,4 +1,4 @@
-"""Cycle averages and coefficients (flexfin.metrics) on signals whose means
+"""Cycle averages and coefficients (flexfin.results.metrics) on signals whose means
 and amplitudes are known in closed form."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from flexfin.kinematics import PitchHeave
-from flexfin.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+from flexfin.foil.kinematics import PitchHeave
+from flexfin.results.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
 
 SPC = 64  # samples per cycle
 

@@ -5,7 +5,6 @@ over valid [beam] inputs (no traceback: finite modes or one line)."""
 from __future__ import annotations
 
 import copy
-import math
 import sys
 import tomllib
 from pathlib import Path

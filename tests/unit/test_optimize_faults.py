@@ -8,13 +8,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 import flexfin
 from flexfin.cli import app
-from flexfin.optimize import OptimizeError, optimize
+from flexfin.optimize import OptimizeError
 from flexfin.optimize.driver import load_problem
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

@@ -91,7 +91,7 @@ def test_the_wheel_carries_every_module_and_the_metadata(wheel):
 
 def test_the_installed_package_finds_its_examples_outside_the_checkout(installed, tmp_path):
     script = (
-        "import flexfin, flexfin.studies as s\n"
+        "import flexfin, flexfin.studies.runner as s\n"
         "from flexfin.sweep import load_sweep\n"
         "ex = s.examples_dir()\n"
         "print(flexfin.__file__); print(ex)\n"

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from flexfin.beam import StiffnessProfile
+from flexfin.structure.beam import StiffnessProfile
 from flexfin.case import case_from_dict
 from flexfin.theory import garrick
 from flexfin.theory.plate import (clamped_free_beta, flexible_plate, plate_from_case,
@@ -151,7 +151,7 @@ def test_refuses_what_it_does_not_model(beam, match):
 def test_plate_figure_draws(tmp_path):
     """plate_figures: the theory's curves and a plot from stand-in data (the
     linear model and the time domain are the validation tests' business)."""
-    from flexfin.plate_figures import _theory, plot_plate_theory
+    from flexfin.studies.plate import _theory, plot_plate_theory
 
     curve = _theory("pitch", [10.0, 100.0, 1000.0])
     assert curve["A_star"][1] == pytest.approx(1.8083, rel=1e-4)  # S = 100 (validation table)

@@ -11,10 +11,11 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 import flexfin
-from flexfin import animate, plots
+from flexfin import plots
+from flexfin.studies import animate
 from flexfin.plots import run as plot_run, study as plot_study
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TINY = {"steps_per_cycle": 20, "max_cycles": 2, "min_cycles": 2}
@@ -63,7 +64,7 @@ def test_the_bending_panel_draws_the_stored_deflection(bent):
     ax = flexfin.plot_bending(bent, shapes=4)
     ds = bent.dataset
     w = ds["deflection"].values / ds.attrs["chord"]
-    window = flexfin.results.last_cycles(ds)
+    window = flexfin.results.result.last_cycles(ds)
     first = ax.lines[0].get_ydata()
     np.testing.assert_allclose(first, w[window][0], rtol=0, atol=1e-15)
     assert np.max(np.abs(first)) > 0 or np.max(np.abs(ax.lines[1].get_ydata())) > 0
@@ -88,7 +89,7 @@ def test_the_run_figure_plots_the_thrust_coefficient_and_names_the_case(bent):
                                 * ds.attrs["chord"])
     np.testing.assert_allclose(ax.lines[0].get_ydata(), ct)
     # The cycle mean of the plotted curve is the metric Ct.
-    window = flexfin.results.last_cycles(ds)
+    window = flexfin.results.result.last_cycles(ds)
     assert np.mean(ct[window]) == pytest.approx(bent.metrics["Ct"], rel=1e-9)
     assert "C_t" in ax.get_ylabel()
 

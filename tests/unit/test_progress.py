@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 from flexfin.sweep import run_sweep
 
 TINY = {"foil": {"panels": 40}, "motion": {"pitch_amplitude_deg": 5.0},

@@ -1,4 +1,4 @@
-"""The result layout (flexfin.results): NetCDF round trip, the summary a
+"""The result layout (flexfin.results.result): NetCDF round trip, the summary a
 sweep reads from a file's attributes, and the last-cycle window."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flexfin.results import (INFO_KEYS, METRIC_KEYS, Result, last_cycles, open_result, period,
+from flexfin.results.result import (INFO_KEYS, METRIC_KEYS, Result, last_cycles, open_result, period,
                              read_summary)
 
 
@@ -78,7 +78,7 @@ def test_a_run_file_describes_itself(tmp_path):
     """CF-style: units and long names on every variable and coordinate, the
     metrics as 0-d variables, hinge positions as coordinates."""
     from flexfin.case import case_from_dict
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     case = case_from_dict({"foil": {"panels": 40}, "hinge": [{"position": 0.5, "pi_k": 0.3}],
                            "solver": {"steps_per_cycle": 20, "max_cycles": 1, "min_cycles": 1}})
@@ -100,8 +100,8 @@ def test_a_run_file_describes_itself(tmp_path):
 
 def test_a_run_that_hit_its_cycle_limit_says_it_is_not_periodic(tmp_path):
     from flexfin.case import case_from_dict
-    from flexfin.results import read_summary
-    from flexfin.simulation import simulate
+    from flexfin.results.result import read_summary
+    from flexfin.simulation.loop import simulate
 
     short = case_from_dict({"foil": {"panels": 40}, "solver": {
         "steps_per_cycle": 20, "max_cycles": 2, "min_cycles": 2, "periodic_tolerance": 1e-9}})
@@ -116,7 +116,7 @@ def test_the_mean_lift_of_the_last_cycle_is_reported():
     deflected-wake indicator of docs/results.md), from the lift history;
     a pitching foil's mean lift is small against its lift amplitude."""
     from flexfin.case import case_from_dict
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     case = case_from_dict({"foil": {"panels": 60}, "solver": {
         "steps_per_cycle": 40, "max_cycles": 3, "min_cycles": 3}})

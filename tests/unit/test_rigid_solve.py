@@ -1,4 +1,4 @@
-"""A rigid foil's solve by products (flexfin.rigid_solve): the source term
+"""A rigid foil's solve by products (flexfin.fluid.rigid_solve): the source term
 from its three-vector span, and whole runs that take the span at every
 step and agree with the products."""
 
@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexfin import rigid_solve
-from flexfin.body import body_state, make_layout
+from flexfin.fluid import rigid_solve
+from flexfin.foil.body import body_state, make_layout
 from flexfin.case import load_case
-from flexfin.geometry import build_foil
+from flexfin.foil.geometry import build_foil
 from flexfin.kernels import panel_potential_matrices
-from flexfin.rigid_solve import RigidSolve
-from flexfin.simulation import Simulation
+from flexfin.fluid.rigid_solve import RigidSolve
+from flexfin.simulation.loop import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -1,5 +1,5 @@
 """The roll-up's wake-on-wake sum started ahead in a second thread
-(flexfin.rollup): its serial kernels against the parallel ones, the
+(flexfin.fluid.rollup): its serial kernels against the parallel ones, the
 roll-up assembled from it against the one-call roll-up, and whole runs
 with and without it."""
 
@@ -11,11 +11,11 @@ import numba
 import numpy as np
 import pytest
 
-import flexfin.rollup as rollup
+import flexfin.fluid.rollup as rollup
 from flexfin import kernels
 from flexfin.case import load_case
 from flexfin.kernels import dispatch, fmm, vortices
-from flexfin.simulation import Simulation
+from flexfin.simulation.loop import Simulation
 
 TWO_PI = 2.0 * np.pi
 ROUNDING = 1e-13
@@ -201,7 +201,7 @@ def test_a_coupled_step_begun_ahead_gives_the_same_run_bit_for_bit(monkeypatch):
     iterate's influence blocks in one thread) changes nothing: the same
     histories, bit for bit, as each step begun in its own time; and the
     frozen wakes were summed in the worker."""
-    import flexfin.fluid as fluid_module
+    import flexfin.fluid.panel_method as fluid_module
 
     case = _small("examples/one_hinge.toml")
     threads = []

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from flexfin.cli import app
-from flexfin.results import INFO_KEYS, METRIC_KEYS
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS
 
 ONE_HINGE = """\
 [foil]

@@ -8,8 +8,8 @@ import pytest
 from flexfin.case import case_from_dict
 from flexfin.errors import SimulationError
 from flexfin.kernels import vortex_velocity_sum, source_velocity_sum
-from flexfin.results import open_result
-from flexfin.simulation import Simulation, simulate
+from flexfin.results.result import open_result
+from flexfin.simulation.loop import Simulation, simulate
 
 SMALL = {"foil": {"panels": 60}, "solver": {"steps_per_cycle": 40, "max_cycles": 2, "min_cycles": 1}}
 
@@ -106,7 +106,7 @@ def test_rigid_energy_identity_and_outputs(tmp_path):
 
 
 def test_divergence_is_reported_with_partial_results(monkeypatch):
-    import flexfin.simulation as simmod
+    import flexfin.simulation.loop as simmod
     monkeypatch.setattr(simmod, "_DIVERGED_SPEED_RATIO", 1.0)  # any real flow "diverges"
     with pytest.raises(SimulationError) as err:
         simulate(small_case(), progress=False)

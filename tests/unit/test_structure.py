@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.geometry import build_foil, section_area_properties
-from flexfin.simulation import make_chain
-from flexfin.structure import ChainState, advance_chain
+from flexfin.foil.geometry import build_foil, section_area_properties
+from flexfin.structure.chain import make_chain
+from flexfin.structure.chain import ChainState, advance_chain
 
 
 def chain_for(hinges, stiffness, damping=0.0, panels=100):
@@ -28,7 +28,7 @@ def free_motion(chain, theta_passive, periods=10.0, steps_per_period=200, subste
     state = ChainState(np.concatenate([[0.0], theta_passive]), np.zeros(n_el), np.zeros(n_el))
     zero_q = np.zeros(n_el - 1)
     # The initial accelerations must satisfy the equations of motion.
-    from flexfin.structure import consistent_accelerations
+    from flexfin.structure.chain import consistent_accelerations
     dd = consistent_accelerations(state.th, state.dth, np.zeros(2), 0.0, zero_q, chain.lengths,
                                   chain.mass, chain.static, chain.inertia, chain.stiffness, chain.damping)
     state = ChainState(state.th, state.dth, np.concatenate([[0.0], dd]))
@@ -116,8 +116,8 @@ def test_generalized_forces_do_the_panel_forces_virtual_work():
     """sum_e Q_e theta_e' + F . V_LE equals the power of the panel forces on
     the surface, for a bent two-hinge body (blended hinge zones included),
     and a force on the tail element's chord gives Q = its moment about the hinge."""
-    from flexfin.body import body_state, generalized_forces, make_layout
-    from flexfin.geometry import build_foil
+    from flexfin.foil.body import body_state, generalized_forces, make_layout
+    from flexfin.foil.geometry import build_foil
 
     rng = np.random.default_rng(3)
     g = build_foil(0.1, "teardrop", 0.1, 120, (0.3, 0.7))
@@ -147,7 +147,7 @@ def test_generalized_forces_do_the_panel_forces_virtual_work():
 
 def beam_chain(hinges, mass_ratio=1.0, spacing="cosine"):
     """A uniform plate (S = 60) clamped at the LE, cut into ``hinges`` elements."""
-    from flexfin.simulation import Simulation
+    from flexfin.simulation.loop import Simulation
 
     beam = {"S": 60.0, "hinges": hinges, "spacing": spacing}
     if mass_ratio is not None:
@@ -156,7 +156,7 @@ def beam_chain(hinges, mass_ratio=1.0, spacing="cosine"):
 
 
 def one_step(chain, solver_kernel, limit, state, dt=1e-3, substeps=100, seed=0):
-    from flexfin.structure import CHAIN_TOL
+    from flexfin.structure.chain import CHAIN_TOL
 
     n = chain.lengths.size
     q = 1e-3 * np.random.default_rng(seed).normal(size=n - 1) * chain.lengths[1:]
@@ -174,7 +174,7 @@ def smooth_state(chain):
 
 
 def test_newton_sub_step_is_gauss_seidel_for_one_element_and_agrees_for_two():
-    from flexfin.chain_solve import integrate, integrate_gauss_seidel
+    from flexfin.structure.chain_solve import integrate, integrate_gauss_seidel
 
     one = chain_for([0.4], [0.05])
     state = (np.array([0.0, 0.02]), np.array([0.0, 0.3]), np.zeros(2))
@@ -193,7 +193,7 @@ def test_newton_sub_step_is_gauss_seidel_for_one_element_and_agrees_for_two():
 def test_newton_sub_steps_of_many_stiff_light_elements(hinges, mass_ratio):
     """Where Gauss-Seidel sweeps stall or diverge (omega dt_s >> 1), the
     whole-chain Newton solve converges in a few steps and satisfies Eq. (4')."""
-    from flexfin.chain_solve import chain_residual, integrate, integrate_gauss_seidel
+    from flexfin.structure.chain_solve import chain_residual, integrate, integrate_gauss_seidel
 
     chain = beam_chain(hinges, mass_ratio)
     dt = 1.0 / (2.87 * 150)
@@ -223,7 +223,7 @@ def backward_motion(chain, theta_passive, steps, dt, added=None):
     of zero, or the plain trapezoid (``added`` None: 1 sub-step)."""
     n_el = chain.lengths.size
     state = ChainState(np.concatenate([[0.0], theta_passive]), np.zeros(n_el), np.zeros(n_el))
-    from flexfin.structure import consistent_accelerations
+    from flexfin.structure.chain import consistent_accelerations
     zero_q = np.zeros(n_el - 1)
     dd = consistent_accelerations(state.th, state.dth, np.zeros(2), 0.0, zero_q, chain.lengths,
                                   chain.mass, chain.static, chain.inertia, chain.stiffness,

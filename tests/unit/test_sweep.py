@@ -28,7 +28,7 @@ from typer.testing import CliRunner
 import flexfin
 from flexfin.cli import app
 from flexfin.errors import SimulationError
-from flexfin.results import Result, open_result
+from flexfin.results.result import Result, open_result
 from flexfin.sweep import (SweepError, case_id, load_sweep, open_sweep, plan_sweep,
                            run_sweep)
 
@@ -576,7 +576,7 @@ def test_worker_processes_survive_a_case_that_kills_its_worker(tmp_path, fake_lo
 
 def test_a_sweep_gives_what_simulate_gives(tmp_path):
     from flexfin.case import case_from_dict
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     spec = freq_sweep([2.0, 2.87])
     ds = run_sweep(spec, tmp_path / "out", workers=0)

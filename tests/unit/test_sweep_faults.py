@@ -303,7 +303,7 @@ def test_a_future_lost_with_the_scheduler_is_not_recorded_as_a_crashed_case(tmp_
     from distributed import KilledWorker
     from distributed.client import FutureCancelledError
 
-    from flexfin.results import METRIC_KEYS
+    from flexfin.results.result import METRIC_KEYS
     from flexfin.sweep.executors import _failed_future_outcome
     from flexfin.sweep.task import Task, run_case_task
 

@@ -81,7 +81,7 @@ def test_a_sweep_on_a_dask_cluster(tmp_path, monkeypatch):
     # A case on the cluster is the case run here: the same numbers to
     # round-off (the solver is deterministic; only the process differs).
     import flexfin
-    from flexfin.studies import examples_dir
+    from flexfin.studies.runner import examples_dir
 
     case = flexfin.load_case(examples_dir() / "one_hinge.toml").with_updates({
         "foil.panels": 40, "solver.steps_per_cycle": 20, "solver.max_cycles": 2,

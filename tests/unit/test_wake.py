@@ -1,4 +1,4 @@
-"""The free wake's bookkeeping (flexfin.wake): shedding, the Kutta panel,
+"""The free wake's bookkeeping (flexfin.fluid.wake): shedding, the Kutta panel,
 and Kelvin's theorem for the vortices the panels stand for."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexfin.wake import Wake
+from flexfin.fluid.wake import Wake
 
 
 def _shed(strengths, dt=0.01, speed=1.0) -> Wake:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 SMALL = {"foil": {"panels": 60}, "solver": {"steps_per_cycle": 40, "max_cycles": 2,
                                             "min_cycles": 2}}

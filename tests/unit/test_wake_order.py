@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from flexfin import kernels
-from flexfin.wake import Wake
+from flexfin.fluid.wake import Wake
 
 
 def _grown_wake(steps, seed=0):
@@ -97,8 +97,8 @@ def _orders_made(monkeypatch, fmm_from_start: bool) -> int:
     switches as shipped or moved so that every sum takes the FMM."""
     from flexfin.case import load_case
     from flexfin.kernels import dispatch
-    from flexfin.simulation import simulate
-    import flexfin.wake as wake_module
+    from flexfin.simulation.loop import simulate
+    import flexfin.fluid.wake as wake_module
 
     if fmm_from_start:
         for name in ("SELF_FMM_NODES", "VORTEX_FMM_PAIRS", "DOUBLET_FMM_PAIRS"):

@@ -1,4 +1,4 @@
-"""Graded flexibility (flexfin.beam): the hinge chain converges to the
+"""Graded flexibility (flexfin.structure.beam): the hinge chain converges to the
 continuous Euler-Bernoulli cantilever at second order in the hinge spacing.
 
 References: clamped-free beam eigenvalues beta_n L = 1.8751, 4.6941, 7.8548
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from flexfin.beam import (StiffnessProfile, equivalent_pi_k, hinge_positions, hinge_shares,
+from flexfin.structure.beam import (StiffnessProfile, equivalent_pi_k, hinge_positions, hinge_shares,
                           hinge_stiffnesses, uniform_mass_properties)
-from flexfin.structure import Chain
+from flexfin.structure.chain import Chain
 
 CHORD, EI, MASS = 0.1, 1.0e-3, 0.5   # m, N m^2, kg/m^2
 BETA_L = np.array([1.8751040687, 4.6940911330, 7.8547574382])

@@ -2,11 +2,10 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 
 def steady_drag(panels, thickness):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.coupling import Coupler
+from flexfin.coupling.schemes import Coupler
 from flexfin.errors import ConvergenceError
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 
 def one_hinge(coupling, relaxation=1e-2, max_iterations=200):
@@ -61,7 +61,7 @@ def test_linear_model_problem():
 def test_iqn_hands_a_stuck_step_to_aitken(monkeypatch):
     """An IQN step that has not converged within IQN_PATIENCE evaluations is
     redone by the paper's Aitken scheme from the same start, and counted."""
-    from flexfin import coupling
+    from flexfin.coupling import schemes as coupling
 
     a = np.array([[-10.0, 1.0], [0.5, -8.0]])
     b = np.array([1.0, 2.0])

@@ -7,7 +7,7 @@ in the dampers, so at each instant
     P_actuator(t) = P_fluid(t) + P_damping(t) + dE/dt,
 
 E the kinetic energy of every element plus the springs' energy
-(:meth:`flexfin.structure.Chain.energy`).  dE/dt is taken from the
+(:meth:`flexfin.structure.chain.Chain.energy`).  dE/dt is taken from the
 recorded E by a fourth-order central difference, an independent check of
 the recorded actuator power (which comes from the chain's equations and
 the fluid loads of the same step).  Over a periodic cycle E returns to
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import Simulation
+from flexfin.simulation.loop import Simulation
 
 SPC = 60
 

@@ -4,7 +4,7 @@ stiff hinge, and the energy balance of the periodic state."""
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 
 BASE = {"foil": {"panels": 100},
         "solver": {"steps_per_cycle": 100, "max_cycles": 6, "min_cycles": 4, "coupling": "iqn"}}

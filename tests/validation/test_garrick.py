@@ -15,7 +15,7 @@ import math
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
 from flexfin.theory import garrick
 
 CHORD, SPEED = 0.1, 0.1

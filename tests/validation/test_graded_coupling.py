@@ -1,18 +1,18 @@
 """Many-hinge chains in the fluid (issue 11, item 4): a [beam] cut into
 N short, stiff, light elements runs (the whole-chain Newton sub-steps of
-flexfin.chain_solve; the paper's Gauss-Seidel sweeps do not converge there)
-and, with the fluid's added mass in the structure (flexfin.added_mass,
+flexfin.structure.chain_solve; the paper's Gauss-Seidel sweeps do not converge there)
+and, with the fluid's added mass in the structure (flexfin.coupling.added_mass,
 docs/theory.md Sec. 5), its coupling converges in a number of iterations
 per step that does not grow with N."""
 
 import numpy as np
 import pytest
 
-from flexfin.added_mass import added_mass
-from flexfin.body import generalized_forces
+from flexfin.coupling.added_mass import added_mass
+from flexfin.foil.body import generalized_forces
 from flexfin.case import case_from_dict
-from flexfin.simulation import Simulation, simulate
-from flexfin.structure import Chain, chain_residual, initial_chain_state
+from flexfin.simulation.loop import Simulation, simulate
+from flexfin.structure.chain import Chain, chain_residual, initial_chain_state
 
 
 def beam_case(hinges=8, mass_ratio=1.0, heave=False, coupling="iqn", S=60.0, cycles=2,
@@ -56,7 +56,7 @@ def test_coupling_iterations_do_not_grow_with_the_number_of_hinges():
 
 
 def test_added_mass_matches_finite_differences_of_the_flow_solve(monkeypatch):
-    """M_a from one factorization (flexfin.added_mass) against -dQ/dTheta'
+    """M_a from one factorization (flexfin.coupling.added_mass) against -dQ/dTheta'
     / (3 / (2 dt)) by forward differences of the whole flow solve at step
     20 of a 4-hinge plate (velocity terms of Bernoulli included there, an
     O(dt) part: 0.9 % apart at 60 steps per cycle, 0.4 % at 150, Frobenius
@@ -99,7 +99,7 @@ def test_initial_accelerations_solve_the_added_mass_equation():
     """(I + M_a) Theta'' = Q - rest + M_a Theta''_rigid: Eq. (4')'s residual
     at the returned accelerations is -M_a (Theta'' - Theta''_rigid), and
     a heavy added mass holds the elements to the rigid acceleration."""
-    from flexfin.kinematics import Pose
+    from flexfin.foil.kinematics import Pose
 
     n = 4
     lengths = np.full(n, 0.025)
@@ -207,11 +207,11 @@ def test_with_the_added_mass_in_the_structure_the_unrelaxed_fixed_point_converge
 
 
 def test_unit_rate_normal_speeds_are_the_bodys_own_kinematics():
-    """The vectorized unit-rate surface speeds of flexfin.added_mass equal
+    """The vectorized unit-rate surface speeds of flexfin.coupling.added_mass equal
     body_state's panel velocities for each unit rate (blended hinge zones
     and the one-point TE included), on a bent 8-hinge chain."""
-    from flexfin.added_mass import unit_rate_normal_speeds
-    from flexfin.body import body_state
+    from flexfin.coupling.added_mass import unit_rate_normal_speeds
+    from flexfin.foil.body import body_state
 
     sim = Simulation(beam_case())
     n_el = sim.geometry.n_elements
@@ -270,13 +270,13 @@ def test_a_wake_panel_across_the_body_leaves_its_potential_single_valued_there()
     """A free wake panel stretched between two rolled-up vortices swept
     across the TE region of a heaving 32-hinge plate (150 panels, step 387:
     a 100 mm panel) and the surface potential jumped by its strength between
-    neighbouring panels (784 m/s).  flexfin.fluid.cut_correction moves the
+    neighbouring panels (784 m/s).  flexfin.fluid.panel_method.cut_correction moves the
     cut onto rays off the body: on a thin ellipse crossed by a panel of
     strength 0.7 the largest jump between neighbouring points falls from
     0.698 (= mu, up to the smooth part) to the smooth part (0.002), for both
     orientations, and a panel beside the body is left alone."""
     from flexfin import kernels
-    from flexfin.fluid import cut_correction
+    from flexfin.fluid.panel_method import cut_correction
 
     th = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False)
     points = np.column_stack([np.cos(th), 0.1 * np.sin(th)])
@@ -355,7 +355,7 @@ def test_a_folding_soft_tip_stops_with_a_message_that_says_so():
     cycles, with the record so far."""
     from flexfin.case import load_case
     from flexfin.errors import SimulationError
-    from flexfin.studies import examples_dir
+    from flexfin.studies.runner import examples_dir
 
     case = load_case(examples_dir() / "graded_plate.toml").with_updates(
         {"beam.profile": "power", "beam.exponent": 3.0, "beam.S": 20.0})

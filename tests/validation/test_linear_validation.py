@@ -17,7 +17,7 @@ from flexfin.linear import solve_linear
 from flexfin.linear.maps import linear_map
 from flexfin.linear.modal import modes
 from flexfin.linear.reference import leading_edge_spring_plate
-from flexfin.simulation import Simulation, simulate
+from flexfin.simulation.loop import Simulation, simulate
 
 CHORD, SPEED, RHO = 0.1, 0.1, 1000.0
 

@@ -13,7 +13,7 @@ import pytest
 
 from flexfin import theory
 from flexfin.case import case_from_dict
-from flexfin.simulation import Simulation
+from flexfin.simulation.loop import Simulation
 
 CHORD, SPEED, RHO = 0.1, 0.1, 1000.0
 

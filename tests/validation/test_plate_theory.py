@@ -11,7 +11,8 @@ import pytest
 
 from flexfin.case import case_from_dict
 from flexfin.linear.maps import linear_metrics
-from flexfin.simulation import simulate
+from flexfin.simulation.loop import simulate
+from flexfin.fluid.discretization import panel_count
 
 
 def plate(hinges, pitch_deg=5.0, cycles=3):
@@ -262,7 +263,7 @@ def test_small_amplitude_plate_meets_the_plate_theory(motion, S, hinges, damping
     16 hinges and 0.3 deg (Ct is 9e-5 at 0.1 deg, half of it the drag
     correction: -6.0 % there): Ct -3.4 %, Cp -0.5 %, A* -1.3 %, the
     16-hinge chain's own error (its linear model: -3.4, -0.4, -1.3 %)."""
-    from flexfin.discretization import steady_drag_coefficient
+    from flexfin.fluid.discretization import steady_drag_coefficient
 
     mo = ({"pitch_amplitude_deg": amplitude} if motion == "pitch" else
           {"pitch_amplitude_deg": 0.0, "heave_amplitude": amplitude * 0.1,
@@ -271,5 +272,5 @@ def test_small_amplitude_plate_meets_the_plate_theory(motion, S, hinges, damping
     case = thin_plate(S, hinges, mo, {"damping": damping}, steps_per_cycle=200,
                       max_cycles=cycles, min_cycles=cycles)
     run = simulate(case, progress=False).metrics
-    drag = steady_drag_coefficient(case.foil.section, case.foil.thickness, case.panel_count)
+    drag = steady_drag_coefficient(case.foil.section, case.foil.thickness, panel_count(case))
     assert_meets_theory({**run, "Ct": run["Ct"] + drag}, plate_metrics(case), rel=0.05)

@@ -23,8 +23,9 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.geometry import build_foil
-from flexfin.simulation import make_chain, simulate
+from flexfin.foil.geometry import build_foil
+from flexfin.simulation.loop import simulate
+from flexfin.structure.chain import make_chain
 
 SPC = 150
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation import simulate
-from flexfin.structure import load_across_step, load_shift_weight
+from flexfin.simulation.loop import simulate
+from flexfin.structure.chain import load_across_step, load_shift_weight
 
 TWO_HINGES = {"hinge": [{"position": 0.2, "pi_k": 0.35}, {"position": 0.7, "pi_k": 0.35}],
               "foil": {"panels": 150}}
@@ -31,7 +31,7 @@ def test_two_hinges_have_no_step_to_step_load_oscillation():
     """The tail element (x/c 0.7..1) carries ~10x its mass in added mass.
     With the load interpolated linearly across a step its thrust alternated
     from step to step by 1.3x its range at 150 steps per cycle; the damped
-    quadrature (flexfin.structure.load_across_step) leaves 8e-5."""
+    quadrature (flexfin.structure.chain.load_across_step) leaves 8e-5."""
     r = two_hinges("iqn", 3)
     assert step_to_step_wiggle(r.dataset.thrust.values, 150) < 1e-3
     assert step_to_step_wiggle(r.dataset.power.values, 150) < 1e-3

@@ -11,11 +11,11 @@ what is allowed, e.g. ``case error: foil.chord = -0.1: must be > 0 (m)``.
 pydantic's own ``ValidationError`` never reaches the user.
 """
 
-from .beam import BeamConfig
-from .flexibility import flexion_factor, pi_k_from_stiffness, stiffness_from_pi_k
-from .model import Case, case_from_dict, load_case
-from .tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
-from .updates import updates_overlap
+from flexfin.case.beam import BeamConfig
+from flexfin.case.flexibility import flexion_factor, pi_k_from_stiffness, stiffness_from_pi_k
+from flexfin.case.model import Case, case_from_dict, load_case
+from flexfin.case.tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
+from flexfin.case.updates import updates_overlap
 
 __all__ = [
     "FluidConfig",

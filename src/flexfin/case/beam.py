@@ -1,7 +1,7 @@
 """``[beam]``: a bending-stiffness distribution EI(x) along the chord, the
 alternative to hand-placed ``[[hinge]]`` tables (docs/cases.md, "[beam]";
 the discretization is derived in docs/theory.md Sec. 8 and lives in
-:mod:`flexfin.beam`)."""
+:mod:`flexfin.structure.beam`)."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from flexfin import beam as discretization
+from flexfin.structure import beam as discretization
 from flexfin.errors import CaseError
 
-from .fields import _Config, _field, _refuse
-from .tables import HingeConfig
+from flexfin.case.fields import _Config, _field, _refuse
+from flexfin.case.tables import HingeConfig
 
 
 class BeamConfig(_Config):

@@ -13,7 +13,7 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
 from flexfin.errors import CaseError
-from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
+from flexfin.case.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
                                join_path, pydantic_message, unknown_key)
 
 PiKForm = Literal["corrected", "printed"]
@@ -86,7 +86,7 @@ def _refuse(field: str, value: Any, reason: str) -> PydanticCustomError:
 
 
 class _Config(StrictModel):
-    """A table of a case: :class:`~flexfin.tomlmodel.StrictModel` (unknown
+    """A table of a case: :class:`~flexfin.case.tomlmodel.StrictModel` (unknown
     keys refused, no silent type coercion, frozen: change a case with
     :meth:`Case.with_updates`, which validates the result) whose refusals
     are CaseErrors with the table's key path.

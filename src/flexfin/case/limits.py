@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .fields import _fmt_bound, _refuse
-from .flexibility import pi_k_from_stiffness
-from .tables import PI_K_LIMITS
+from flexfin.case.fields import _fmt_bound, _refuse
+from flexfin.case.flexibility import pi_k_from_stiffness
+from flexfin.case.tables import PI_K_LIMITS
 
 REDUCED_FREQUENCY = (1e-3, 50.0)
 MASS_RATIO = (1e-3, 1e4)
@@ -91,10 +91,10 @@ def _check_motion(case) -> None:
 
 def _check_beam(case) -> None:
     """A [beam] under the limits of a hinge: its equivalent Pi_k (the
-    cantilever's spring, flexfin.beam.equivalent_pi_k; a single hinge's Pi_k
+    cantilever's spring, flexfin.structure.beam.equivalent_pi_k; a single hinge's Pi_k
     means nothing for an element of a fine chain) and its damping as a
     retardation time per period."""
-    from flexfin.beam import dimensionless_stiffness, equivalent_pi_k
+    from flexfin.structure.beam import dimensionless_stiffness, equivalent_pi_k
 
     beam, fluid = case.beam, case.fluid
     key, value = ("beam.S", beam.S) if beam.S is not None else ("beam.EI", beam.EI)

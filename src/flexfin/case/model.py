@@ -12,15 +12,15 @@ import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
 from flexfin.errors import CaseError
-from flexfin.geometry import chord_stations
-from flexfin.tomlmodel import read_toml
+from flexfin.foil.geometry import chord_stations
+from flexfin.case.tomlmodel import read_toml
 
-from .beam import BeamConfig
-from .fields import _case_error, _Config, _refuse
-from .flexibility import pi_k_from_stiffness, stiffness_from_pi_k
-from .limits import check_limits
-from .tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
-from .updates import apply_updates, plain
+from flexfin.case.beam import BeamConfig
+from flexfin.case.fields import _case_error, _Config, _refuse
+from flexfin.case.flexibility import pi_k_from_stiffness, stiffness_from_pi_k
+from flexfin.case.limits import check_limits
+from flexfin.case.tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
+from flexfin.case.updates import apply_updates, plain
 
 
 class Case(_Config):
@@ -40,8 +40,8 @@ class Case(_Config):
     solver: SolverConfig = Field(default_factory=SolverConfig)
 
     @model_validator(mode="after")
-    def _beam_fits_the_panels(self) -> Case:
-        """A [beam] instead of [[hinge]] tables: its elements must carry panels."""
+    def _beam_is_the_only_chain(self) -> Case:
+        """A [beam] instead of [[hinge]] tables, its pivot on the driven element."""
         if self.beam is None:
             return self
         if self.hinge:
@@ -50,15 +50,40 @@ class Case(_Config):
             raise _refuse("motion.pivot", self.motion.pivot,
                           f"must lie on the driven element, in [0, {self.beam.start:g}] "
                           "(beam.start)")
-        if _fewest_panels_per_element(self.beam.positions(), self.panel_count) < 2:
-            raise _refuse("beam.hinges", self.beam.hinges, _too_many_hinges(self))
         return self
 
     @model_validator(mode="after")
-    def _hinges_fit_the_panels(self) -> Case:
+    def _pivot_on_the_driven_element(self) -> Case:
+        # A pitch axis on a passive element is not a prescribed motion of the chain.
         if not self.hinge:
             return self
-        gap = self.min_hinge_gap
+        first = min(range(len(self.hinge)), key=lambda i: self.hinge[i].position)
+        position = self.hinge[first].position
+        if self.motion.pivot > position:
+            raise _refuse("motion.pivot", self.motion.pivot,
+                          f"must lie on the driven element, in [0, {position:g}] "
+                          f"(the first hinge, hinge[{first}].position = {position:g})")
+        return self
+
+    @model_validator(mode="after")
+    def _chain_fits_the_panels(self) -> Case:
+        # With foil.panels = "auto" the count is known once it is chosen
+        # (flexfin.fluid.discretization.panel_count checks it then).
+        if self.foil.panels != "auto":
+            self.check_panels(self.foil.panels)
+        return self
+
+    def check_panels(self, panels: int) -> None:
+        """Refuse (CaseError) a chain that ``panels`` body panels cannot
+        carry: every [beam] element needs 2 panels a side; hinges must be
+        distinct and 2 panel lengths (about 4 / panels in x/c) apart, from
+        each other and from the trailing edge, and from the leading edge
+        unless at it."""
+        if self.beam is not None:
+            if _fewest_panels_per_element(self.beam.positions(), panels) < 2:
+                raise _refuse("beam.hinges", self.beam.hinges, _too_many_hinges(self, panels))
+            return
+        gap = 4.0 / panels
         order = sorted(range(len(self.hinge)), key=lambda i: self.hinge[i].position)
         previous = None
         for i in order:
@@ -66,28 +91,20 @@ class Case(_Config):
             key = f"hinge[{i}].position"
             if previous is None and 0 < pos < gap:
                 raise _refuse(key, pos, f"must be 0 (a spring at the leading edge) or at least "
-                              f"2 panel lengths ({gap:.4g} x/c with {self.panel_count} panels) "
+                              f"2 panel lengths ({gap:.4g} x/c with {panels} panels) "
                               "behind the leading edge")
             if previous is not None and pos - self.hinge[previous].position < gap:
                 other = self.hinge[previous].position
                 what = "duplicates" if pos == other else \
                     f"must be at least 2 panel lengths ({gap:.4g} x/c with " \
-                    f"{self.panel_count} panels) from"
+                    f"{panels} panels) from"
                 raise _refuse(key, pos, f"{what} hinge[{previous}].position = {other:g}")
             previous = i
         if previous is not None and 1.0 - self.hinge[previous].position < gap:
             pos = self.hinge[previous].position
             raise _refuse(f"hinge[{previous}].position", pos,
                           f"must be at least 2 panel lengths ({gap:.4g} x/c with "
-                          f"{self.panel_count} panels) ahead of the trailing edge")
-        if order and self.motion.pivot > self.hinge[order[0]].position:
-            # The pivot must lie on the driven element: a pitch axis on a
-            # passive element is not a prescribed motion of the chain.
-            first = self.hinge[order[0]].position
-            raise _refuse("motion.pivot", self.motion.pivot,
-                          f"must lie on the driven element, in [0, {first:g}] "
-                          f"(the first hinge, hinge[{order[0]}].position = {first:g})")
-        return self
+                          f"{panels} panels) ahead of the trailing edge")
 
     @model_validator(mode="after")
     def _within_the_model_limits(self) -> Case:
@@ -104,21 +121,6 @@ class Case(_Config):
         if self.beam is not None:
             return self.beam.hinge_tables(self.fluid.density, self.fluid.speed, self.foil.chord)
         return sorted(self.hinge, key=lambda h: h.position)
-
-    @property
-    def min_hinge_gap(self) -> float:
-        """Two panel lengths in x/c, about 2 / (panels / 2)."""
-        return 4.0 / self.panel_count
-
-    @property
-    def panel_count(self) -> int:
-        """Body panels: ``foil.panels``, or for ``"auto"`` the count that
-        :func:`flexfin.discretization.auto_panels` picks for this case."""
-        if self.foil.panels != "auto":
-            return self.foil.panels
-        from flexfin.discretization import auto_panels  # the one call upward: a flow solve
-
-        return auto_panels(self)
 
     @property
     def period(self) -> float:
@@ -246,9 +248,9 @@ def _fewest_panels_per_element(positions, panels: int) -> int:
     return int(np.min(np.diff(np.concatenate([[first], at_hinge]))[int(positions[0] == 0.0):]))
 
 
-def _too_many_hinges(case: Case) -> str:
-    """Why a [beam]'s hinges do not fit, and how many would."""
-    beam, panels = case.beam, case.panel_count
+def _too_many_hinges(case: Case, panels: int) -> str:
+    """Why a [beam]'s hinges do not fit ``panels``, and how many would."""
+    beam = case.beam
     fits = [n for n in range(1, beam.hinges)
             if _fewest_panels_per_element(beam.with_hinges(n).positions(), panels) >= 2]
     most = max(fits) if fits else 0

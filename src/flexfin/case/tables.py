@@ -11,7 +11,7 @@ from pydantic import Field, field_validator, model_validator
 
 from flexfin.errors import CaseError
 
-from .fields import _NACA, PiKForm, _Config, _field, _refuse, section_name
+from flexfin.case.fields import _NACA, PiKForm, _Config, _field, _refuse, section_name
 
 PI_K_LIMITS = (1e-4, 1e3)
 PI_K_WHY = "from nearly rigid to nearly free (docs/cases.md, Limits)"
@@ -47,7 +47,7 @@ class FoilConfig(_Config):
     panels: int | Literal["auto"] = Field(
         "auto", description='body panels, upper and lower sides together, or "auto": the '
         "fewest (>= 150) whose steady discretization drag is below 1% of the case's thrust "
-        "scale and whose estimated Cp error is below 1.5% (flexfin.discretization)",
+        "scale and whose estimated Cp error is below 1.5% (flexfin.fluid.discretization)",
         json_schema_extra={"allowed": 'even, in [20, 4000], or "auto"', "unit": ""})
     density: float = _field(1000.0, gt=0, unit="kg/m^3", description="structure density rho_s",
                             limits=(1e-3, 1e5), why="from a foam in a gas to beyond tungsten")

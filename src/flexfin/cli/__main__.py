@@ -1,3 +1,3 @@
-from . import main
+from flexfin.cli import main
 
 main()

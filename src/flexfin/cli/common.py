@@ -16,7 +16,7 @@ from typing import Any, NoReturn, Optional
 import typer
 
 from flexfin.errors import CaseError, SimulationError
-from flexfin.results import INFO_KEYS, METRIC_KEYS
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS
 
 EXIT_OUTPUT = 1
 EXIT_CASE = 2
@@ -155,9 +155,9 @@ def print_table(summary: dict[str, Any], undefined: dict[str, str] | None = None
 
 def printed_summary(summary: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
     """The summary as ``run`` prints it: every value a JSON number, None
-    where it is undefined or meaningless (:func:`flexfin.metrics.undefined_metrics`),
+    where it is undefined or meaningless (:func:`flexfin.results.metrics.undefined_metrics`),
     and those keys with their reasons."""
-    from flexfin.metrics import undefined_metrics
+    from flexfin.results.metrics import undefined_metrics
 
     numbers = {key: json_number(value) for key, value in summary.items()}
     undefined = undefined_metrics(numbers)

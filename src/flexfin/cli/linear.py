@@ -11,8 +11,8 @@ import typer
 
 from flexfin.errors import CaseError
 
-from .app import app
-from .common import (EXIT_CASE, EXIT_OUTPUT, emit_json, fail, json_number, load_case_or_exit, print_table,
+from flexfin.cli.app import app
+from flexfin.cli.common import (EXIT_CASE, EXIT_OUTPUT, emit_json, fail, json_number, load_case_or_exit, print_table,
                      printed_summary, write_result)
 
 

@@ -9,9 +9,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import app
-from .common import EXIT_CASE, fail, sigterm_as_interrupt
-from .sweep import _no_workers_with_scheduler, _sweep_exit_codes
+from flexfin.cli.app import app
+from flexfin.cli.common import EXIT_CASE, fail, sigterm_as_interrupt
+from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
 
 
 @app.command()

@@ -10,8 +10,8 @@ import typer
 
 from flexfin.errors import RunInterrupted, SimulationError
 
-from .app import app
-from .common import (CP_NOTE, CP_NOTE_FLEXIBLE, EXIT_INTERRUPTED, UNITS_NOTE, _report_failure,
+from flexfin.cli.app import app
+from flexfin.cli.common import (CP_NOTE, CP_NOTE_FLEXIBLE, EXIT_INTERRUPTED, UNITS_NOTE, _report_failure,
                      emit_json, fail, load_case_or_exit, partial_path, print_table,
                      printed_summary, sigterm_as_interrupt, write_figure, write_result)
 
@@ -37,16 +37,16 @@ def run(
     "warnings" list names each with its reason.
     """
     the_case = load_case_or_exit(case, require_motion=True)
-    from .fast_start import defer_numpy_f2py
+    from flexfin.cli.fast_start import defer_numpy_f2py
 
     defer_numpy_f2py()  # scipy's import would load it for nothing (fast_start.py)
     if output is not None or figure is not None:
         # The run's Dataset is built only for a file (simulation.DeferredResult);
         # it makes no dask array: skip xarray's 0.4-s dask probes (fast_start.py).
-        from .fast_start import defer_dask_probe
+        from flexfin.cli.fast_start import defer_dask_probe
 
         defer_dask_probe()
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     try:
         # None lets the solver show a progress bar only on a terminal.
@@ -91,7 +91,7 @@ def run(
 
 def discretization_warning(result) -> str | None:
     """A warning when the body's steady discretization drag (zero in exact
-    inviscid flow; flexfin.discretization) exceeds 5 % of the run's thrust
+    inviscid flow; flexfin.fluid.discretization) exceeds 5 % of the run's thrust
     scale max(|Ct|, 0.05 Cp): the thrust is then biased by that much."""
     drag, ct, cp = (result.info.get("Cd_discretization"), result.metrics.get("Ct"),
                     result.metrics.get("Cp"))

@@ -9,10 +9,10 @@ import typer
 
 from flexfin.errors import CaseError, SimulationError
 
-from .app import app
-from .common import (EXIT_CASE, EXIT_OUTPUT, EXIT_SIMULATION, _report_failure, fail,
+from flexfin.cli.app import app
+from flexfin.cli.common import (EXIT_CASE, EXIT_OUTPUT, EXIT_SIMULATION, _report_failure, fail,
                      load_case_or_exit)
-from .sweep import _no_workers_with_scheduler, _sweep_exit_codes
+from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
 
 # Options shared by the study commands (figures, validate).
 WorkersOption = Annotated[Optional[int], typer.Option(
@@ -41,7 +41,9 @@ def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: s
            retry_failed: bool, sweeps: Optional[Path], quiet: bool) -> None:
     """``flexfin figures`` and ``flexfin validate``: run the study ``what``
     with the sweep command's exit codes; exit 3 when some cases failed."""
-    from flexfin import paper_figures, studies, validation
+    from flexfin.studies import paper as paper_figures
+    from flexfin.studies import runner as studies
+    from flexfin.studies import validation
 
     if what == "figures":
         config = studies.quick_config() if quick else studies.full_config()
@@ -142,8 +144,8 @@ def validate(
 def _saved_animation(from_nc: Path, cycles: int, say):
     """What ``animate --from`` shows: (the result, its saved frames of the
     last CYCLES cycles, None), or (None, None, its case) to run again."""
-    from flexfin.animate import has_frames, saved_frames
-    from flexfin.results import open_result
+    from flexfin.studies.animate import has_frames, saved_frames
+    from flexfin.results.result import open_result
 
     try:
         result = open_result(from_nc)
@@ -193,7 +195,7 @@ def animate(
         result, frames, the_case = _saved_animation(from_nc, cycles, say)
     else:
         result, frames, the_case = None, None, load_case_or_exit(case, require_motion=True)
-    from flexfin import animate as movie
+    from flexfin.studies import animate as movie
 
     if the_case is not None:
         try:

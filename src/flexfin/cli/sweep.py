@@ -10,8 +10,8 @@ import typer
 
 from flexfin.errors import CaseError
 
-from .app import app
-from .common import (EXIT_CASE, EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_SCHEDULER, EXIT_SIMULATION,
+from flexfin.cli.app import app
+from flexfin.cli.common import (EXIT_CASE, EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_SCHEDULER, EXIT_SIMULATION,
                      fail, sigterm_as_interrupt)
 
 

@@ -83,7 +83,7 @@ Implementation notes
   top of the code).
 * Every kernel releases the GIL while it runs (``nogil=True``), so that a
   second Python thread can sum while the main thread computes
-  (``flexfin.rollup``); the ``*_serial`` sums of ``dispatch`` open no
+  (``flexfin.fluid.rollup``); the ``*_serial`` sums of ``dispatch`` open no
   parallel region, for that thread (numba's workqueue threading layer does
   not take parallel regions from two threads at once).
 * Division by zero (a target on a vortex without core, a panel of zero
@@ -100,20 +100,20 @@ import os
 # to wake.  A value set by the user is kept.  (Before numba is imported.)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from .. import jit_cache  # noqa: E402,F401  (a stale numba cache dropped before any kernel loads)
+from flexfin.kernels import jit_cache  # noqa: E402,F401  (a stale numba cache dropped before any kernel loads)
 
-from .panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
+from flexfin.kernels.panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
                      panels_across_loop, panels_near_points, update_panel_potential_rows,
                      update_panel_potentials)
-from .tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
+from flexfin.kernels.tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
                    source_velocity_tree)
-from .vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402
-from .fmm import (FMM_TOL, doublet_potential_fmm, doublet_potential_fmm_in_order,  # noqa: E402
+from flexfin.kernels.vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402
+from flexfin.kernels.fmm import (FMM_TOL, doublet_potential_fmm, doublet_potential_fmm_in_order,  # noqa: E402
                   doublet_potential_gradient_fmm, doublet_potential_gradient_fmm_in_order,
                   kd_order, source_velocity_fmm, vortex_self_fmm, vortex_self_fmm_in_order,
                   rollup_velocity_fmm_in_order, vortex_velocity_fmm,
                   vortex_velocity_fmm_in_order)
-from .dispatch import (body_velocity_sum, doublet_potential_gradient_sum,  # noqa: E402
+from flexfin.kernels.dispatch import (body_velocity_sum, doublet_potential_gradient_sum,  # noqa: E402
                        doublet_potential_sum, rollup_sums, source_velocity_sum,
                        vortex_self_sum, vortex_self_sum_serial, vortex_velocity_sum)
 

@@ -1,11 +1,11 @@
 """Compiled kernels of the body's placement and of the generalized fluid
-forces (:func:`flexfin.body.body_state`, :func:`flexfin.body.generalized_forces`).
+forces (:func:`flexfin.foil.body.body_state`, :func:`flexfin.foil.body.generalized_forces`).
 
 Both run several times per fluid step (the predicted pose, every coupling
 evaluation, the record), and their NumPy forms were ~30 small array
 operations each: 0.08-0.2 ms of interpreter overhead per call at 150-700
 panels.  The arithmetic is that of the NumPy forms, node by node, with
-the equations in flexfin.body's docstrings; sums are taken in the same
+the equations in flexfin.foil.body's docstrings; sums are taken in the same
 order except where noted (rounding-level differences only).
 """
 
@@ -20,7 +20,7 @@ from numba import njit
 @njit(cache=True, nogil=True, error_model="numpy")
 def place_body(le, le_vel, angles, rates, lengths, ref, rel, weights, shift):
     """Chain points, nodes and panels of the body for element orientations
-    ``angles`` [rad] and rates [rad/s] (flexfin.body's module docstring):
+    ``angles`` [rad] and rates [rad/s] (flexfin.foil.body's module docstring):
 
         P_0 = X_LE,  P_e = P_(e-1) + L_(e-1) u(theta_(e-1)),
         X_k = P_r + R(theta_r)(x_k, 0) + R(phi_k)(0, y_k),  phi_k = w_k . theta,
@@ -97,7 +97,7 @@ def place_body(le, le_vel, angles, rates, lengths, ref, rel, weights, shift):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def element_loads(nodes, chain_pts, angles, lengths, ref, rel, weights, panel_force):
-    """Generalized fluid forces by virtual work (flexfin.body.generalized_forces):
+    """Generalized fluid forces by virtual work (flexfin.foil.body.generalized_forces):
     each panel's force half on each end node (g_k), then per element
 
         F_e = sum_(r_k = e) g_k,

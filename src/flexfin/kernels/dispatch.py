@@ -18,15 +18,15 @@ from ``rollup_sums``, which runs them in one parallel region of two shares
 once the wake takes the FMM; the frozen wake's potential and gradient from
 ``doublet_potential_gradient_sum``, in one FMM pass.  A run's roll-up
 takes the wake's own sum from ``vortex_self_sum_serial`` instead, in a
-second Python thread while the step's solve runs (``flexfin.rollup``),
+second Python thread while the step's solve runs (``flexfin.fluid.rollup``),
 and the body's terms from ``body_velocity_sum``.
 """
 
 from __future__ import annotations
 
-from . import fmm
-from .tree import body_velocity_tree, doublet_potential_tree, source_velocity_tree
-from .vortices import vortex_self_velocity, vortex_self_velocity_serial, vortex_velocity_direct
+from flexfin.kernels import fmm
+from flexfin.kernels.tree import body_velocity_tree, doublet_potential_tree, source_velocity_tree
+from flexfin.kernels.vortices import vortex_self_velocity, vortex_self_velocity_serial, vortex_velocity_direct
 
 import numpy as np
 
@@ -94,7 +94,7 @@ def vortex_self_sum_serial(positions, gamma, core_radius):
     without the GIL: the pairs-once direct sum below ``SELF_FMM_NODES``
     vortices, the FMM (its own k-d order) from there on, neither with a
     parallel region.  For the roll-up's sum that a second Python thread
-    runs while the solver works (``flexfin.rollup``)."""
+    runs while the solver works (``flexfin.fluid.rollup``)."""
     if positions.shape[0] >= SELF_FMM_NODES:
         return fmm.vortex_self_fmm_serial(positions, gamma, core_radius, fmm.FMM_TOL)
     return vortex_self_velocity_serial(positions, gamma, core_radius)

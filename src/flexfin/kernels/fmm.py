@@ -95,7 +95,7 @@ that no longer matches the positions only gives wider clusters, fewer far
 pairs and a slower call.  The ``*_in_order`` entry points take the order
 of their sources from the caller: a wake keeps one order of its nodes for
 the roll-up, its potential and its gradient on the body, and from step to
-step (``flexfin.wake``, ``Wake.free_node_order``); the other entry points
+step (``flexfin.fluid.wake``, ``Wake.free_node_order``); the other entry points
 order their sources themselves.
 
 Cost: p^2 per far pair, a leaf's pairs in the near field.  From
@@ -116,11 +116,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .near import (_cross_pairs, _leaf_pairs, _near_doublets, _near_doublets_gradient,
+from flexfin.kernels.near import (_cross_pairs, _leaf_pairs, _near_doublets, _near_doublets_gradient,
                    _near_sources, _near_vortices)
-from .panels import TWO_PI, _panel_frames
-from .series import _add_panel_series, _add_point_series, _add_shifted_series
-from .tree import _panel_tree, _panels_and_vortices_series, _spatial_order, _walk_targets
+from flexfin.kernels.panels import TWO_PI, _panel_frames
+from flexfin.kernels.series import _add_panel_series, _add_point_series, _add_shifted_series
+from flexfin.kernels.tree import _panel_tree, _panels_and_vortices_series, _spatial_order, _walk_targets
 
 KIND_VORTEX = 0
 KIND_SOURCE = 1

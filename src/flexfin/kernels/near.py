@@ -14,7 +14,7 @@ import math
 
 from numba import njit
 
-from .panels import TWO_PI, _far_angle, _is_far, _source_terms
+from flexfin.kernels.panels import TWO_PI, _far_angle, _is_far, _source_terms
 
 
 # The roll-up's leaves are loaded into scratch rows padded to a multiple of

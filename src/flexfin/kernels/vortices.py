@@ -7,9 +7,9 @@ import math
 from numba import njit, prange
 import numpy as np
 
-from .panels import _PARALLEL_VORTEX_PAIRS, TWO_PI
-from .series import _LEAF, _cluster_far, _needed_terms, _tree_series
-from .tree import _panel_tree, _spatial_order
+from flexfin.kernels.panels import _PARALLEL_VORTEX_PAIRS, TWO_PI
+from flexfin.kernels.series import _LEAF, _cluster_far, _needed_terms, _tree_series
+from flexfin.kernels.tree import _panel_tree, _spatial_order
 
 # Targets per block in vortex_velocity_sum (the vectorized inner loop).
 _BLOCK = 64

@@ -17,10 +17,10 @@ second-order means, LinearResult), ``maps``, ``modal`` (modes), ``reference``
 (thin-plate LE-spring theory).
 """
 
-from .maps import linear_map, linear_metrics, linear_sweep
-from .modal import Mode, ModeSet, first_coupled_mode, modes
-from .model import LinearModel, NotLinearizableError, build_model, check_linearizable
-from .response import LINEAR_METRIC_KEYS, HingeResponse, LinearResult, solve_linear
+from flexfin.linear.maps import linear_map, linear_metrics, linear_sweep
+from flexfin.linear.modal import Mode, ModeSet, first_coupled_mode, modes
+from flexfin.linear.model import LinearModel, NotLinearizableError, build_model, check_linearizable
+from flexfin.linear.response import LINEAR_METRIC_KEYS, HingeResponse, LinearResult, solve_linear
 
 __all__ = ["LinearModel", "NotLinearizableError", "build_model", "check_linearizable",
            "LINEAR_METRIC_KEYS", "HingeResponse", "LinearResult", "solve_linear",

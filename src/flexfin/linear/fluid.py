@@ -35,7 +35,7 @@ Bernoulli (the time-domain form, d mu/dt following the panel):
 Panel forces f = -p l n:  f_1 = -p_1 l_0 n_0 - p_0 d_j(l n) g_j, and the loads
 (generalized forces Q, element forces and moments, total force, moment about
 the LE) L_1 = G f_1 + d_j[G(g)] f_0 g_j, the second term the steady panel
-forces acting on the moving arms (:func:`flexfin.body.generalized_forces`).
+forces acting on the moving arms (:func:`flexfin.foil.body.generalized_forces`).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .model import LinearModel
+from flexfin.linear.model import LinearModel
 
 __all__ = ["FluidTransfer", "fluid_transfer"]
 
@@ -69,49 +69,13 @@ class FluidTransfer:
         return self.loads[:, model.load_layout.q, :]
 
 
-@dataclass(frozen=True)
-class _FixedParts:
-    """The frequency-independent pieces of the first-order system."""
-
-    y0: np.ndarray  # (N, n_g) D_0^{-1} R_0
-    y1: np.ndarray  # (N, n_g) D_0^{-1} R_1
-    tangential: np.ndarray  # (N,) u_0 . t_0
-    p_fixed: np.ndarray  # (N, n_g) pressure terms without i omega
-    p_rate: np.ndarray  # (N, n_g) pressure terms times i omega
-    force_geometric: np.ndarray  # (N, 2, n_g) -p_0 d(l n)
-
-
-def fixed_parts(model: LinearModel) -> _FixedParts:
-    """The frequency-independent pieces (cached on the model as
-    :attr:`LinearModel.fixed_parts`)."""
-    body, base, sens = model.body, model.base, model.sens
-    rho, speed = model.density, model.speed
-    # sigma_1 = s0 + i omega s1 per unit g_j
-    s0 = -speed * sens.normal[:, 0, :]
-    s1 = np.einsum("nc,ncg->ng", body.normal, sens.mid)
-    r0 = -(model.source @ s0) - sens.influence
-    r1 = -(model.source @ s1)
-    y0, y1 = np.split(sla.lu_solve(model.doublet_lu, np.hstack([r0, r1])), 2, axis=1)
-    u0 = base.velocity
-    u_t = np.einsum("nc,nc->n", u0, body.tangent)
-    u_n = np.einsum("nc,nc->n", u0, body.normal)
-    geo_grad = (sens.dmu_ds[:, None, :] * body.tangent[:, :, None]
-                + base.dmu_ds[:, None, None] * sens.tangent
-                + base.sigma[:, None, None] * sens.normal)
-    p_fixed = -rho * (np.einsum("nc,ncg->ng", u0, geo_grad) + u_n[:, None] * s0)
-    p_rate = -rho * (u_n[:, None] * s1 - np.einsum("ncg,nc->ng", sens.mid, base.grad))
-    force_geo = -base.pressure[:, None, None] * sens.length_normal
-    return _FixedParts(y0=y0, y1=y1, tangential=u_t, p_fixed=p_fixed, p_rate=p_rate,
-                       force_geometric=force_geo)
-
-
 def fluid_transfer(model: LinearModel, omega) -> FluidTransfer:
     """First-order flow and loads per unit generalized coordinate at each
     angular frequency ``omega`` [rad/s] (array; complex values continue the
     transfer to decaying or growing motions e^{i omega t}).
 
     Cost: one back-substitution with the LU factors of D_0 per frequency
-    plus O(N n_g) work; everything else is fixed (:func:`fixed_parts`,
+    plus O(N n_g) work; everything else is fixed (:func:`flexfin.linear.model.fixed_parts`,
     cached on the model)."""
     omega = np.atleast_1d(np.asarray(omega))
     fixed = model.fixed_parts

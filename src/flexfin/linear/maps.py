@@ -16,11 +16,12 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from .. import __version__
-from ..case import stiffness_from_pi_k
-from .fluid import fluid_transfer
-from .model import build_model, drive_amplitudes
-from .response import LINEAR_METRIC_KEYS, coupled_coordinates, response_metrics, solve_linear
+from flexfin import __version__
+from flexfin.case import stiffness_from_pi_k
+from flexfin.linear.fluid import fluid_transfer
+from flexfin.linear.model import build_model, drive_amplitudes
+from flexfin.linear.response import LINEAR_METRIC_KEYS, coupled_coordinates, response_metrics, solve_linear
+from flexfin.fluid.discretization import panel_count
 
 __all__ = ["linear_map", "linear_metrics", "linear_sweep"]
 
@@ -137,7 +138,7 @@ def _linear_map(case, pi_k, stiffness, frequency, reduced_frequency, wake, metri
                                    {"units": "N m/rad"})
         coords["hinge_position"] = ("hinge", [h.position for h in case.hinges])
     attrs = {"flexfin_version": __version__, "model": "linear frequency-domain (flexfin.linear)",
-             "wake": wake, "panels": case.panel_count, "case_toml": case.to_toml()}
+             "wake": wake, "panels": panel_count(case), "case_toml": case.to_toml()}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

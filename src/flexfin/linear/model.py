@@ -43,15 +43,15 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .. import kernels
-from ..body import BodyLayout, BodyState, body_state, generalized_forces, make_layout
-from ..errors import CaseError
-from ..fluid import surface_derivative
-from ..geometry import FoilGeometry, build_foil
-from ..simulation import make_chain
-from ..structure import Chain
-from .structure import LinearStructure, linear_structure
-from .wake import convected_wake, planar_wake_potential
+from flexfin import kernels
+from flexfin.foil.body import BodyLayout, BodyState, body_state, generalized_forces, make_layout
+from flexfin.errors import CaseError
+from flexfin.fluid.discretization import panel_count
+from flexfin.fluid.panel_method import surface_derivative
+from flexfin.foil.geometry import FoilGeometry, build_foil
+from flexfin.structure.chain import Chain, make_chain
+from flexfin.linear.structure import LinearStructure, linear_structure
+from flexfin.linear.wake import convected_wake, planar_wake_potential
 
 __all__ = ["LinearModel", "build_model", "NotLinearizableError", "check_linearizable"]
 
@@ -192,8 +192,7 @@ class LinearModel:
     @cached_property
     def fixed_parts(self):
         """The frequency-independent pieces of the first-order system
-        (:func:`flexfin.linear.fluid.fixed_parts`), computed once."""
-        from .fluid import fixed_parts  # fluid imports this module
+        (:func:`fixed_parts`), computed once."""
         return fixed_parts(self)
 
     @property
@@ -223,6 +222,43 @@ class LinearModel:
 
 
 @dataclass(frozen=True)
+@dataclass(frozen=True)
+class FixedParts:
+    """The frequency-independent pieces of the first-order system."""
+
+    y0: np.ndarray  # (N, n_g) D_0^{-1} R_0
+    y1: np.ndarray  # (N, n_g) D_0^{-1} R_1
+    tangential: np.ndarray  # (N,) u_0 . t_0
+    p_fixed: np.ndarray  # (N, n_g) pressure terms without i omega
+    p_rate: np.ndarray  # (N, n_g) pressure terms times i omega
+    force_geometric: np.ndarray  # (N, 2, n_g) -p_0 d(l n)
+
+
+def fixed_parts(model: "LinearModel") -> FixedParts:
+    """The frequency-independent pieces of the first-order system
+    (:mod:`flexfin.linear.fluid`; cached on the model as
+    :attr:`LinearModel.fixed_parts`)."""
+    body, base, sens = model.body, model.base, model.sens
+    rho, speed = model.density, model.speed
+    # sigma_1 = s0 + i omega s1 per unit g_j
+    s0 = -speed * sens.normal[:, 0, :]
+    s1 = np.einsum("nc,ncg->ng", body.normal, sens.mid)
+    r0 = -(model.source @ s0) - sens.influence
+    r1 = -(model.source @ s1)
+    y0, y1 = np.split(sla.lu_solve(model.doublet_lu, np.hstack([r0, r1])), 2, axis=1)
+    u0 = base.velocity
+    u_t = np.einsum("nc,nc->n", u0, body.tangent)
+    u_n = np.einsum("nc,nc->n", u0, body.normal)
+    geo_grad = (sens.dmu_ds[:, None, :] * body.tangent[:, :, None]
+                + base.dmu_ds[:, None, None] * sens.tangent
+                + base.sigma[:, None, None] * sens.normal)
+    p_fixed = -rho * (np.einsum("nc,ncg->ng", u0, geo_grad) + u_n[:, None] * s0)
+    p_rate = -rho * (u_n[:, None] * s1 - np.einsum("ncg,nc->ng", sens.mid, base.grad))
+    force_geo = -base.pressure[:, None, None] * sens.length_normal
+    return FixedParts(y0=y0, y1=y1, tangential=u_t, p_fixed=p_fixed, p_rate=p_rate,
+                       force_geometric=force_geo)
+
+
 class FreestreamWake:
     """The planar sheet convecting at U, in closed form from the trailing edge."""
 
@@ -281,7 +317,7 @@ def body_at(layout: BodyLayout, g: np.ndarray) -> BodyState:
 
 
 def surface_derivative_matrix(length: np.ndarray) -> sp.csr_matrix:
-    """The linear operator of :func:`flexfin.fluid.surface_derivative` as a
+    """The linear operator of :func:`flexfin.fluid.panel_method.surface_derivative` as a
     sparse matrix, from three applications of the function itself.
 
     Row i's stencil is three consecutive columns ({i-1, i, i+1}; {0, 1, 2}
@@ -313,7 +349,7 @@ def _load_vector(body: BodyState, layout: BodyLayout, panel_force: np.ndarray) -
 
 def _load_matrix(body: BodyState, layout: BodyLayout, n_loads: int) -> np.ndarray:
     """Loads per unit panel force (n_loads, N, 2) at a fixed body: the
-    formulas of :func:`flexfin.body.generalized_forces` (and the moment
+    formulas of :func:`flexfin.foil.body.generalized_forces` (and the moment
     about the LE) written as matrices, since they are linear in the panel
     forces (a unit test checks them against the function itself)."""
     n = body.mid.shape[0]
@@ -412,7 +448,7 @@ def build_model(case, *, wake: str = "convected", max_frequency: float | None = 
     check_linearizable(case)
     foil = case.foil
     hinges = tuple(h.position for h in case.hinges)
-    geometry = build_foil(foil.chord, foil.section, foil.thickness, case.panel_count, hinges)
+    geometry = build_foil(foil.chord, foil.section, foil.thickness, panel_count(case), hinges)
     layout = make_layout(geometry, case.solver.collocation_shift)
     chain = make_chain(case, geometry)
     n_el = geometry.n_elements

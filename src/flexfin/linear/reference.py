@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import theory
+from flexfin import theory
 
 __all__ = ["SpringPlate", "leading_edge_spring_plate"]
 

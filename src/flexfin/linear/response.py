@@ -33,7 +33,7 @@ steady wake.
   evaluates the linearized ``structure.actuator_load`` directly and reports
   the difference in ``info`` (a test asserts it is at rounding level).
 * A = 2 |y_TE|, A_rigid = 2 |y_LE + c theta_0| (the rigid foil's, to first
-  order), A_star, Ct_prime, Cp_prime, St as in :mod:`flexfin.metrics`.
+  order), A_star, Ct_prime, Cp_prime, St as in :mod:`flexfin.results.metrics`.
 """
 
 from __future__ import annotations
@@ -45,10 +45,10 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from .. import __version__
-from ..structure import actuator_load
-from .fluid import FluidTransfer, fluid_transfer
-from .model import LinearModel, build_model, drive_amplitudes
+from flexfin import __version__
+from flexfin.structure.chain import actuator_load
+from flexfin.linear.fluid import FluidTransfer, fluid_transfer
+from flexfin.linear.model import LinearModel, build_model, drive_amplitudes
 
 __all__ = ["HingeResponse", "LinearResult", "solve_linear", "coupled_coordinates",
            "response_metrics", "LINEAR_METRIC_KEYS"]
@@ -100,7 +100,7 @@ def _mean(x, y):
 
 def response_metrics(model: LinearModel, transfer: FluidTransfer, g: np.ndarray) -> dict:
     """Second-order means (arrays of g's leading shape (n_w, ...)) under the
-    names of :mod:`flexfin.metrics`, plus ``Cp_damping`` and ``Ce_wake``."""
+    names of :mod:`flexfin.results.metrics`, plus ``Cp_damping`` and ``Ce_wake``."""
     n_w = transfer.omega.size
     extra = g.ndim - 2
     shape = (n_w,) + (1,) * extra

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..structure import Chain, chain_residual
+from flexfin.structure.chain import Chain, chain_residual
 
 __all__ = ["LinearStructure", "linear_structure"]
 
@@ -35,7 +35,7 @@ class LinearStructure:
 
 
 def linear_structure(chain: Chain) -> LinearStructure:
-    """Jacobians of :func:`flexfin.structure.chain_residual` at the straight
+    """Jacobians of :func:`flexfin.structure.chain.chain_residual` at the straight
     chain at rest (central differences; the residual is linear there up to
     the centripetal terms, which central differences cancel)."""
     n_el = chain.lengths.size

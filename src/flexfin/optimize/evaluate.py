@@ -178,7 +178,7 @@ class Evaluator:
 
     # -- the time-domain solver: the sweep's executors -----------------
     def _run_nonlinear(self, todo: Mapping[str, tuple[dict, Any]]) -> dict[str, Evaluation]:
-        from flexfin.results import read_summary
+        from flexfin.results.result import read_summary
         from flexfin.sweep.executors import run_tasks
         from flexfin.sweep.progress import Progress
         from flexfin.sweep.store import read_error

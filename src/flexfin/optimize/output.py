@@ -181,7 +181,7 @@ def write_outputs(folder: Path, problem, outcome: SearchOutcome, info: dict[str,
     """history.nc, summary.json, best.toml, front.json."""
     from flexfin.sweep.store import write_atomic
 
-    from flexfin.results import netcdf_bytes
+    from flexfin.results.result import netcdf_bytes
 
     # Built in memory, written with plain file I/O: a full disk is one
     # OSError, never HDF5 failing to close a half-written file (a crash).

@@ -260,12 +260,13 @@ def passive_mass_ratio(case) -> float:
     t/c = 0.1 the ratio is ~0.05 and Cp falls ~25 % short of Cp_actuator)."""
     if not case.hinges:
         return 0.0
-    from flexfin.geometry import build_foil
-    from flexfin.simulation import make_chain
+    from flexfin.fluid.discretization import panel_count
+    from flexfin.foil.geometry import build_foil
+    from flexfin.structure.chain import make_chain
 
     foil = case.foil
     hinges = tuple(h.position for h in case.hinges)
     chain = make_chain(case, build_foil(foil.chord, foil.section, foil.thickness,
-                                        case.panel_count, hinges))
+                                        panel_count(case), hinges))
     length = float(np.sum(chain.lengths[1:]))
     return float(np.sum(chain.mass[1:]) / (case.fluid.density * foil.chord * length))

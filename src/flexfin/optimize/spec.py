@@ -20,8 +20,8 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexfin.errors import FlexfinError
 from flexfin.sweep.spec import base_file_or_table
-from flexfin.results import INFO_KEYS, METRIC_KEYS
-from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS
+from flexfin.case.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
                                join_path, pydantic_message, read_toml, unknown_key)
 
 __all__ = ["OptimizeError", "OBJECTIVE_METRICS", "HISTORY_FIELDS", "RESERVED_NAMES",

@@ -7,8 +7,8 @@ Axes (one panel, drawn into ``ax`` when given) and writes a file only when
 given a ``path``; :func:`save_figure` saves any of them.
 
 The study plots (``plot_convergence`` ... ``plot_energy_balance``) take dicts
-of numbers and NumPy arrays, built by :mod:`flexfin.paper_figures` and
-:mod:`flexfin.validation`; they know
+of numbers and NumPy arrays, built by :mod:`flexfin.studies.paper` and
+:mod:`flexfin.studies.validation`; they know
 nothing about sweeps or the solver. NaN (a failed or missing case) leaves a
 gap in a curve.
 

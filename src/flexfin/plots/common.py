@@ -19,7 +19,7 @@ def wake_node_strength(mu: np.ndarray) -> np.ndarray:
 
     A constant-strength doublet panel equals two point vortices of opposite
     sign at its end points (Katz & Plotkin, ch. 10). With the wake stored
-    oldest node first (see :mod:`flexfin.wake`), node j carries
+    oldest node first (see :mod:`flexfin.fluid.wake`), node j carries
     Gamma_j = mu_j - mu_{j-1}, with mu = 0 beyond both ends. Returns one
     value per node (len(mu) + 1); the last node sits on the trailing edge.
     """

@@ -13,7 +13,7 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from flexfin.results import period as results_period
+from flexfin.results.result import period as results_period
 from flexfin.plots.common import (
     _LABELS,
     _PI_K,
@@ -110,7 +110,7 @@ def plot_histories(result, ax=None):
 
 
 def chord_deflection(ds):
-    """(x/c, w/c over time) of a run's bent chord line (:mod:`flexfin.bending`):
+    """(x/c, w/c over time) of a run's bent chord line (:mod:`flexfin.structure.bending`):
     the stored ``deflection`` on ``chord_x``, or, for a file written before
     it was stored, the same computed from ``theta`` and the ``element``
     coordinate; None for a rigid foil."""
@@ -119,7 +119,7 @@ def chord_deflection(ds):
         return ds["chord_x"].values, ds["deflection"].values / chord
     if "theta" not in ds or ds.sizes.get("element", 1) < 2 or "element" not in ds.coords:
         return None
-    from flexfin.bending import chord_grid, deflection
+    from flexfin.structure.bending import chord_grid, deflection
 
     breakpoints = np.r_[ds["element"].values, 1.0]
     x = chord_grid(breakpoints)
@@ -128,13 +128,13 @@ def chord_deflection(ds):
 
 def plot_bending(result, ax=None, *, shapes: int = 8):
     """The bent chord line over the run's last cycle: w/c, the deflection
-    normal to the driven element's line (:mod:`flexfin.bending`), against
+    normal to the driven element's line (:mod:`flexfin.structure.bending`), against
     x/c along the chord, at ``shapes`` equally spaced phases (colour: t/T,
     with a colour bar) and its envelope (grey band); hinges dotted. Returns the Axes; a rigid
     foil gets a note instead of curves."""
     from matplotlib import colormaps
 
-    from flexfin.results import last_cycles
+    from flexfin.results.result import last_cycles
 
     ds = getattr(result, "dataset", result)
     ax = _new_axes(ax, (6, 4))

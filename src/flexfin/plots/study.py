@@ -1,6 +1,6 @@
 """The paper's study figures (Figs. 2-7) and the validation plots, drawn
-from plain numbers and NumPy arrays built by :mod:`flexfin.paper_figures`
-and :mod:`flexfin.validation` (they know nothing about sweeps or the
+from plain numbers and NumPy arrays built by :mod:`flexfin.studies.paper`
+and :mod:`flexfin.studies.validation` (they know nothing about sweeps or the
 solver). NaN (a failed or missing case) leaves a gap in a curve."""
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from flexfin.results import INFO_KEYS, METRIC_KEYS, read_summary  # noqa: F401 (as before)
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS, read_summary  # noqa: F401 (as before)
 from flexfin.sweep.dataset import open_sweep
 from flexfin.sweep.errors import (DiskFullError, SchedulerError, SweepError, SweepFolderError,
                                   is_disk_full, write_error_text)
@@ -99,7 +99,7 @@ def run_sweep(sweep: str | os.PathLike | Mapping[str, Any] | SweepSpec,
     retry_failed : also rerun cases that failed with a simulation error.
     connect_timeout : seconds to reach the scheduler before SchedulerError.
     base_dir : where a relative ``base`` is, for a dict or spec.
-    runner : what runs a case (default :func:`flexfin.simulation.simulate`,
+    runner : what runs a case (default :func:`flexfin.simulation.loop.simulate`,
         or :func:`flexfin.sweep.task.run_linear` for ``solver = "linear"``):
         a picklable module-level function of a Case that returns a Result.
     security : a :class:`distributed.security.Security` for a ``tls://``

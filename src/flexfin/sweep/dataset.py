@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from flexfin.results import INFO_KEYS, METRIC_KEYS, read_summary
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS, read_summary
 from flexfin.sweep.plan import SweepAxis
 from flexfin.sweep.spec import is_number
 from flexfin.sweep.store import read_error, read_manifest

@@ -429,7 +429,7 @@ def _failed_future_outcome(task: Task, err: Exception) -> dict[str, Any] | None:
     crash, retried on the next run."""
     from concurrent.futures import CancelledError
 
-    from flexfin.results import read_summary
+    from flexfin.results.result import read_summary
 
     done = read_summary(task.nc_path, task.id)
     if done is not None:

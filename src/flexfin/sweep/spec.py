@@ -17,9 +17,9 @@ from typing import Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from flexfin.results import INFO_KEYS, METRIC_KEYS
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.errors import SweepError
-from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
+from flexfin.case.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
                                join_path, pydantic_message, read_toml, unknown_key)
 
 __all__ = ["RESERVED_NAMES", "MAX_CASES", "Range", "AxisKey", "Axis", "SweepSpec",

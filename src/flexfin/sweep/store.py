@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from flexfin._version import __version__
-from flexfin.results import read_summary
+from flexfin.results.result import read_summary
 from flexfin.sweep.errors import SweepError, SweepFolderError, write_error_text
 from flexfin.sweep.plan import SweepCase, SweepPlan
 

@@ -21,7 +21,7 @@ from typing import Any
 
 from flexfin._version import __version__
 from flexfin.errors import SimulationError
-from flexfin.results import read_summary
+from flexfin.results.result import read_summary
 from flexfin.sweep.errors import is_disk_full, write_error_text
 from flexfin.sweep.plan import case_from_toml
 from flexfin.sweep.store import git_state, write_atomic
@@ -72,11 +72,11 @@ def record_failure(task: Task, record: dict[str, Any]) -> dict[str, Any]:
 
 def run_linear(case):
     """One case by the linear frequency-domain model, as a
-    :class:`~flexfin.results.Result` (a sweep's ``solver = "linear"``): the
+    :class:`~flexfin.results.result.Result` (a sweep's ``solver = "linear"``): the
     metrics of ``flexfin run`` plus each hinge's ``deflection_amplitude_<i>``
     [rad] and ``deflection_phase_deg_<i>``; info ``steps = 0``."""
     from flexfin.linear import linear_metrics, solve_linear
-    from flexfin.results import Result
+    from flexfin.results.result import Result
 
     start = time.perf_counter()
     result = solve_linear(case)
@@ -101,7 +101,7 @@ def run_case_task(task: Task) -> dict[str, Any]:
         if task.runner is not None:
             runner = task.runner
         else:
-            from flexfin.simulation import simulate
+            from flexfin.simulation.loop import simulate
 
             # No per-case bar: drawn by a worker on the sweep's terminal it
             # would overwrite the sweep's own bar (sweep/progress.py).

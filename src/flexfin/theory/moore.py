@@ -9,7 +9,7 @@ from typing import Optional
 import numpy as np
 from scipy.optimize import brentq
 
-from .theodorsen import SmallAmplitudeLoads, _out, _theodorsen_core, plate_loads
+from flexfin.theory.theodorsen import SmallAmplitudeLoads, _out, _theodorsen_core, plate_loads
 
 def moore_stiffness_to_dimensional(S, *, chord, speed, density=1000.0):
     r"""Dimensional spring stiffness ``k_s = S rho U^2 c^2`` (N m/rad per m

@@ -1,7 +1,7 @@
 r"""Linear theory of a flexible plate: an Euler-Bernoulli plate clamped to a
 driven leading edge, free at the trailing edge, in unsteady thin-aerofoil
 flow (docs/theory.md, "Linear theory of a flexible plate").  Independent of
-the panel code: it shares nothing with :mod:`flexfin.fluid` or
+the panel code: it shares nothing with :mod:`flexfin.fluid.panel_method` or
 :mod:`flexfin.linear` but the sign conventions (package docstring).
 
 Kinematics (SPEC Sec. 1, pitch about the leading edge)
@@ -73,7 +73,7 @@ Mean thrust, powers and the wake's energy (mean(x y) = Re(x conj(y)) / 2)::
 
 and in a periodic state ``T U = P_fluid - E`` (energy balance; a self-check
 of [P4]-[P5], which the package's linear model uses as its thrust).
-Coefficients as :mod:`flexfin.metrics`: ``Ct = T / (rho U^2 c/2)``,
+Coefficients as :mod:`flexfin.results.metrics`: ``Ct = T / (rho U^2 c/2)``,
 ``Cp = P / (rho U^3 c/2)``, ``A = 2 |Y(c)|``, ``A_star = |Y(c)| / |H + c
 Theta|`` (the rigid plate's TE amplitude), ``Ct_prime``, ``Cp_prime``, ``St``.
 
@@ -103,7 +103,7 @@ from scipy.optimize import brentq
 from scipy.special import hankel2
 from threadpoolctl import threadpool_limits
 
-from .theodorsen import theodorsen
+from flexfin.theory.theodorsen import theodorsen
 
 __all__ = ["FlexiblePlate", "flexible_plate", "plate_from_case", "plate_metrics",
            "vacuum_frequencies", "clamped_free_beta"]
@@ -119,7 +119,7 @@ class FlexiblePlate:
 
     ``coefficients`` are the Galerkin amplitudes a_j [m] of ``psi_j``;
     :meth:`deflection` evaluates Y(x).  Metric attributes carry the names
-    of ``flexfin run`` (:mod:`flexfin.metrics`); ``energy_balance_error`` is
+    of ``flexfin run`` (:mod:`flexfin.results.metrics`); ``energy_balance_error`` is
     |T U - (P_fluid - E)| / (rho U^3 c / 2) and ``actuator_identity_error``
     |P_actuator from the clamp's force and moment - (P_fluid + P_damping)|,
     both rounding-level when [P1]-[P6] are consistent.
@@ -284,7 +284,7 @@ def flexible_plate(*, chord, speed, frequency, S, mass_ratio, pitch_amplitude=0.
         ``h0 sin(omega t + phi)`` (heave leads pitch by phi).
     damping : Kelvin-Voigt retardation time ``tau`` [s] (``[beam] damping``).
     profile : callable ``s -> EI(s c) / EI(0)`` (a
-        :class:`flexfin.beam.StiffnessProfile`'s ``ratio``), None = uniform.
+        :class:`flexfin.structure.beam.StiffnessProfile`'s ``ratio``), None = uniform.
     modes : number of Galerkin functions (0 = rigid plate).
     """
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only cost

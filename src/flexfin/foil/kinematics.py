@@ -87,3 +87,10 @@ class PitchHeave:
         acc[:, 0] = -xp * (thdd * -s - thd * thd * c)
         acc[:, 1] = hdd - xp * (thdd * c - thd * thd * s)
         return th, thd, thdd, acc
+
+
+def motion_of(case) -> PitchHeave:
+    m = case.motion
+    return PitchHeave(frequency=m.frequency, pitch_amplitude=math.radians(m.pitch_amplitude_deg),
+                      heave_amplitude=m.heave_amplitude, heave_phase=math.radians(m.heave_phase_deg),
+                      pivot=m.pivot * case.foil.chord)

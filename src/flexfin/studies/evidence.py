@@ -54,32 +54,32 @@ _KEYS = ("Ct", "Cp", "eta", "eta_actuator", "A_star")
 
 def wake_evidence(paper) -> dict[str, Any]:
     """Run the evidence sweeps with the figures' runner and common case keys
-    (``paper``: :func:`flexfin.paper_figures.make_figures`' shared state:
+    (``paper``: :func:`flexfin.studies.paper.make_figures`' shared state:
     ``cfg``, ``runner``, ``out``, ``common``), draw ``wake_sensitivity.png``
     and return the data (:func:`evidence_data`).  Full mode is a config
     without a resolution of its own: the sweeps' resolution (150 panels,
     150 steps per cycle) then stands."""
-    from flexfin.paper_figures import _paper_sweep
-    from flexfin.studies import examples_dir
+    from flexfin.studies.runner import paper_sweep
+    from flexfin.studies.runner import examples_dir
 
     examples = examples_dir(paper.cfg.examples)
     full = not paper.cfg.resolution
     common = paper.common
     sensitivity = []
     for name in SWEEPS:
-        grid = _paper_sweep(examples / name)
+        grid = paper_sweep(examples / name)
         axes = grid.axes if full else [_quick_axis(a) for a in grid.axes]
         ds, _ = paper.runner.run(Path(name).stem, grid.base, {**grid.sets, **common}, axes,
                                  f"issue #10 wake-model evidence: {name}")
         sensitivity.append(ds)
     convergence = None
     if full:
-        grid = _paper_sweep(examples / CONVERGENCE_SWEEP)
+        grid = paper_sweep(examples / CONVERGENCE_SWEEP)
         varied = {k["key"] for a in grid.axes for k in a.get("zip", [])}
         sets = {k: v for k, v in {**grid.sets, **common}.items() if k not in varied}
         convergence, _ = paper.runner.run(Path(CONVERGENCE_SWEEP).stem, grid.base, sets,
                                           grid.axes, "issue #10: panel and step convergence")
-        grid = _paper_sweep(examples / LAMBDA_SWEEP)
+        grid = paper_sweep(examples / LAMBDA_SWEEP)
         by_lambda, _ = paper.runner.run(Path(LAMBDA_SWEEP).stem, grid.base,
                                         {**grid.sets, **common}, grid.axes,
                                         "issue #10: the most linear wake at lambda 0.4, 0.8")

@@ -1,6 +1,6 @@
 """The paper's figures (Figs. 2-7): :func:`make_figures` (``flexfin figures``).
 
-Each figure has one function that runs its studies (:class:`flexfin.studies.StudyRunner`,
+Each figure has one function that runs its studies (:class:`flexfin.studies.runner.StudyRunner`,
 what is missing only) and draws it with :mod:`flexfin.plots`:
 
     ``fig2_convergence.png``  eta against steps per cycle and body panels
@@ -19,11 +19,11 @@ what is missing only) and draws it with :mod:`flexfin.plots`:
     ``snapshot.png``          foil and wake of the two-hinge foil at the
                               Pi_k of fig. 7 nearest 0.35;
     ``wake_sensitivity.png``  the wake-model evidence of issue #10
-                              (:mod:`flexfin.evidence_figures`);
+                              (:mod:`flexfin.studies.evidence`);
     ``graded_profiles.png``   the EI(x) profiles of issue #11 against S and
-                              Pi_eff (:mod:`flexfin.graded_figures`);
+                              Pi_eff (:mod:`flexfin.studies.graded`);
     ``plate_theory.png``      the [beam] plate against the flexible-plate
-                              theory (:mod:`flexfin.plate_figures`);
+                              theory (:mod:`flexfin.studies.plate`);
     ``figures_data.json``     the plotted numbers, the resonance Pi_k
                               (argmax of A*) per curve, the paper's claims
                               evaluated on the grid (docs/results.md, "The
@@ -40,12 +40,13 @@ from typing import Any
 
 import numpy as np
 
-from flexfin.evidence_figures import EVIDENCE_FILES, wake_evidence
-from flexfin.graded_figures import GRADED_FILES, graded_study
-from flexfin.plate_figures import PLATE_FILES, plate_study
-from flexfin.results import last_cycles
-from flexfin.studies import (StudyConfig, StudyRunner, cycle_phase, examples_dir, full_config,
-                             provenance, write_json)
+from flexfin.studies.evidence import EVIDENCE_FILES, wake_evidence
+from flexfin.studies.graded import GRADED_FILES, graded_study
+from flexfin.studies.plate import PLATE_FILES, plate_study
+from flexfin.results.result import last_cycles
+from flexfin.studies.runner import (StudyConfig, StudyRunner, SweepGrid, base_case, cycle_phase,
+                                    examples_dir, full_config, paper_sweep, provenance,
+                                    study_label, write_json)
 
 __all__ = ["make_figures", "FIGURE_FILES", "resonance_peak", "paper_claims"]
 
@@ -76,15 +77,6 @@ class _Paper:
         return write_study_figure(fig, self.out / name, mark, dpi=150)
 
 
-@dataclass(frozen=True)
-class _Grid:
-    """A sweep file's base (a file path or a table), [set] and axes."""
-
-    base: str | dict[str, Any]
-    sets: dict[str, Any]
-    axes: list[dict[str, Any]]
-
-
 def make_figures(out_dir, config: StudyConfig | None = None, *, workers: int | None = None,
                  scheduler: str | None = None, progress: bool | None = None,
                  log: Callable[[str], None] | None = None,
@@ -92,7 +84,7 @@ def make_figures(out_dir, config: StudyConfig | None = None, *, workers: int | N
     """Run what is missing and write the figures and ``figures_data.json``
     into ``out_dir``; return the data written to the JSON file.
 
-    ``config``: default :func:`flexfin.studies.full_config`. ``workers``,
+    ``config``: default :func:`flexfin.studies.runner.full_config`. ``workers``,
     ``scheduler`` and ``progress`` go to :func:`flexfin.sweep.run_sweep`;
     ``retry_failed`` reruns cases that failed before (else they are kept as
     failed). The sweeps go into ``sweeps_dir`` (default ``out_dir/sweeps``).
@@ -135,7 +127,7 @@ def fig4_5_one_hinge(paper: _Paper, sweep_file: Path):
     from flexfin.plots import plot_one_hinge, plot_one_hinge_prime
 
     cfg = paper.cfg
-    grid = _paper_sweep(sweep_file)
+    grid = paper_sweep(sweep_file)
     axes = grid.axes
     if cfg.lambdas is not None or cfg.pi_ks is not None:
         file_axes = {a.get("name"): a for a in axes}
@@ -145,7 +137,7 @@ def fig4_5_one_hinge(paper: _Paper, sweep_file: Path):
             {"name": "pi_k", "key": "hinge[0].pi_k", "values": list(cfg.pi_ks)}
             if cfg.pi_ks is not None else file_axes["pi_k"],
         ]
-    grid = _Grid(grid.base, {**grid.sets, **paper.common}, axes)
+    grid = SweepGrid(grid.base, {**grid.sets, **paper.common}, axes)
     one_ds, one_folder = paper.runner.run("one_hinge", grid.base, grid.sets, grid.axes,
                                           "one hinge: lambda x Pi_k (Figs. 4-5)")
     rigid_ds, rigid_folder = paper.runner.run(
@@ -159,7 +151,7 @@ def fig4_5_one_hinge(paper: _Paper, sweep_file: Path):
            "pi_k": np.asarray(one_ds["pi_k"].values, dtype=float), "rigid": rigid}
     for key in _CURVE_KEYS:
         one[key] = _grid(one_ds, key, ("lambda", "pi_k"))
-    one["case"] = _study_label(grid.base, grid.sets)
+    one["case"] = study_label(grid.base, grid.sets)
     paper.write(plot_one_hinge(one), "fig4_one_hinge.png")
     paper.write(plot_one_hinge_prime(one), "fig5_one_hinge_prime.png")
     return grid, one, [(one_ds, one_folder), (rigid_ds, rigid_folder)]
@@ -170,31 +162,31 @@ def fig6_two_hinges(paper: _Paper, sweep_file: Path, one: dict[str, Any]):
     one-hinge curves. Returns the grid, the plotted data and the sweep."""
     from flexfin.plots import plot_two_hinges
 
-    grid = _paper_sweep(sweep_file)
+    grid = paper_sweep(sweep_file)
     axes = grid.axes
     if paper.cfg.two_hinge_pi_ks is not None:
         axes = [{"name": "pi_k", "key": "hinge[*].pi_k",
                  "values": list(paper.cfg.two_hinge_pi_ks)}]
-    grid = _Grid(grid.base, {**grid.sets, **paper.common}, axes)
+    grid = SweepGrid(grid.base, {**grid.sets, **paper.common}, axes)
     ds, folder = paper.runner.run("two_hinges", grid.base, grid.sets, grid.axes,
                                   "two hinges, equal Pi_k (Fig. 6)")
     two = {"pi_k": np.asarray(ds["pi_k"].values, dtype=float), "rigid": one["rigid"],
            "one_hinge": one}
     for key in _CURVE_KEYS:
         two[key] = np.asarray(ds[key].values, dtype=float)
-    two["positions"] = [h.position for h in _base_case(grid.base).hinges]
-    two["case"] = _study_label(grid.base, grid.sets)
+    two["positions"] = [h.position for h in base_case(grid.base).hinges]
+    two["case"] = study_label(grid.base, grid.sets)
     paper.write(plot_two_hinges(two), "fig6_two_hinges.png")
     return grid, two, (ds, folder)
 
 
-def fig7_deflections(paper: _Paper, grid: _Grid, two_sweep):
+def fig7_deflections(paper: _Paper, grid: SweepGrid, two_sweep):
     """Fig. 7: the angles over the last cycle of the two-hinge foil at the
     config's Pi_k; cases on the two-hinge grid are read from there, the
     others run apart. Returns the curves, the Result at the Pi_k nearest
     0.35 (None if it failed) and the sweep of the extra cases."""
     from flexfin.plots import plot_deflections
-    from flexfin.results import open_result
+    from flexfin.results.result import open_result
 
     cfg = paper.cfg
     sources, defl_sweep = _deflection_sources(paper, grid, two_sweep)
@@ -218,12 +210,12 @@ def fig7_deflections(paper: _Paper, grid: _Grid, two_sweep):
         if pk == target:
             snapshot_source = result
     paper.write(plot_deflections({"cases": deflections,
-                                  "case": _study_label(grid.base, grid.sets)}),
+                                  "case": study_label(grid.base, grid.sets)}),
                 "fig7_deflections.png")
     return deflections, snapshot_source, defl_sweep
 
 
-def _deflection_sources(paper: _Paper, grid: _Grid, two_sweep):
+def _deflection_sources(paper: _Paper, grid: SweepGrid, two_sweep):
     """(status, result file) of each Pi_k of Fig. 7, and the sweep that
     holds the ones off the two-hinge grid (the two-hinge sweep if none)."""
     two_ds, two_folder = two_sweep
@@ -263,7 +255,7 @@ def snapshot(paper: _Paper, source, fallbacks: Sequence) -> dict[str, Any] | Non
     return case
 
 
-def fig2_convergence(paper: _Paper, one_grid: _Grid) -> dict[str, Any]:
+def fig2_convergence(paper: _Paper, one_grid: SweepGrid) -> dict[str, Any]:
     """Fig. 2: eta of the one-hinge foil at the config's convergence point
     against steps per cycle and against body panels."""
     from flexfin.plots import plot_convergence
@@ -281,13 +273,13 @@ def fig2_convergence(paper: _Paper, one_grid: _Grid) -> dict[str, Any]:
         "convergence_panels", one_grid.base, sets,
         [{"name": "panels", "key": "foil.panels", "values": panels}],
         "eta against body panels (Fig. 2b)")
-    base_case = _base_case(one_grid.base).with_updates(sets)
+    base = base_case(one_grid.base).with_updates(sets)
     conv = {"lambda": cfg.convergence_lambda, "pi_k": cfg.convergence_pi_k, "steps": steps,
             "eta_steps": np.asarray(steps_ds["eta"].values, dtype=float),
-            "panels_at_steps": base_case.foil.panels, "panels": panels,
+            "panels_at_steps": base.foil.panels, "panels": panels,
             "eta_panels": np.asarray(panels_ds["eta"].values, dtype=float),
-            "steps_at_panels": base_case.solver.steps_per_cycle}
-    conv["case"] = _study_label(one_grid.base, sets)
+            "steps_at_panels": base.solver.steps_per_cycle}
+    conv["case"] = study_label(one_grid.base, sets)
     paper.write(plot_convergence(conv), "fig2_convergence.png")
     return conv
 
@@ -298,7 +290,7 @@ def fig3_moore(paper: _Paper, one_base) -> dict[str, Any]:
     from flexfin.plots import plot_moore
 
     cfg = paper.cfg
-    ref = _base_case(one_base)
+    ref = base_case(one_base)
     chord, speed, rho = ref.foil.chord, ref.fluid.speed, ref.fluid.density
     h0 = cfg.moore_heave * chord
     sets = {**dict(cfg.moore_resolution), "solver.coupling": cfg.coupling,
@@ -322,7 +314,7 @@ def fig3_moore(paper: _Paper, one_base) -> dict[str, Any]:
     for key in ("Ct", "Cp", "Cp_actuator", "A_star"):
         moore[key] = _grid(ds, key, ("stiffness", "frequency"))
     moore.update(_moore_theory(case, stiff, freqs, k_fine, h0, mass))
-    moore["case"] = _study_label(one_base, sets)
+    moore["case"] = study_label(one_base, sets)
     paper.write(plot_moore(moore), "fig3_moore.png")
     return moore
 
@@ -330,11 +322,12 @@ def fig3_moore(paper: _Paper, one_base) -> dict[str, Any]:
 def _plate_mass(case) -> dict[str, float]:
     """Mass, LE moment of inertia and static moment of the BEM foil (the
     theory is given the foil's own mass, rho_s = foil.density)."""
-    from flexfin.geometry import build_foil
-    from flexfin.simulation import make_chain
+    from flexfin.fluid.discretization import panel_count
+    from flexfin.foil.geometry import build_foil
+    from flexfin.structure.chain import make_chain
 
     foil = case.foil
-    geometry = build_foil(foil.chord, foil.section, foil.thickness, case.panel_count, (0.0,))
+    geometry = build_foil(foil.chord, foil.section, foil.thickness, panel_count(case), (0.0,))
     chain = make_chain(case, geometry)
     return dict(mass=float(np.sum(chain.mass)), inertia_le=float(chain.inertia[-1]),
                 static_moment=float(chain.static[-1]))
@@ -361,44 +354,13 @@ def _moore_theory(case, stiff, freqs, k_fine, h0, mass) -> dict[str, np.ndarray]
 # Helpers
 # --------------------------------------------------------------------------
 
-def _paper_sweep(sweep_file: Path) -> _Grid:
-    """Base, [set] (dotted keys) and axes of an example sweep file, read by
-    :func:`flexfin.sweep.load_sweep`; a base file's path made absolute."""
-    from flexfin.sweep import flatten_set, load_sweep
-
-    spec = load_sweep(sweep_file)
-    base = spec.base
-    if isinstance(base, str):
-        base = str((sweep_file.parent / base).resolve())
-    axes = [axis.model_dump(mode="python", exclude_none=True) for axis in spec.axis]
-    return _Grid(base, flatten_set(spec.set), axes)
-
-
-def _base_case(base):
-    """The case of a sweep's base: a case file's path or a table."""
-    from flexfin.case import case_from_dict, load_case
-
-    return load_case(base) if isinstance(base, str) else case_from_dict(base)
-
-
-def _study_label(base, sets: Mapping[str, Any]) -> str:
-    """The line that names a study's base case in its figure's title (its
-    flexible part left out: the study varies it)."""
-    import tomllib
-
-    from flexfin.plots import case_label
-
-    case = _base_case(base).with_updates(dict(sets))
-    return case_label(tomllib.loads(case.to_toml()), flexible=False)
-
-
 def _grid(ds, key: str, dims: Sequence[str]) -> np.ndarray:
     return np.asarray(ds[key].transpose(*dims).values, dtype=float)
 
 
 def _any_result(sweeps):
     """The Result of the first finished case of the first sweep that has one."""
-    from flexfin.results import open_result
+    from flexfin.results.result import open_result
 
     for ds, folder in sweeps:
         status = ds["status"].values.ravel()

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from flexfin import kernels
 
 @dataclass(frozen=True)
 class FrozenWake:

@@ -4,8 +4,8 @@ runner that runs it.
 A study is a set of sweeps, each run by :func:`flexfin.sweep.run_sweep`
 through a :class:`StudyRunner`, so every case lands as a NetCDF file in
 ``<out>/sweeps/<study>/`` and a rerun into the same folder runs only what is
-missing. Two drivers are built on it: :func:`flexfin.paper_figures.make_figures`
-(``flexfin figures``) and :func:`flexfin.validation.run_validation`
+missing. Two drivers are built on it: :func:`flexfin.studies.paper.make_figures`
+(``flexfin figures``) and :func:`flexfin.studies.validation.run_validation`
 (``flexfin validate``).
 
 What runs is described by a :class:`StudyConfig` / :class:`ValidationConfig`
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from flexfin._version import __version__
-from flexfin.results import period
+from flexfin.results.result import period
 
 __all__ = [
     "StudyConfig",
@@ -75,7 +75,7 @@ _QUICK_RESOLUTION = {"foil.panels": 60, "solver.steps_per_cycle": 60,
 
 @dataclass(frozen=True)
 class StudyConfig(_RunConfig):
-    """What :func:`flexfin.paper_figures.make_figures` runs.
+    """What :func:`flexfin.studies.paper.make_figures` runs.
 
     ``resolution`` holds case keys (dotted, as in a sweep's ``[set]``) put on
     every one-hinge, two-hinge, rigid and convergence case; empty keeps the
@@ -125,7 +125,7 @@ def quick_config() -> StudyConfig:
 
 @dataclass(frozen=True)
 class ValidationConfig(_RunConfig):
-    """What :func:`flexfin.validation.run_validation` runs.
+    """What :func:`flexfin.studies.validation.run_validation` runs.
 
     Garrick: a thin teardrop (``thickness``) in pure heave
     (h0/c = St / (2 k)) and in pure pitch about the LE
@@ -175,7 +175,7 @@ def examples_dir(config_examples: Path | None = None) -> Path:
     (pyproject.toml, force-include); a checkout or editable install has none
     there and uses the repository's own, so there is one copy to edit.
     """
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the flexfin package
     candidates = [Path(config_examples)] if config_examples is not None else []
     candidates += [here / "examples", here.parents[1] / "examples", Path.cwd() / "examples"]
     for folder in candidates:
@@ -192,7 +192,7 @@ def examples_dir(config_examples: Path | None = None) -> Path:
 # --------------------------------------------------------------------------
 
 def simulate_with_fallback(case):
-    """:func:`flexfin.simulation.simulate`, and when a hinged case fails
+    """:func:`flexfin.simulation.loop.simulate`, and when a hinged case fails
     with its coupling scheme (``iqn``: a step that does not converge, or a
     run that diverges), the same case again with ``aitken``.
 
@@ -204,7 +204,7 @@ def simulate_with_fallback(case):
     module-level function, so sweep workers can unpickle it.
     """
     from flexfin.errors import SimulationError
-    from flexfin.simulation import simulate
+    from flexfin.simulation.loop import simulate
 
     scheme = case.solver.coupling
     try:
@@ -360,3 +360,47 @@ def cycle_phase(ds, window: slice) -> np.ndarray:
     """t/T at the steps of ``window``, less the whole cycles before it."""
     phase = ds["time"].values[window] / period(ds)
     return phase - math.floor(phase[0] + 1e-9)
+
+
+# --------------------------------------------------------------------------
+# The example sweeps a study starts from
+# --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SweepGrid:
+    """A sweep file's base (a file path or a table), [set] and axes."""
+
+    base: str | dict[str, Any]
+    sets: dict[str, Any]
+    axes: list[dict[str, Any]]
+
+
+def paper_sweep(sweep_file: Path) -> SweepGrid:
+    """Base, [set] (dotted keys) and axes of an example sweep file, read by
+    :func:`flexfin.sweep.load_sweep`; a base file's path made absolute."""
+    from flexfin.sweep import flatten_set, load_sweep
+
+    spec = load_sweep(sweep_file)
+    base = spec.base
+    if isinstance(base, str):
+        base = str((sweep_file.parent / base).resolve())
+    axes = [axis.model_dump(mode="python", exclude_none=True) for axis in spec.axis]
+    return SweepGrid(base, flatten_set(spec.set), axes)
+
+
+def base_case(base):
+    """The case of a sweep's base: a case file's path or a table."""
+    from flexfin.case import case_from_dict, load_case
+
+    return load_case(base) if isinstance(base, str) else case_from_dict(base)
+
+
+def study_label(base, sets: Mapping[str, Any]) -> str:
+    """The line that names a study's base case in its figure's title (its
+    flexible part left out: the study varies it)."""
+    import tomllib
+
+    from flexfin.plots import case_label
+
+    case = base_case(base).with_updates(dict(sets))
+    return case_label(tomllib.loads(case.to_toml()), flexible=False)

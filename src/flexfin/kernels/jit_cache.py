@@ -33,10 +33,11 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent
+PACKAGE = Path(__file__).resolve().parent.parent  # the flexfin package
 # The modules that define numba kernels (cache=True), and where the hash
 # of their sources is kept.
-SOURCES = ("chain_solve.py", "dense_solve.py", "structure.py", "kernels/__init__.py",
+SOURCES = ("structure/chain_solve.py", "fluid/dense_solve.py", "structure/chain.py",
+           "kernels/__init__.py",
            "kernels/body_kernels.py", "kernels/dispatch.py", "kernels/fmm.py", "kernels/near.py", "kernels/panels.py", "kernels/series.py",
            "kernels/tree.py", "kernels/vortices.py")
 STAMP = PACKAGE / "__pycache__" / "numba-sources.sha256"

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ConvergenceError
+from flexfin.errors import ConvergenceError
 
 SCHEMES = ("aitken", "fixed_point", "iqn")
 # The relaxed schemes take the structure's first answer as it is only when

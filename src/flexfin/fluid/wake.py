@@ -50,7 +50,7 @@ def _kept_order(kept: KeptOrder | None, count: int, points) -> KeptOrder:
     only cost a little speed."""
     if kept is not None and kept.order.size == count:
         return kept
-    from .kernels.fmm import kd_order  # numba: not for a wake's plain uses
+    from flexfin.kernels.fmm import kd_order  # numba: not for a wake's plain uses
 
     return KeptOrder(kd_order(np.ascontiguousarray(points())))
 

@@ -100,10 +100,10 @@ def steady_drag_coefficient(section: str, thickness: float, panels: int,
     symmetric at zero incidence, so the Kutta condition sheds nothing and
     the steady wake (one panel, 10^4 chords long) carries no strength.
     """
-    from flexfin.body import body_state, make_layout
-    from flexfin.fluid import PanelMethod, PotentialHistory
-    from flexfin.geometry import build_foil
-    from flexfin.wake import Wake
+    from flexfin.foil.body import body_state, make_layout
+    from flexfin.fluid.panel_method import PanelMethod, PotentialHistory
+    from flexfin.foil.geometry import build_foil
+    from flexfin.fluid.wake import Wake
 
     geometry = build_foil(1.0, section, thickness, panels, ())
     layout = make_layout(geometry, collocation_shift)
@@ -131,8 +131,8 @@ def thrust_scale(case) -> float:
 def strouhal(case) -> float:
     """St = f A / U of the case's prescribed motion, A the peak-to-peak
     trailing-edge excursion of the same foil made rigid (dimensionless)."""
-    from flexfin.metrics import rigid_te_amplitude
-    from flexfin.simulation import motion_of
+    from flexfin.results.metrics import rigid_te_amplitude
+    from flexfin.foil.kinematics import motion_of
 
     amplitude = rigid_te_amplitude(motion_of(case), case.foil.chord)
     return case.motion.frequency * amplitude / case.fluid.speed
@@ -171,6 +171,18 @@ def panel_error_estimates(case, panels: int, ct: float, cp: float,
     scale = max(abs(ct), 0.05 * abs(cp))
     ct_error = (abs(drag) / scale if scale > 0 else math.inf) + cp_error
     return {"Cp_panel_error_estimate": cp_error, "Ct_panel_error_estimate": ct_error}
+
+
+def panel_count(case) -> int:
+    """The body panels of ``case``: ``foil.panels``, or for ``"auto"`` the
+    count :func:`auto_panels` picks, the case's chain checked against it
+    (:meth:`flexfin.case.Case.check_panels`: a CaseError where its hinges
+    do not fit)."""
+    if case.foil.panels != "auto":
+        return case.foil.panels
+    panels = auto_panels(case)
+    case.check_panels(panels)
+    return panels
 
 
 def auto_panels(case) -> int:

@@ -3,7 +3,7 @@
 A :class:`Result` holds
 
 * ``metrics``: the cycle-averaged coefficients, keys :data:`METRIC_KEYS`
-  (docs/theory.md, Sec. 5; computed by :mod:`flexfin.metrics`);
+  (docs/theory.md, Sec. 5; computed by :mod:`flexfin.results.metrics`);
 * ``info``: run facts, at least :data:`INFO_KEYS`;
 * ``dataset``: an xarray Dataset of time histories (dimension ``time``,
   one row per fluid step) and the final body and wake geometry, built by
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ._version import __version__
+from flexfin._version import __version__
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -227,7 +227,7 @@ def metric_variables(metrics: Mapping[str, float]) -> dict[str, tuple]:
 
 
 def _history_variables(rec) -> dict[str, tuple]:
-    """The time-history variables of a run record (:class:`flexfin.record.Record`)."""
+    """The time-history variables of a run record (:class:`flexfin.simulation.record.Record`)."""
     import numpy as np
 
     theta = rec.theta
@@ -258,11 +258,11 @@ def _history_variables(rec) -> dict[str, tuple]:
 
 
 def _bending_variables(theta, breakpoints, chord: float, stiffness) -> dict[str, tuple]:
-    """How a flexible foil bends (:mod:`flexfin.bending`): the chord line's
+    """How a flexible foil bends (:mod:`flexfin.structure.bending`): the chord line's
     deflection w on the ``chord_x`` grid (every 0.05 c and every joint),
     each hinge's discrete curvature and, with ``stiffness``, the springs'
     bending energy."""
-    from flexfin import bending
+    from flexfin.structure import bending
 
     grid = bending.chord_grid(breakpoints)
     out = {
@@ -312,7 +312,7 @@ def history_dataset(rec, body, wake, attrs: Mapping[str, Any],
         coords["hinge"] = ("hinge", breakpoints[1:-1], {"units": "1", "long_name": "x/c of the hinge"})
         if len(breakpoints) > 2:
             chord = float(attrs.get("chord", 1.0))
-            from flexfin.bending import chord_grid
+            from flexfin.structure.bending import chord_grid
 
             data.update(_bending_variables(rec.theta, breakpoints, chord, stiffness))
             coords["chord_x"] = ("chord_x", chord_grid(breakpoints),

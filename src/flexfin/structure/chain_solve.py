@@ -51,7 +51,7 @@ import math
 import numpy as np
 from numba import njit
 
-from . import jit_cache  # noqa: F401  (a stale numba cache dropped before any kernel loads)
+from flexfin.kernels import jit_cache  # noqa: F401  (a stale numba cache dropped before any kernel loads)
 
 @njit(cache=True)
 def _joint_accelerations_into(th, dth, ddth, a0, lengths, ap):

@@ -1,7 +1,7 @@
 """The roll-up's wake-on-wake sum, started in a second thread as soon as a
 step begins, so that it runs while the main thread solves the flow.
 
-At step n the wake has m nodes (storage as in :mod:`flexfin.wake`: node 0
+At step n the wake has m nodes (storage as in :mod:`flexfin.fluid.wake`: node 0
 the oldest, node m - 1 on the trailing edge) and the roll-up moves the
 free nodes 0 .. m - 2 with the velocity there of the stream, the body and
 the wake's node vortices Gamma_k = mu_k - mu_(k-1) (Rankine cores).  Of
@@ -51,7 +51,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from . import kernels
+from flexfin import kernels
 
 # Fewest fixed vortices worth a hand-over to the worker thread (its cost,
 # some tens of microseconds, against a pairs-once sum of this many).

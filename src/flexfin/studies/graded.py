@@ -61,16 +61,16 @@ _LINEAR_S = tuple(float(s) for s in np.geomspace(20.0, 400.0, 25))
 
 def graded_study(paper, s_star_of: Callable[[Any], float] | None = None) -> dict[str, Any]:
     """Run the graded-profile sweep with the figures' runner and common case
-    keys (``paper``: :func:`flexfin.paper_figures.make_figures`' shared
+    keys (``paper``: :func:`flexfin.studies.paper.make_figures`' shared
     state: ``cfg``, ``runner``, ``out``, ``common``), draw
     ``graded_profiles.png`` and return the data (:func:`graded_data`).
     ``s_star_of``: case -> S* (default :func:`coupled_s_star`; tests pass a
     known one).  Full mode is a config without a resolution of its own."""
-    from flexfin.paper_figures import _base_case, _paper_sweep, _study_label
-    from flexfin.studies import examples_dir
+    from flexfin.studies.runner import base_case, paper_sweep, study_label
+    from flexfin.studies.runner import examples_dir
 
     s_star_of = s_star_of or coupled_s_star
-    grid = _paper_sweep(examples_dir(paper.cfg.examples) / SWEEP)
+    grid = paper_sweep(examples_dir(paper.cfg.examples) / SWEEP)
     full = not paper.cfg.resolution
     axes = grid.axes if full else [_quick_axis(a) for a in grid.axes]
     ds, _ = paper.runner.run(Path(SWEEP).stem, grid.base, {**grid.sets, **paper.common}, axes,
@@ -78,13 +78,13 @@ def graded_study(paper, s_star_of: Callable[[Any], float] | None = None) -> dict
     profiles = _profile_updates(grid.axes)
     # S* and the linear curves at the sweep's own resolution (the linear
     # model has no time step; panels as in the file).
-    cases = {name: _base_case(grid.base).with_updates({**grid.sets, **upd})
+    cases = {name: base_case(grid.base).with_updates({**grid.sets, **upd})
              for name, upd in profiles.items()}
     s_star = {name: s_star_of(case) for name, case in cases.items()}
     linear = {name: linear_curves(case, _LINEAR_S) for name, case in cases.items()}
     data = graded_data(_sweep_curves(ds), s_star, linear,
                        source="time_domain" if full else "linear")
-    data["case"] = _study_label(grid.base, {**grid.sets, **paper.common})
+    data["case"] = study_label(grid.base, {**grid.sets, **paper.common})
     mark = f"{paper.cfg.tag} (coarse)" if paper.cfg.tag else None
     plot_graded_profiles(data, Path(paper.out) / "graded_profiles.png", mark=mark)
     return data

@@ -20,19 +20,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
-from .body import BodyState
+from flexfin import kernels
+from flexfin.foil.body import BodyState
 
 
 def added_mass(fluid, layout, body: BodyState, wake) -> np.ndarray:
     """M_a (n_passive, n_passive) [kg m] of the body ``body`` in the flow
-    solver ``fluid`` (a :class:`flexfin.fluid.PanelMethod`), its Kutta panel
+    solver ``fluid`` (a :class:`flexfin.fluid.panel_method.PanelMethod`), its Kutta panel
     from ``wake``: one factorization of the Dirichlet system with the
     explicit Kutta condition and one right-hand side per passive element.
 
     The generalized force of panel forces F_p is sum_p F_p . V_p^(i), V^(i)
     the panel velocities of a unit rate of element i (virtual work,
-    :func:`flexfin.body.generalized_forces`), so with F_p = rho dmu_j L_p n_p
+    :func:`flexfin.foil.body.generalized_forces`), so with F_p = rho dmu_j L_p n_p
 
         M_a[i, j] = -rho sum_p sigma_i[p] L_p dmu_j[p],
 

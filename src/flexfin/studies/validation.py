@@ -2,7 +2,7 @@
 
 Garrick pure heave and pure pitch at small amplitude, the rigid limit of a
 very stiff hinge and the energy balance of a damped hinge (what runs: a
-:class:`flexfin.studies.ValidationConfig`); writes ``validation_report.md``,
+:class:`flexfin.studies.runner.ValidationConfig`); writes ``validation_report.md``,
 ``validation_data.json``, ``validation_garrick.png`` and
 ``validation_energy.png``. docs/validation.md discusses the results.
 """
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from flexfin.results import last_cycles
-from flexfin.studies import (StudyRunner, ValidationConfig, cycle_phase, examples_dir,
+from flexfin.results.result import last_cycles
+from flexfin.studies.runner import (StudyRunner, ValidationConfig, cycle_phase, examples_dir,
                              full_validation_config, json_ready, provenance, write_json)
 
 __all__ = ["run_validation", "VALIDATION_FILES"]
@@ -155,7 +155,7 @@ def _energy_balance(cfg: ValidationConfig, runner: StudyRunner, base: str,
     """Actuator power against fluid power plus the damper's loss, for a
     damped hinge; draws the powers over the last cycle to ``plot_path``."""
     from flexfin.plots import plot_energy_balance
-    from flexfin.results import open_result
+    from flexfin.results.result import open_result
 
     ds, folder = runner.run("energy_balance", base, {**flex_sets, **dict(cfg.energy_resolution)},
                             [{"name": "foil_kind", "key": "hinge",

@@ -19,25 +19,25 @@ from typing import TYPE_CHECKING
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .added_mass import added_mass
-from .beam import uniform_mass_properties
-from .body import BodyState, body_state, generalized_forces, make_layout
-from .errors import RunInterrupted, SimulationError
-from .coupling import Coupler
-from .discretization import panel_error_estimates, steady_drag_coefficient
-from .fluid import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
-from .geometry import build_foil, section_area_properties
-from .structure import (FOLD_LIMIT_DEG, Chain, ChainState, actuator_load, advance_chain,
+from flexfin.coupling.added_mass import added_mass
+from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
+from flexfin.errors import RunInterrupted, SimulationError
+from flexfin.coupling.schemes import Coupler
+from flexfin.fluid.discretization import (panel_count, panel_error_estimates,
+                                          steady_drag_coefficient)
+from flexfin.fluid.panel_method import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
+from flexfin.foil.geometry import build_foil
+from flexfin.structure.chain import (FOLD_LIMIT_DEG, ChainState, make_chain, actuator_load, advance_chain,
                         damping_power, folding_note, initial_chain_state,
                         largest_hinge_deflection, rigid_chain_state)
-from .kinematics import PitchHeave, Pose
-from .kutta import te_path_direction
-from .metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
-from .record import Record, Step
-from .results import Result, history_dataset
-from .rollup import SelfSumAhead
-from .step_bar import step_bar
-from .wake import Wake
+from flexfin.foil.kinematics import Pose, motion_of
+from flexfin.fluid.kutta import te_path_direction
+from flexfin.results.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+from flexfin.simulation.record import Record, Step
+from flexfin.results.result import Result, history_dataset
+from flexfin.fluid.rollup import SelfSumAhead
+from flexfin.simulation.progress import step_bar
+from flexfin.fluid.wake import Wake
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -82,13 +82,6 @@ def _failed_quantity(exc: BaseException, phase: str) -> str | None:
     return f"{phase}: {'overflow' if isinstance(exc, OverflowError) else 'arithmetic'}"
 
 
-def motion_of(case) -> PitchHeave:
-    m = case.motion
-    return PitchHeave(frequency=m.frequency, pitch_amplitude=math.radians(m.pitch_amplitude_deg),
-                      heave_amplitude=m.heave_amplitude, heave_phase=math.radians(m.heave_phase_deg),
-                      pivot=m.pivot * case.foil.chord)
-
-
 class Simulation:
     """Everything fixed for one run, and the loop that advances it."""
 
@@ -96,7 +89,7 @@ class Simulation:
         self.case = case
         foil, solver = case.foil, case.solver
         hinges = tuple(h.position for h in case.hinges)
-        self.geometry = build_foil(foil.chord, foil.section, foil.thickness, case.panel_count, hinges)
+        self.geometry = build_foil(foil.chord, foil.section, foil.thickness, panel_count(case), hinges)
         self.layout = make_layout(self.geometry, solver.collocation_shift)
         self.motion = motion_of(case)
         self.speed = case.fluid.speed
@@ -293,7 +286,7 @@ class Simulation:
         """Straight chain moving with the driven element at t = 0; the first
         flow solve gives the loads that set the initial accelerations,
         (I + M_a) Theta'' = Q + M_a Theta''_rigid (:func:`initial_chain_state`,
-        M_a from :func:`flexfin.added_mass.added_mass`)."""
+        M_a from :func:`flexfin.coupling.added_mass.added_mass`)."""
         body, pose, sol = self._flow_at(0.0, wake, history)
         q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
         added = added_mass(self.fluid, self.layout, body, wake) if self.partitioned else None
@@ -398,7 +391,7 @@ class Simulation:
         Kutta panel is a fraction of the distance the flow leaves the
         trailing edge in one step.  The wake's sum on its fixed vortices
         comes from ``ahead`` where it was started for this step
-        (:mod:`flexfin.rollup`)."""
+        (:mod:`flexfin.fluid.rollup`)."""
         m = wake.n_nodes
         free = wake.nodes[: m - 1]
         # While the worker still sums the wake's vortices, the body's terms
@@ -571,26 +564,6 @@ class DeferredResult(Result):
 
     def __reduce__(self):
         return (Result, (self.metrics, self.info, self.dataset))
-
-
-def make_chain(case, geometry) -> Chain:
-    """Mass properties of every element (section area between hinges times
-    the structure density, or a [beam]'s uniform mass per unit length) and
-    the hinge springs of the case."""
-    n_el = geometry.n_elements
-    stiffness = np.zeros(n_el)
-    damping = np.zeros(n_el)
-    stiffness[1:] = case.hinge_stiffnesses()
-    damping[1:] = [h.damping for h in case.hinges]
-    lengths = np.diff(geometry.breakpoints) * geometry.chord
-    if case.beam is not None and case.beam.mass_ratio is not None:
-        per_length = case.beam.mass_ratio * case.fluid.density * case.foil.chord
-        mass, static, inertia = uniform_mass_properties(lengths, per_length)
-    else:
-        props = np.array(section_area_properties(geometry)) * case.foil.density
-        mass, static, inertia = props[:, 0], props[:, 1], props[:, 2]
-    return Chain(lengths=lengths, mass=mass, static=static, inertia=inertia,
-                 stiffness=stiffness, damping=damping)
 
 
 def simulate(case, progress: bool | None = None,

@@ -16,7 +16,7 @@ the joints is the whole shape.
 
 Hinge i (between elements i - 1 and i) turns by phi_i = theta_i - theta_{i-1}.
 Its discrete curvature is that turn over the hinge's share of the chord
-(the same share a ``[beam]`` uses for its springs, :func:`flexfin.beam.hinge_shares`),
+(the same share a ``[beam]`` uses for its springs, :func:`flexfin.structure.beam.hinge_shares`),
 
     kappa_i = phi_i / (l_i c),   l_i = (x_{i+1} - x_{i-1}) / 2,  x_0 = x_1,  x_{N+1} = 1   [1/m],
 
@@ -61,7 +61,7 @@ def deflection(theta, breakpoints, chord: float, x_over_c) -> np.ndarray:
 def hinge_curvature(theta, breakpoints, chord: float) -> np.ndarray:
     """kappa_i [1/m] of every hinge for every row of ``theta``: the hinge's
     turn over its share of the chord (module docstring). (n_time, n_hinges)."""
-    from flexfin.beam import hinge_shares
+    from flexfin.structure.beam import hinge_shares
 
     theta = np.atleast_2d(np.asarray(theta, dtype=float))
     positions = np.asarray(breakpoints, dtype=float)[1:-1]

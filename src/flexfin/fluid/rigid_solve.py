@@ -3,8 +3,8 @@
 For a foil whose panels all ride on one rigid element the doublet and
 source influence matrices D and S do not change with the pose (they are
 invariant under a rigid motion), so D is inverted once
-(:func:`flexfin.dense_solve._inverse`) and each step's system
-(D + K e^T) mu = -S sigma - phi_w (``flexfin.fluid``, the explicit Kutta
+(:func:`flexfin.fluid.dense_solve._inverse`) and each step's system
+(D + K e^T) mu = -S sigma - phi_w (``flexfin.fluid.panel_method``, the explicit Kutta
 condition, e = e_(N-1) - e_0, K the Kutta panel's column) is solved by
 Sherman-Morrison:
 
@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dense_solve import _inverse
+from flexfin.fluid.dense_solve import _inverse
 
 # sigma is taken to lie in the rigid span where its residual is at most
 # this times max(|sigma|, |U|) (rounding of sigma itself: ~1e-16).

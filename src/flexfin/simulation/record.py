@@ -1,8 +1,8 @@
 """What one run keeps of its steps: :class:`Record`, the preallocated time
-histories (one row per fluid step, written by :class:`flexfin.simulation.Simulation`,
-turned into the run's Dataset by :func:`flexfin.results.history_dataset`),
+histories (one row per fluid step, written by :class:`flexfin.simulation.loop.Simulation`,
+turned into the run's Dataset by :func:`flexfin.results.result.history_dataset`),
 and :class:`Step`, one finished step as an observer of
-:meth:`flexfin.simulation.Simulation.run` receives it."""
+:meth:`flexfin.simulation.loop.Simulation.run` receives it."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .body import BodyState
-from .fluid import FluidSolution
-from .kinematics import Pose
-from .structure import ChainState
-from .wake import Wake
+from flexfin.foil.body import BodyState
+from flexfin.fluid.panel_method import FluidSolution
+from flexfin.foil.kinematics import Pose
+from flexfin.structure.chain import ChainState
+from flexfin.fluid.wake import Wake
 
 
 @dataclass
@@ -53,13 +53,13 @@ class Step:
     observer.
 
     n, t : step index and time t = n dt [s].
-    body : the body at t (:class:`flexfin.body.BodyState`).
-    pose : the driven element's pose at t (:class:`flexfin.kinematics.Pose`).
-    solution : the flow at t (:class:`flexfin.fluid.FluidSolution`).
+    body : the body at t (:class:`flexfin.foil.body.BodyState`).
+    pose : the driven element's pose at t (:class:`flexfin.foil.kinematics.Pose`).
+    solution : the flow at t (:class:`flexfin.fluid.panel_method.FluidSolution`).
     wake : the run's wake, with the Kutta panel of this step (strength set);
         the same object every step, rolled up after the call: copy what
         you keep.
-    chain : the hinge chain's state at t (:class:`flexfin.structure.ChainState`).
+    chain : the hinge chain's state at t (:class:`flexfin.structure.chain.ChainState`).
     iterations : coupling evaluations of the step (1 for a rigid foil).
     """
 

@@ -14,7 +14,7 @@ import scipy.linalg as sla
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-from . import jit_cache  # noqa: F401  (a stale numba cache dropped before any kernel loads)
+from flexfin.kernels import jit_cache  # noqa: F401  (a stale numba cache dropped before any kernel loads)
 
 # LAPACK sgetrs(trans, n, nrhs, a, lda, ipiv, b, ldb, info), every argument
 # by reference (Fortran), from scipy's Cython LAPACK: a symbol by name (not

@@ -12,7 +12,7 @@ mass_ratio 1 -- three models of the same plate:
   :func:`flexfin.linear.maps.linear_map`; about a second);
 * squares: the time-domain solver at small amplitude (0.1 deg pitch, heave
   h0/c = 0.002), the cases of the slow test (Ct corrected for the panels'
-  steady drag, :func:`flexfin.discretization.steady_drag_coefficient`);
+  steady drag, :func:`flexfin.fluid.discretization.steady_drag_coefficient`);
   one to two minutes each, so only in full mode.  The point below
   resonance is a damped plate (Kelvin-Voigt tau = 0.05 s, at three times
   the amplitude, its Ct and Cp scaled back): a cross marks the theory of
@@ -98,14 +98,14 @@ def time_domain_point(motion: str, S: float, hinges: int, damping: float,
     the figure's amplitude, Ct corrected for the panels' steady drag (the
     section at rest; amplitude^0 against the thrust's amplitude^2), Ct and
     Cp brought back to the figure's amplitude (/ scale^2)."""
-    from flexfin.discretization import steady_drag_coefficient
-    from flexfin.simulation import simulate
+    from flexfin.fluid.discretization import panel_count, steady_drag_coefficient
+    from flexfin.simulation.loop import simulate
 
     cycles = 10 if damping else 8
     solver = {**TIME_DOMAIN_SOLVER, "max_cycles": cycles, "min_cycles": cycles}
     case = plate_case(motion, S, hinges, damping, solver=solver, scale=scale)
     m = simulate(case, progress=False).metrics
-    drag = steady_drag_coefficient(case.foil.section, case.foil.thickness, case.panel_count)
+    drag = steady_drag_coefficient(case.foil.section, case.foil.thickness, panel_count(case))
     from flexfin.theory.plate import plate_metrics
 
     theory = plate_metrics(case)  # the same plate, its damping included
@@ -178,7 +178,7 @@ def plate_theory_study(out_dir, quick: bool = False, mark: str | None = None) ->
 
 
 def plate_study(paper) -> dict[str, Any]:
-    """:func:`plate_theory_study` with :func:`flexfin.paper_figures.make_figures`'
+    """:func:`plate_theory_study` with :func:`flexfin.studies.paper.make_figures`'
     shared state ``paper`` (``cfg``, ``out``): full mode (a config without a
     resolution of its own) adds the time-domain points; otherwise the
     figure is stamped as coarse like the other studies'.  The time-domain

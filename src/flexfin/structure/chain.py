@@ -25,7 +25,7 @@ with R_j = sum_{i >= j} m_i a_{G_i} the inertial force of the tail from
 element j on, a_{G_i} = a_{P_i} + d_i (theta_i'' w_i - theta_i'^2 u_i), and
 Q_e the generalized fluid force on theta_e: the fluid moment about P_e of
 element e's panels plus L_e w_e . (fluid force on all elements behind e)
-(:func:`flexfin.body.generalized_forces`, by virtual work of the surface).
+(:func:`flexfin.foil.body.generalized_forces`, by virtual work of the surface).
 Linearized about a straight chain this is the paper's Eq. 4 with I the
 (full, symmetric) inertia matrix, K = [[k1 + k2, -k2], [-k2, k2]] and C alike
 on the absolute angles; the inertial coupling terms are the paper's N_i, N_h.
@@ -34,7 +34,7 @@ Time integration
 ----------------
 Trapezoidal rule (Newmark average acceleration, the paper's Eqs. 6-9) with
 N_s sub-steps per fluid step; at each sub-step the implicit equations are
-solved for the whole chain at once by Newton steps (:mod:`flexfin.chain_solve`),
+solved for the whole chain at once by Newton steps (:mod:`flexfin.structure.chain_solve`),
 until no angle changes by more than ``CHAIN_TOL``.  The paper's Gauss-Seidel
 sweeps (Eq. 10) are ``solver="gauss_seidel"``: identical for one passive
 element, they stall or diverge for many short, stiff, light elements.
@@ -72,7 +72,9 @@ from functools import cached_property
 import numpy as np
 from numba import njit
 
-from .chain_solve import (_joint_accelerations, _mass_matrix, _tail_inertial_forces,
+from flexfin.foil.geometry import section_area_properties
+from flexfin.structure.beam import uniform_mass_properties
+from flexfin.structure.chain_solve import (_joint_accelerations, _mass_matrix, _tail_inertial_forces,
                           chain_residual, integrate, integrate_added, integrate_gauss_seidel,
                           integrate_gauss_seidel_added, step_bdf_added)
 
@@ -277,14 +279,14 @@ def advance_chain(chain: Chain, prev: "ChainState", driven, q_end: np.ndarray, d
                   acc_end: np.ndarray | None = None) -> ChainState:
     """Integrate the chain over one fluid step from ``prev``; ``driven`` are
     the driven element's arrays at the sub-step times (see
-    :meth:`flexfin.kinematics.PitchHeave.driven_arrays`).
+    :meth:`flexfin.foil.kinematics.PitchHeave.driven_arrays`).
 
     The fluid load across the step is ``load_across_step``: the linear
     interpolation from ``q_start`` (default: ``prev.load``, or the load
     the previous state's accelerations imply) to ``q_end``, shifted so that
     its impulse is the damped second-order quadrature of the module
     docstring.  ``solver``: ``"newton"`` (the whole chain at once,
-    :func:`flexfin.chain_solve.integrate`) or ``"gauss_seidel"`` (the
+    :func:`flexfin.structure.chain_solve.integrate`) or ``"gauss_seidel"`` (the
     paper's Eq. 10, element by element; it fails for many elements).
 
     ``added`` (n-1, n-1) [kg m] and ``acc_end`` (n-1,) [rad/s^2]: the
@@ -323,7 +325,7 @@ def _advance_backward(chain: Chain, prev: ChainState, driven, q_end, dt: float, 
                       added: np.ndarray, acc_end: np.ndarray) -> ChainState:
     """One BDF2 step of the chain with the added mass in the structure
     (BDF1 where ``prev`` has no earlier step: the run's first step), by
-    :func:`flexfin.chain_solve.step_bdf_added`.
+    :func:`flexfin.structure.chain_solve.step_bdf_added`.
 
     Why not the trapezoid: at the coupled fixed point the added-mass force
     M_a (Theta'' - A) leaves the true fluid reaction -M_t A on the
@@ -426,3 +428,23 @@ def folding_note(th: np.ndarray) -> str:
     return (f"; hinge {hinge} was bent by {deg:.0f} deg: the plate is folding over "
             f"(a structural divergence of its softest part, not a numerical failure: "
             f"stiffen it or reduce the motion)")
+
+
+def make_chain(case, geometry) -> Chain:
+    """Mass properties of every element (section area between hinges times
+    the structure density, or a [beam]'s uniform mass per unit length) and
+    the hinge springs of the case."""
+    n_el = geometry.n_elements
+    stiffness = np.zeros(n_el)
+    damping = np.zeros(n_el)
+    stiffness[1:] = case.hinge_stiffnesses()
+    damping[1:] = [h.damping for h in case.hinges]
+    lengths = np.diff(geometry.breakpoints) * geometry.chord
+    if case.beam is not None and case.beam.mass_ratio is not None:
+        per_length = case.beam.mass_ratio * case.fluid.density * case.foil.chord
+        mass, static, inertia = uniform_mass_properties(lengths, per_length)
+    else:
+        props = np.array(section_area_properties(geometry)) * case.foil.density
+        mass, static, inertia = props[:, 0], props[:, 1], props[:, 2]
+    return Chain(lengths=lengths, mass=mass, static=static, inertia=inertia,
+                 stiffness=stiffness, damping=damping)

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flexfin.results import last_cycles, period
-from flexfin.simulation import Simulation
+from flexfin.results.result import last_cycles, period
+from flexfin.simulation.loop import Simulation
 
 __all__ = ["Frame", "FrameRecorder", "record", "last_cycles_frames", "saved_frames", "render",
            "render_run", "save_with_frames", "frames_from_dataset", "has_frames", "ffmpeg_exe"]
@@ -51,7 +51,7 @@ class Frame:
 
 
 class FrameRecorder:
-    """An observer for :meth:`flexfin.simulation.Simulation.run` that keeps
+    """An observer for :meth:`flexfin.simulation.loop.Simulation.run` that keeps
     snapshots of the last ``cycles`` cycles, about ``frames_per_cycle`` per
     cycle (every ``stride``-th step)."""
 
@@ -85,7 +85,7 @@ def record(case, cycles: int = 1, frames_per_cycle: int | None = 60, progress=No
 
 def last_cycles_frames(frames: list[Frame], ds, cycles: int = 1) -> list[Frame]:
     """The frames within the last ``cycles`` whole cycles of the run ``ds``
-    (:func:`flexfin.results.last_cycles`; half a step of slack); all of
+    (:func:`flexfin.results.result.last_cycles`; half a step of slack); all of
     them if that would leave none."""
     times = ds["time"].values
     if not frames or times.size == 0:
@@ -107,7 +107,7 @@ def saved_frames(ds, cycles: int = 1) -> list[Frame]:
 
 def save_with_frames(result, frames: list[Frame], path) -> Path:
     """Write the result with the snapshots (see the module docstring)."""
-    from flexfin.results import Result
+    from flexfin.results.result import Result
 
     n = len(frames)
     chords = [f.chord for f in frames if f.chord is not None]
@@ -255,7 +255,7 @@ class _Renderer:
 
     def _draw_chord(self, f: Frame) -> float:
         """Draw the bent chord line and the driven element's line; return the
-        TE's deflection w [m], its distance from that line (flexfin.bending)."""
+        TE's deflection w [m], its distance from that line (flexfin.structure.bending)."""
         c, p = self.chord, f.chord
         self.chord_line.set_data(p[:, 0] / c, p[:, 1] / c)
         # The driven element: LE to the first hinge (a zero-length one, a

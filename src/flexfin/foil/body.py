@@ -9,7 +9,7 @@ with body coordinates (x, y) sits at
 
 phi = w . theta the angle of its thickness offset: theta_e away from the
 hinges, blended between the two elements within about a thickness of a
-hinge (:func:`flexfin.geometry.hinge_blend_weights`; the node on the hinge
+hinge (:func:`flexfin.foil.geometry.hinge_blend_weights`; the node on the hinge
 takes the bisector, (theta_h + theta_{h+1})/2), so the surface bends
 smoothly over that length instead of folding at the hinge.  It moves with
 V = V_{P_e} + theta_e' z x R(theta_e)(x - lambda_e c, 0) + phi' z x R(phi)(0, y).  Panel mid-points move with the mean velocity of
@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import FoilGeometry
-from .kernels.body_kernels import element_loads, place_body
+from flexfin.foil.geometry import FoilGeometry
+from flexfin.kernels.body_kernels import element_loads, place_body
 
 
 @dataclass(frozen=True)

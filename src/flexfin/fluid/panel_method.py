@@ -43,15 +43,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels, kutta, rollup
-from .body import BodyState
-# Also named as flexfin.fluid.* by callers and tests.
-from .dense_solve import (_inverse, _lu_factor, _lu_solve, _single_factors,  # noqa: F401
+from flexfin import kernels
+
+from flexfin.fluid import kutta
+
+from flexfin.fluid import rollup
+from flexfin.foil.body import BodyState
+# Also named as flexfin.fluid.panel_method.* by callers and tests.
+from flexfin.fluid.dense_solve import (_inverse, _lu_factor, _lu_solve, _single_factors,  # noqa: F401
                           preconditioned_gmres, single_precision)
-from .near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
+from flexfin.fluid.near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
                         cut_correction)
-from .rigid_solve import RigidSolve
-from .row_share import RowShare
+from flexfin.fluid.rigid_solve import RigidSolve
+from flexfin.fluid.row_share import RowShare
 
 
 @dataclass(frozen=True)
@@ -380,7 +384,7 @@ class PanelMethod:
         (2 pi |c - z_j|^2) of the end vortices' direct sum).
 
         ``panels``: copies of ``wake.free_panels()`` (q1, q2, mu) to sum
-        instead of the wake's own arrays, for a second thread (flexfin.rollup,
+        instead of the wake's own arrays, for a second thread (flexfin.fluid.rollup,
         ``SelfSumAhead.run_ahead``) while the main thread goes on; their k-d
         order is then made from them (the same as the wake's)."""
         q1, q2, mu = wake.free_panels() if panels is None else panels
@@ -582,7 +586,7 @@ class PanelMethod:
         roll-up) the body's and the wake's sums share one parallel region
         (``kernels.rollup_sums``).  A run's roll-up comes from
         :meth:`rollup_velocity` instead wherever the wake's sum was started
-        ahead in a second thread (:mod:`flexfin.rollup`); this is the
+        ahead in a second thread (:mod:`flexfin.fluid.rollup`); this is the
         roll-up of a one-thread process and of a run's first steps."""
         vel = np.broadcast_to(self.freestream, points.shape).copy()
         # body_vortices puts node k's vortex at panel k's first end, q1_k
@@ -608,7 +612,7 @@ class PanelMethod:
         """Fluid velocity [m/s] at the wake's free nodes 0 .. m - 2 (the
         roll-up, as :meth:`field_velocity` there) from ``fixed`` (m - 2, 2),
         the velocity at nodes 0 .. m - 3 of their own vortices (S of
-        :mod:`flexfin.rollup`, summed ahead): adds the stream, the body's
+        :mod:`flexfin.fluid.rollup`, summed ahead): adds the stream, the body's
         terms (``from_body``, :meth:`rollup_body_terms`, where they were
         summed already), node m - 2's vortex at the others and theirs at
         node m - 2."""

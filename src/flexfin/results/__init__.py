@@ -1,0 +1,6 @@
+"""What a run returns: the Result, its Dataset and NetCDF layout, and the
+metrics (cycle means, coefficients, the periodicity test).
+
+Modules: ``result`` (Result, open_result, the history Dataset),
+``metrics`` (the paper's Eqs. 2-3 and the periodicity test).
+"""

@@ -1,0 +1,6 @@
+"""The one time loop: kinematics, coupled flow and structure, record, shed
+and roll up the wake, until periodic; the record and the progress bar.
+
+Modules: ``loop`` (Simulation, simulate), ``record`` (time histories of a
+run), ``progress`` (the step bar).
+"""

@@ -121,6 +121,7 @@ def _warm_fmm() -> None:
     call of a process otherwise lands in the timed run (~0.7 s from a warm
     cache, ~27 s of compiling from a cold one)."""
     import numpy as np
+
     from flexfin.kernels import fmm
 
     for n in (64, 2000):  # 2000^2 pairs: the two-thread walks too

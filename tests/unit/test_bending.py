@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from flexfin.structure import bending
 from flexfin.case import case_from_dict
 from flexfin.results.result import last_cycles
 from flexfin.simulation.loop import simulate
+from flexfin.structure import bending
 
 TINY = {"steps_per_cycle": 20, "max_cycles": 8, "min_cycles": 2}
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from flexfin.foil.body import body_state, make_layout
 from flexfin.fluid.dense_solve import _lu_factor, single_precision
 from flexfin.fluid.panel_method import PanelMethod, preconditioned_gmres
+from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil
 
 BOUND = 1e-11  # forward error, relative
@@ -168,10 +168,9 @@ def test_a_run_that_refactorizes_behind_gives_the_same_numbers_each_time(monkeyp
     import threading
     from pathlib import Path
 
-    from flexfin.fluid import panel_method as fluid
-
-    from flexfin.fluid import rollup
     from flexfin.case import load_case
+    from flexfin.fluid import panel_method as fluid
+    from flexfin.fluid import rollup
     from flexfin.simulation.loop import Simulation
 
     root = Path(__file__).resolve().parents[2]

@@ -7,15 +7,26 @@ import numpy as np
 import pytest
 
 import flexfin
-from flexfin.errors import CaseError
 from flexfin.case.model import case_from_dict
-from flexfin.fluid.discretization import (AUTO_CEILING, AUTO_CP_TARGET, AUTO_FLOOR, AUTO_FRACTION,
-                                    AUTO_STEP, CP_ERROR_TABLE, CP_TABLE_PANELS,
-                                    CP_TABLE_STROUHAL, CP_TABLE_THICKNESS, auto_panels,
-                                    cp_panel_error, steady_drag_coefficient, strouhal,
-                                    thrust_scale)
-from flexfin.fluid.discretization import _cp_panels
-from flexfin.fluid.discretization import panel_count
+from flexfin.errors import CaseError
+from flexfin.fluid.discretization import (
+    AUTO_CEILING,
+    AUTO_CP_TARGET,
+    AUTO_FLOOR,
+    AUTO_FRACTION,
+    AUTO_STEP,
+    CP_ERROR_TABLE,
+    CP_TABLE_PANELS,
+    CP_TABLE_STROUHAL,
+    CP_TABLE_THICKNESS,
+    _cp_panels,
+    auto_panels,
+    cp_panel_error,
+    panel_count,
+    steady_drag_coefficient,
+    strouhal,
+    thrust_scale,
+)
 
 
 def thin_pitch(**solver):

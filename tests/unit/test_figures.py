@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from flexfin.studies import paper as paper_figures
-
-from flexfin.studies import runner as studies
 from flexfin.cli import app
+from flexfin.studies import paper as paper_figures
+from flexfin.studies import runner as studies
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexfin.foil.body import body_state, make_layout
 from flexfin.fluid.panel_method import PanelMethod, PotentialHistory, surface_derivative
-from flexfin.foil.geometry import build_foil
 from flexfin.fluid.wake import Wake
+from flexfin.foil.body import body_state, make_layout
+from flexfin.foil.geometry import build_foil
 
 
 def test_the_surface_derivative_is_second_order_on_a_nonuniform_loop():

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from flexfin import kernels
-from flexfin.foil.body import body_state, make_layout
 from flexfin.case import load_case
 from flexfin.fluid.panel_method import REUSE_ANGLE, PanelMethod
+from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil
 from flexfin.simulation.loop import Simulation
 

@@ -9,8 +9,13 @@ import pytest
 
 from flexfin.case import case_from_dict
 from flexfin.errors import CaseError
-from flexfin.fluid.kutta import (KuttaError, PRESSURE_TOLERANCE, solve_pressure_kutta,
-                           te_path_direction, te_pressure_jump)
+from flexfin.fluid.kutta import (
+    PRESSURE_TOLERANCE,
+    KuttaError,
+    solve_pressure_kutta,
+    te_path_direction,
+    te_pressure_jump,
+)
 from flexfin.simulation.loop import simulate
 
 # The default fluid: rho = 1000 kg/m^3, U = 0.1 m/s.

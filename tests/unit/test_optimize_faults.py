@@ -182,7 +182,6 @@ def test_optimize_onto_a_full_disk_says_one_line_exits_1_and_leaves_no_half_file
     import sys
 
     import xarray as xr
-
     from test_sweep_faults import fill, mounted_tmpfs
 
     spec = opt_file(tmp_path)

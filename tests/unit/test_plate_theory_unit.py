@@ -10,11 +10,15 @@ import math
 import numpy as np
 import pytest
 
-from flexfin.structure.beam import StiffnessProfile
 from flexfin.case import case_from_dict
+from flexfin.structure.beam import StiffnessProfile
 from flexfin.theory import garrick
-from flexfin.theory.plate import (clamped_free_beta, flexible_plate, plate_from_case,
-                                  vacuum_frequencies)
+from flexfin.theory.plate import (
+    clamped_free_beta,
+    flexible_plate,
+    plate_from_case,
+    vacuum_frequencies,
+)
 
 C, U, RHO = 0.1, 0.1, 1000.0
 MOTIONS = {

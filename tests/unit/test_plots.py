@@ -12,10 +12,11 @@ from matplotlib.figure import Figure
 
 import flexfin
 from flexfin import plots
-from flexfin.studies import animate
-from flexfin.plots import run as plot_run, study as plot_study
 from flexfin.case import case_from_dict
+from flexfin.plots import run as plot_run
+from flexfin.plots import study as plot_study
 from flexfin.simulation.loop import simulate
+from flexfin.studies import animate
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TINY = {"steps_per_cycle": 20, "max_cycles": 2, "min_cycles": 2}

@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from flexfin.results.result import (INFO_KEYS, METRIC_KEYS, Result, last_cycles, open_result, period,
-                             read_summary)
+from flexfin.results.result import (
+    INFO_KEYS,
+    METRIC_KEYS,
+    Result,
+    last_cycles,
+    open_result,
+    period,
+    read_summary,
+)
 
 
 def _result(n_time=50, spc=20) -> Result:

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexfin.fluid import rigid_solve
-from flexfin.foil.body import body_state, make_layout
 from flexfin.case import load_case
+from flexfin.fluid import rigid_solve
+from flexfin.fluid.rigid_solve import RigidSolve
+from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil
 from flexfin.kernels import panel_potential_matrices
-from flexfin.fluid.rigid_solve import RigidSolve
 from flexfin.simulation.loop import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

@@ -7,7 +7,7 @@ import pytest
 
 from flexfin.case import case_from_dict
 from flexfin.errors import SimulationError
-from flexfin.kernels import vortex_velocity_sum, source_velocity_sum
+from flexfin.kernels import source_velocity_sum, vortex_velocity_sum
 from flexfin.results.result import open_result
 from flexfin.simulation.loop import Simulation, simulate
 

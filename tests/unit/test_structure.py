@@ -8,8 +8,7 @@ import pytest
 
 from flexfin.case import case_from_dict
 from flexfin.foil.geometry import build_foil, section_area_properties
-from flexfin.structure.chain import make_chain
-from flexfin.structure.chain import ChainState, advance_chain
+from flexfin.structure.chain import ChainState, advance_chain, make_chain
 
 
 def chain_for(hinges, stiffness, damping=0.0, panels=100):

@@ -29,8 +29,7 @@ import flexfin
 from flexfin.cli import app
 from flexfin.errors import SimulationError
 from flexfin.results.result import Result, open_result
-from flexfin.sweep import (SweepError, case_id, load_sweep, open_sweep, plan_sweep,
-                           run_sweep)
+from flexfin.sweep import SweepError, case_id, load_sweep, open_sweep, plan_sweep, run_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

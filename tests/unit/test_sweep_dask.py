@@ -410,9 +410,8 @@ def test_a_case_on_a_dask_worker_runs_with_the_planned_numba_threads(monkeypatch
     """run_case_on_dask sets the task thread's numba threads from the plan
     (one where the worker is not in it), restores them after, and leaves
     them alone where the worker's environment sets NUMBA_NUM_THREADS."""
-    import numba
-
     import distributed
+    import numba
 
     from flexfin.sweep.executors import run_case_on_dask
     from flexfin.sweep.task import Task

@@ -21,10 +21,9 @@ import time
 from pathlib import Path
 
 import pytest
+from test_sweep import fake_runner, freq_sweep  # noqa: E402 (tests/unit is on the path)
 
 from flexfin.sweep import SweepError, plan_sweep, run_sweep
-
-from test_sweep import fake_runner, freq_sweep  # noqa: E402 (tests/unit is on the path)
 
 
 def flexfin(*args: str, cwd: Path | None = None, timeout: float = 120):

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
+from flexfin.fluid.wake import Wake
 from flexfin.kernels import vortex_velocity_direct, vortex_velocity_sum, vortex_velocity_tree
 from flexfin.simulation.loop import simulate
-from flexfin.fluid.wake import Wake
 
 BOUND = 1e-12
 

@@ -95,10 +95,10 @@ def test_the_sums_in_the_kd_order_equal_the_self_ordering_calls():
 def _orders_made(monkeypatch, fmm_from_start: bool) -> int:
     """How many k-d orders a short rigid run makes, with the dispatch
     switches as shipped or moved so that every sum takes the FMM."""
+    import flexfin.fluid.wake as wake_module
     from flexfin.case import load_case
     from flexfin.kernels import dispatch
     from flexfin.simulation.loop import simulate
-    import flexfin.fluid.wake as wake_module
 
     if fmm_from_start:
         for name in ("SELF_FMM_NODES", "VORTEX_FMM_PAIRS", "DOUBLET_FMM_PAIRS"):

@@ -13,8 +13,14 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from flexfin.structure.beam import (StiffnessProfile, equivalent_pi_k, hinge_positions, hinge_shares,
-                          hinge_stiffnesses, uniform_mass_properties)
+from flexfin.structure.beam import (
+    StiffnessProfile,
+    equivalent_pi_k,
+    hinge_positions,
+    hinge_shares,
+    hinge_stiffnesses,
+    uniform_mass_properties,
+)
 from flexfin.structure.chain import Chain
 
 CHORD, EI, MASS = 0.1, 1.0e-3, 0.5   # m, N m^2, kg/m^2

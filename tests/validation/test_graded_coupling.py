@@ -8,9 +8,9 @@ per step that does not grow with N."""
 import numpy as np
 import pytest
 
+from flexfin.case import case_from_dict
 from flexfin.coupling.added_mass import added_mass
 from flexfin.foil.body import generalized_forces
-from flexfin.case import case_from_dict
 from flexfin.simulation.loop import Simulation, simulate
 from flexfin.structure.chain import Chain, chain_residual, initial_chain_state
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
+from flexfin.fluid.discretization import panel_count
 from flexfin.linear.maps import linear_metrics
 from flexfin.simulation.loop import simulate
-from flexfin.fluid.discretization import panel_count
 
 
 def plate(hinges, pitch_deg=5.0, cycles=3):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from flexfin.case import case_from_dict
-from flexfin.simulation.record import Record
 from flexfin.simulation.loop import Simulation, simulate
+from flexfin.simulation.record import Record
 
 
 def _run(speed: float, hinged: bool):

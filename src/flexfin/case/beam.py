@@ -10,11 +10,10 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from flexfin.structure import beam as discretization
-from flexfin.errors import CaseError
-
 from flexfin.case.fields import _Config, _field, _refuse
 from flexfin.case.tables import HingeConfig
+from flexfin.errors import CaseError
+from flexfin.structure import beam as discretization
 
 
 class BeamConfig(_Config):

@@ -12,9 +12,17 @@ from typing import Any, ClassVar, Literal
 from pydantic import BaseModel, Field, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
+from flexfin.case.tomlmodel import (
+    BOUNDS,
+    TYPE_NAMES,
+    StrictModel,
+    field_at,
+    first_error,
+    join_path,
+    pydantic_message,
+    unknown_key,
+)
 from flexfin.errors import CaseError
-from flexfin.case.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
-                               join_path, pydantic_message, unknown_key)
 
 PiKForm = Literal["corrected", "printed"]
 

@@ -11,16 +11,15 @@ import numpy as np
 import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
-from flexfin.errors import CaseError
-from flexfin.foil.geometry import chord_stations
-from flexfin.case.tomlmodel import read_toml
-
 from flexfin.case.beam import BeamConfig
 from flexfin.case.fields import _case_error, _Config, _refuse
 from flexfin.case.flexibility import pi_k_from_stiffness, stiffness_from_pi_k
 from flexfin.case.limits import check_limits
 from flexfin.case.tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
+from flexfin.case.tomlmodel import read_toml
 from flexfin.case.updates import apply_updates, plain
+from flexfin.errors import CaseError
+from flexfin.foil.geometry import chord_stations
 
 
 class Case(_Config):

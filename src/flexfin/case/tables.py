@@ -9,9 +9,8 @@ from typing import Any, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from flexfin.errors import CaseError
-
 from flexfin.case.fields import _NACA, PiKForm, _Config, _field, _refuse, section_name
+from flexfin.errors import CaseError
 
 PI_K_LIMITS = (1e-4, 1e3)
 PI_K_WHY = "from nearly rigid to nearly free (docs/cases.md, Limits)"

@@ -11,10 +11,9 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel
 
-from flexfin.errors import CaseError
-from flexfin.case.tomlmodel import model_in
-
 from flexfin.case.fields import _NACA, section_name
+from flexfin.case.tomlmodel import model_in
+from flexfin.errors import CaseError
 
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\d+|\*)\])*)")
 _PAIRED_KEYS = {"pi_k": "stiffness", "stiffness": "pi_k"}

@@ -9,11 +9,19 @@ from typing import Annotated, Any, Optional
 
 import typer
 
-from flexfin.errors import CaseError
-
 from flexfin.cli.app import app
-from flexfin.cli.common import (EXIT_CASE, EXIT_OUTPUT, emit_json, fail, json_number, load_case_or_exit, print_table,
-                     printed_summary, write_result)
+from flexfin.cli.common import (
+    EXIT_CASE,
+    EXIT_OUTPUT,
+    emit_json,
+    fail,
+    json_number,
+    load_case_or_exit,
+    print_table,
+    printed_summary,
+    write_result,
+)
+from flexfin.errors import CaseError
 
 
 def _linear_result_or_exit(case):

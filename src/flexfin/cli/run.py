@@ -8,12 +8,24 @@ from typing import Annotated, Optional
 
 import typer
 
-from flexfin.errors import RunInterrupted, SimulationError
-
 from flexfin.cli.app import app
-from flexfin.cli.common import (CP_NOTE, CP_NOTE_FLEXIBLE, EXIT_INTERRUPTED, UNITS_NOTE, _report_failure,
-                     emit_json, fail, load_case_or_exit, partial_path, print_table,
-                     printed_summary, sigterm_as_interrupt, write_figure, write_result)
+from flexfin.cli.common import (
+    CP_NOTE,
+    CP_NOTE_FLEXIBLE,
+    EXIT_INTERRUPTED,
+    UNITS_NOTE,
+    _report_failure,
+    emit_json,
+    fail,
+    load_case_or_exit,
+    partial_path,
+    print_table,
+    printed_summary,
+    sigterm_as_interrupt,
+    write_figure,
+    write_result,
+)
+from flexfin.errors import RunInterrupted, SimulationError
 
 
 @app.command()

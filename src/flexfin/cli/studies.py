@@ -7,12 +7,17 @@ from typing import Annotated, Optional
 
 import typer
 
-from flexfin.errors import CaseError, SimulationError
-
 from flexfin.cli.app import app
-from flexfin.cli.common import (EXIT_CASE, EXIT_OUTPUT, EXIT_SIMULATION, _report_failure, fail,
-                     load_case_or_exit)
+from flexfin.cli.common import (
+    EXIT_CASE,
+    EXIT_OUTPUT,
+    EXIT_SIMULATION,
+    _report_failure,
+    fail,
+    load_case_or_exit,
+)
 from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
+from flexfin.errors import CaseError, SimulationError
 
 # Options shared by the study commands (figures, validate).
 WorkersOption = Annotated[Optional[int], typer.Option(
@@ -144,8 +149,8 @@ def validate(
 def _saved_animation(from_nc: Path, cycles: int, say):
     """What ``animate --from`` shows: (the result, its saved frames of the
     last CYCLES cycles, None), or (None, None, its case) to run again."""
-    from flexfin.studies.animate import has_frames, saved_frames
     from flexfin.results.result import open_result
+    from flexfin.studies.animate import has_frames, saved_frames
 
     try:
         result = open_result(from_nc)

@@ -8,11 +8,17 @@ from typing import Annotated, Optional
 
 import typer
 
-from flexfin.errors import CaseError
-
 from flexfin.cli.app import app
-from flexfin.cli.common import (EXIT_CASE, EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_SCHEDULER, EXIT_SIMULATION,
-                     fail, sigterm_as_interrupt)
+from flexfin.cli.common import (
+    EXIT_CASE,
+    EXIT_INTERRUPTED,
+    EXIT_OUTPUT,
+    EXIT_SCHEDULER,
+    EXIT_SIMULATION,
+    fail,
+    sigterm_as_interrupt,
+)
+from flexfin.errors import CaseError
 
 
 @app.command()

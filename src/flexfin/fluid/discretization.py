@@ -100,10 +100,10 @@ def steady_drag_coefficient(section: str, thickness: float, panels: int,
     symmetric at zero incidence, so the Kutta condition sheds nothing and
     the steady wake (one panel, 10^4 chords long) carries no strength.
     """
-    from flexfin.foil.body import body_state, make_layout
     from flexfin.fluid.panel_method import PanelMethod, PotentialHistory
-    from flexfin.foil.geometry import build_foil
     from flexfin.fluid.wake import Wake
+    from flexfin.foil.body import body_state, make_layout
+    from flexfin.foil.geometry import build_foil
 
     geometry = build_foil(1.0, section, thickness, panels, ())
     layout = make_layout(geometry, collocation_shift)
@@ -131,8 +131,8 @@ def thrust_scale(case) -> float:
 def strouhal(case) -> float:
     """St = f A / U of the case's prescribed motion, A the peak-to-peak
     trailing-edge excursion of the same foil made rigid (dimensionless)."""
-    from flexfin.results.metrics import rigid_te_amplitude
     from flexfin.foil.kinematics import motion_of
+    from flexfin.results.metrics import rigid_te_amplitude
 
     amplitude = rigid_te_amplitude(motion_of(case), case.foil.chord)
     return case.motion.frequency * amplitude / case.fluid.speed

@@ -12,6 +12,7 @@ import numpy as np
 
 from flexfin import kernels
 
+
 @dataclass(frozen=True)
 class FrozenWake:
     """The free wake's potential and its gradient at points ``colloc``

@@ -44,18 +44,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexfin import kernels
+from flexfin.fluid import kutta, rollup
 
-from flexfin.fluid import kutta
-
-from flexfin.fluid import rollup
-from flexfin.foil.body import BodyState
 # Also named as flexfin.fluid.panel_method.* by callers and tests.
-from flexfin.fluid.dense_solve import (_inverse, _lu_factor, _lu_solve, _single_factors,  # noqa: F401
-                          preconditioned_gmres, single_precision)
-from flexfin.fluid.near_wake import (_EXACT_WAKE_REACH, FrozenWake, _extent, _near_panels,  # noqa: F401
-                        cut_correction)
+from flexfin.fluid.dense_solve import (  # noqa: F401
+    _inverse,
+    _lu_factor,
+    _lu_solve,
+    _single_factors,
+    preconditioned_gmres,
+    single_precision,
+)
+from flexfin.fluid.near_wake import (  # noqa: F401
+    _EXACT_WAKE_REACH,
+    FrozenWake,
+    _extent,
+    _near_panels,
+    cut_correction,
+)
 from flexfin.fluid.rigid_solve import RigidSolve
 from flexfin.fluid.row_share import RowShare
+from flexfin.foil.body import BodyState
 
 
 @dataclass(frozen=True)

@@ -101,21 +101,51 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from flexfin.kernels import jit_cache  # noqa: E402,F401  (a stale numba cache dropped before any kernel loads)
-
-from flexfin.kernels.panels import (TWO_PI, doublet_potential_matrix, panel_potential_matrices,  # noqa: E402
-                     panels_across_loop, panels_near_points, update_panel_potential_rows,
-                     update_panel_potentials)
-from flexfin.kernels.tree import (_LEAF, _panel_tree, body_velocity_tree, doublet_potential_tree,  # noqa: E402
-                   source_velocity_tree)
-from flexfin.kernels.vortices import vortex_self_velocity, vortex_velocity_direct, vortex_velocity_tree  # noqa: E402
-from flexfin.kernels.fmm import (FMM_TOL, doublet_potential_fmm, doublet_potential_fmm_in_order,  # noqa: E402
-                  doublet_potential_gradient_fmm, doublet_potential_gradient_fmm_in_order,
-                  kd_order, source_velocity_fmm, vortex_self_fmm, vortex_self_fmm_in_order,
-                  rollup_velocity_fmm_in_order, vortex_velocity_fmm,
-                  vortex_velocity_fmm_in_order)
-from flexfin.kernels.dispatch import (body_velocity_sum, doublet_potential_gradient_sum,  # noqa: E402
-                       doublet_potential_sum, rollup_sums, source_velocity_sum,
-                       vortex_self_sum, vortex_self_sum_serial, vortex_velocity_sum)
+from flexfin.kernels.dispatch import (  # noqa: E402
+                     body_velocity_sum,
+                     doublet_potential_gradient_sum,
+                     doublet_potential_sum,
+                     rollup_sums,
+                     source_velocity_sum,
+                     vortex_self_sum,
+                     vortex_self_sum_serial,
+                     vortex_velocity_sum,
+)
+from flexfin.kernels.fmm import (  # noqa: E402
+                     FMM_TOL,
+                     doublet_potential_fmm,
+                     doublet_potential_fmm_in_order,
+                     doublet_potential_gradient_fmm,
+                     doublet_potential_gradient_fmm_in_order,
+                     kd_order,
+                     rollup_velocity_fmm_in_order,
+                     source_velocity_fmm,
+                     vortex_self_fmm,
+                     vortex_self_fmm_in_order,
+                     vortex_velocity_fmm,
+                     vortex_velocity_fmm_in_order,
+)
+from flexfin.kernels.panels import (  # noqa: E402
+                     TWO_PI,
+                     doublet_potential_matrix,
+                     panel_potential_matrices,
+                     panels_across_loop,
+                     panels_near_points,
+                     update_panel_potential_rows,
+                     update_panel_potentials,
+)
+from flexfin.kernels.tree import (  # noqa: E402
+                     _LEAF,
+                     _panel_tree,
+                     body_velocity_tree,
+                     doublet_potential_tree,
+                     source_velocity_tree,
+)
+from flexfin.kernels.vortices import (  # noqa: E402
+                     vortex_self_velocity,
+                     vortex_velocity_direct,
+                     vortex_velocity_tree,
+)
 
 __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "update_panel_potentials", "update_panel_potential_rows", "doublet_potential_sum",

@@ -24,11 +24,15 @@ and the body's terms from ``body_velocity_sum``.
 
 from __future__ import annotations
 
+import numpy as np
+
 from flexfin.kernels import fmm
 from flexfin.kernels.tree import body_velocity_tree, doublet_potential_tree, source_velocity_tree
-from flexfin.kernels.vortices import vortex_self_velocity, vortex_self_velocity_serial, vortex_velocity_direct
-
-import numpy as np
+from flexfin.kernels.vortices import (
+    vortex_self_velocity,
+    vortex_self_velocity_serial,
+    vortex_velocity_direct,
+)
 
 # The roll-up (a wake on itself) takes the FMM from this many nodes (on
 # the real wake, FMM / pairs-once direct: 1.33 at M = 1000, 0.88 at 2000).

@@ -116,11 +116,22 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from flexfin.kernels.near import (_cross_pairs, _leaf_pairs, _near_doublets, _near_doublets_gradient,
-                   _near_sources, _near_vortices)
+from flexfin.kernels.near import (
+    _cross_pairs,
+    _leaf_pairs,
+    _near_doublets,
+    _near_doublets_gradient,
+    _near_sources,
+    _near_vortices,
+)
 from flexfin.kernels.panels import TWO_PI, _panel_frames
 from flexfin.kernels.series import _add_panel_series, _add_point_series, _add_shifted_series
-from flexfin.kernels.tree import _panel_tree, _panels_and_vortices_series, _spatial_order, _walk_targets
+from flexfin.kernels.tree import (
+    _panel_tree,
+    _panels_and_vortices_series,
+    _spatial_order,
+    _walk_targets,
+)
 
 KIND_VORTEX = 0
 KIND_SOURCE = 1

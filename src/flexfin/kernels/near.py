@@ -16,7 +16,6 @@ from numba import njit
 
 from flexfin.kernels.panels import TWO_PI, _far_angle, _is_far, _source_terms
 
-
 # The roll-up's leaves are loaded into scratch rows padded to a multiple of
 # this with points of zero strength far away (at _FAR, metres), so that the
 # vectorized loops over them run without a scalar remainder (leaves of 37

@@ -11,9 +11,22 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from flexfin.kernels.panels import _PARALLEL_PAIRS, TWO_PI, _panel_frames, _source_terms, _subtended_angle
-from flexfin.kernels.series import (_LEAF, _RHO_MAX, _SERIES_TOL, _cluster_far, _needed_terms, _series_terms,
-                     _tree_series)
+from flexfin.kernels.panels import (
+    _PARALLEL_PAIRS,
+    TWO_PI,
+    _panel_frames,
+    _source_terms,
+    _subtended_angle,
+)
+from flexfin.kernels.series import (
+    _LEAF,
+    _RHO_MAX,
+    _SERIES_TOL,
+    _cluster_far,
+    _needed_terms,
+    _series_terms,
+    _tree_series,
+)
 
 # The body's velocity on the wake (the roll-up's body terms) walks its
 # targets in two threads from this many (target, panel) pairs.

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
 import numpy as np
+from numba import njit, prange
 
 from flexfin.kernels.panels import _PARALLEL_VORTEX_PAIRS, TWO_PI
 from flexfin.kernels.series import _LEAF, _cluster_far, _needed_terms, _tree_series

@@ -18,10 +18,15 @@ from threadpoolctl import threadpool_limits
 
 from flexfin import __version__
 from flexfin.case import stiffness_from_pi_k
+from flexfin.fluid.discretization import panel_count
 from flexfin.linear.fluid import fluid_transfer
 from flexfin.linear.model import build_model, drive_amplitudes
-from flexfin.linear.response import LINEAR_METRIC_KEYS, coupled_coordinates, response_metrics, solve_linear
-from flexfin.fluid.discretization import panel_count
+from flexfin.linear.response import (
+    LINEAR_METRIC_KEYS,
+    coupled_coordinates,
+    response_metrics,
+    solve_linear,
+)
 
 __all__ = ["linear_map", "linear_metrics", "linear_sweep"]
 

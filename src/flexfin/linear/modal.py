@@ -51,8 +51,13 @@ from threadpoolctl import threadpool_limits
 from flexfin.case import stiffness_from_pi_k
 from flexfin.errors import FlexfinError
 from flexfin.linear.fluid import fluid_transfer
-from flexfin.linear.model import (WAKE_LENGTH, WAKE_PANELS_PER_WAVELENGTH, LinearModel, build_model,
-                    make_wake)
+from flexfin.linear.model import (
+    WAKE_LENGTH,
+    WAKE_PANELS_PER_WAVELENGTH,
+    LinearModel,
+    build_model,
+    make_wake,
+)
 from flexfin.linear.response import structure_rows
 
 __all__ = ["Mode", "ModeSet", "ModeSearchError", "modes", "vacuum_modes", "resonant_pi_k"]

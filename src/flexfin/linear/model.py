@@ -44,14 +44,14 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from flexfin import kernels
-from flexfin.foil.body import BodyLayout, BodyState, body_state, generalized_forces, make_layout
 from flexfin.errors import CaseError
 from flexfin.fluid.discretization import panel_count
 from flexfin.fluid.panel_method import surface_derivative
+from flexfin.foil.body import BodyLayout, BodyState, body_state, generalized_forces, make_layout
 from flexfin.foil.geometry import FoilGeometry, build_foil
-from flexfin.structure.chain import Chain, make_chain
 from flexfin.linear.structure import LinearStructure, linear_structure
 from flexfin.linear.wake import convected_wake, planar_wake_potential
+from flexfin.structure.chain import Chain, make_chain
 
 __all__ = ["LinearModel", "build_model", "NotLinearizableError", "check_linearizable"]
 

@@ -46,9 +46,9 @@ import xarray as xr
 from threadpoolctl import threadpool_limits
 
 from flexfin import __version__
-from flexfin.structure.chain import actuator_load
 from flexfin.linear.fluid import FluidTransfer, fluid_transfer
 from flexfin.linear.model import LinearModel, build_model, drive_amplitudes
+from flexfin.structure.chain import actuator_load
 
 __all__ = ["HingeResponse", "LinearResult", "solve_linear", "coupled_coordinates",
            "response_metrics", "LINEAR_METRIC_KEYS"]

@@ -13,8 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from flexfin.optimize.evaluate import EvaluationStore, Evaluator
-from flexfin.optimize.output import (check_folder, history_dataset, summary, write_manifest,
-                                     write_outputs)
+from flexfin.optimize.output import (
+    check_folder,
+    history_dataset,
+    summary,
+    write_manifest,
+    write_outputs,
+)
 from flexfin.optimize.problem import Problem, build_problem, passive_mass_ratio
 from flexfin.optimize.search import run_search
 from flexfin.optimize.spec import OptimizeError, OptimizeSpec, parse_spec, read_optimize_file

@@ -179,9 +179,8 @@ def summary(problem, outcome: SearchOutcome, counts: dict[str, Any],
 def write_outputs(folder: Path, problem, outcome: SearchOutcome, info: dict[str, Any],
                   dataset) -> None:
     """history.nc, summary.json, best.toml, front.json."""
-    from flexfin.sweep.store import write_atomic
-
     from flexfin.results.result import netcdf_bytes
+    from flexfin.sweep.store import write_atomic
 
     # Built in memory, written with plain file I/O: a full disk is one
     # OSError, never HDF5 failing to close a half-written file (a crash).

@@ -18,11 +18,20 @@ from typing import Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
+from flexfin.case.tomlmodel import (
+    BOUNDS,
+    TYPE_NAMES,
+    StrictModel,
+    field_at,
+    first_error,
+    join_path,
+    pydantic_message,
+    read_toml,
+    unknown_key,
+)
 from flexfin.errors import FlexfinError
-from flexfin.sweep.spec import base_file_or_table
 from flexfin.results.result import INFO_KEYS, METRIC_KEYS
-from flexfin.case.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
-                               join_path, pydantic_message, read_toml, unknown_key)
+from flexfin.sweep.spec import base_file_or_table
 
 __all__ = ["OptimizeError", "OBJECTIVE_METRICS", "HISTORY_FIELDS", "RESERVED_NAMES",
            "reserved_name", "Constraint", "Variable", "Objective",

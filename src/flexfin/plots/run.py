@@ -13,7 +13,6 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from flexfin.results.result import period as results_period
 from flexfin.plots.common import (
     _LABELS,
     _PI_K,
@@ -24,6 +23,7 @@ from flexfin.plots.common import (
     _save,
     wake_node_strength,
 )
+from flexfin.results.result import period as results_period
 
 
 def _sheet_with_gaps(x: np.ndarray, y: np.ndarray, factor: float = 3.0):

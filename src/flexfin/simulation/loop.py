@@ -13,31 +13,38 @@ import time as wallclock
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, replace
-
 from typing import TYPE_CHECKING
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from flexfin.coupling.added_mass import added_mass
-from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
-from flexfin.errors import RunInterrupted, SimulationError
 from flexfin.coupling.schemes import Coupler
-from flexfin.fluid.discretization import (panel_count, panel_error_estimates,
-                                          steady_drag_coefficient)
-from flexfin.fluid.panel_method import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
-from flexfin.foil.geometry import build_foil
-from flexfin.structure.chain import (FOLD_LIMIT_DEG, ChainState, make_chain, actuator_load, advance_chain,
-                        damping_power, folding_note, initial_chain_state,
-                        largest_hinge_deflection, rigid_chain_state)
-from flexfin.foil.kinematics import Pose, motion_of
+from flexfin.errors import RunInterrupted, SimulationError
+from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
-from flexfin.results.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
-from flexfin.simulation.record import Record, Step
-from flexfin.results.result import Result, history_dataset
+from flexfin.fluid.panel_method import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
 from flexfin.fluid.rollup import SelfSumAhead
-from flexfin.simulation.progress import step_bar
 from flexfin.fluid.wake import Wake
+from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
+from flexfin.foil.geometry import build_foil
+from flexfin.foil.kinematics import Pose, motion_of
+from flexfin.results.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+from flexfin.results.result import Result, history_dataset
+from flexfin.simulation.progress import step_bar
+from flexfin.simulation.record import Record, Step
+from flexfin.structure.chain import (
+    FOLD_LIMIT_DEG,
+    ChainState,
+    actuator_load,
+    advance_chain,
+    damping_power,
+    folding_note,
+    initial_chain_state,
+    largest_hinge_deflection,
+    make_chain,
+    rigid_chain_state,
+)
 
 if TYPE_CHECKING:
     import xarray as xr

@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexfin.foil.body import BodyState
 from flexfin.fluid.panel_method import FluidSolution
+from flexfin.fluid.wake import Wake
+from flexfin.foil.body import BodyState
 from flexfin.foil.kinematics import Pose
 from flexfin.structure.chain import ChainState
-from flexfin.fluid.wake import Wake
 
 
 @dataclass

@@ -74,9 +74,17 @@ from numba import njit
 
 from flexfin.foil.geometry import section_area_properties
 from flexfin.structure.beam import uniform_mass_properties
-from flexfin.structure.chain_solve import (_joint_accelerations, _mass_matrix, _tail_inertial_forces,
-                          chain_residual, integrate, integrate_added, integrate_gauss_seidel,
-                          integrate_gauss_seidel_added, step_bdf_added)
+from flexfin.structure.chain_solve import (
+    _joint_accelerations,
+    _mass_matrix,
+    _tail_inertial_forces,
+    chain_residual,
+    integrate,
+    integrate_added,
+    integrate_gauss_seidel,
+    integrate_gauss_seidel_added,
+    step_bdf_added,
+)
 
 __all__ = ["Chain", "ChainState", "actuator_load", "advance_chain", "chain_residual",
            "consistent_accelerations", "damping_power", "initial_chain_state",

@@ -53,6 +53,7 @@ from numba import njit
 
 from flexfin.kernels import jit_cache  # noqa: F401  (a stale numba cache dropped before any kernel loads)
 
+
 @njit(cache=True)
 def _joint_accelerations_into(th, dth, ddth, a0, lengths, ap):
     n = th.size

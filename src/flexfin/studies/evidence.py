@@ -59,8 +59,7 @@ def wake_evidence(paper) -> dict[str, Any]:
     and return the data (:func:`evidence_data`).  Full mode is a config
     without a resolution of its own: the sweeps' resolution (150 panels,
     150 steps per cycle) then stands."""
-    from flexfin.studies.runner import paper_sweep
-    from flexfin.studies.runner import examples_dir
+    from flexfin.studies.runner import examples_dir, paper_sweep
 
     examples = examples_dir(paper.cfg.examples)
     full = not paper.cfg.resolution

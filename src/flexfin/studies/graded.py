@@ -66,8 +66,7 @@ def graded_study(paper, s_star_of: Callable[[Any], float] | None = None) -> dict
     ``graded_profiles.png`` and return the data (:func:`graded_data`).
     ``s_star_of``: case -> S* (default :func:`coupled_s_star`; tests pass a
     known one).  Full mode is a config without a resolution of its own."""
-    from flexfin.studies.runner import base_case, paper_sweep, study_label
-    from flexfin.studies.runner import examples_dir
+    from flexfin.studies.runner import base_case, examples_dir, paper_sweep, study_label
 
     s_star_of = s_star_of or coupled_s_star
     grid = paper_sweep(examples_dir(paper.cfg.examples) / SWEEP)

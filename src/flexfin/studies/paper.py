@@ -40,13 +40,23 @@ from typing import Any
 
 import numpy as np
 
+from flexfin.results.result import last_cycles
 from flexfin.studies.evidence import EVIDENCE_FILES, wake_evidence
 from flexfin.studies.graded import GRADED_FILES, graded_study
 from flexfin.studies.plate import PLATE_FILES, plate_study
-from flexfin.results.result import last_cycles
-from flexfin.studies.runner import (StudyConfig, StudyRunner, SweepGrid, base_case, cycle_phase,
-                                    examples_dir, full_config, paper_sweep, provenance,
-                                    study_label, write_json)
+from flexfin.studies.runner import (
+    StudyConfig,
+    StudyRunner,
+    SweepGrid,
+    base_case,
+    cycle_phase,
+    examples_dir,
+    full_config,
+    paper_sweep,
+    provenance,
+    study_label,
+    write_json,
+)
 
 __all__ = ["make_figures", "FIGURE_FILES", "resonance_peak", "paper_claims"]
 

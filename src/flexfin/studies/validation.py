@@ -19,8 +19,16 @@ from typing import Any
 import numpy as np
 
 from flexfin.results.result import last_cycles
-from flexfin.studies.runner import (StudyRunner, ValidationConfig, cycle_phase, examples_dir,
-                             full_validation_config, json_ready, provenance, write_json)
+from flexfin.studies.runner import (
+    StudyRunner,
+    ValidationConfig,
+    cycle_phase,
+    examples_dir,
+    full_validation_config,
+    json_ready,
+    provenance,
+    write_json,
+)
 
 __all__ = ["run_validation", "VALIDATION_FILES"]
 

@@ -28,17 +28,42 @@ from typing import Any
 
 from flexfin.results.result import INFO_KEYS, METRIC_KEYS, read_summary  # noqa: F401 (as before)
 from flexfin.sweep.dataset import open_sweep
-from flexfin.sweep.errors import (DiskFullError, SchedulerError, SweepError, SweepFolderError,
-                                  is_disk_full, write_error_text)
+from flexfin.sweep.errors import (
+    DiskFullError,
+    SchedulerError,
+    SweepError,
+    SweepFolderError,
+    is_disk_full,
+    write_error_text,
+)
 from flexfin.sweep.executors import connect, quiet_dask_logs, run_tasks
 from flexfin.sweep.plan import SweepAxis, SweepCase, SweepPlan, case_id, flatten_set, plan_sweep
 from flexfin.sweep.progress import Progress
-from flexfin.sweep.spec import (MAX_CASES, RESERVED_NAMES, Axis, AxisKey,  # noqa: F401
-                                Range, SweepSpec, default_name, load_sweep)
-from flexfin.sweep.store import (BASE_COPY, LOCK, MANIFEST, MANIFEST_FORMAT,  # noqa: F401
-                                 SWEEP_COPY, TEMP_SUFFIXES, cases_to_run, check_folder,
-                                 folder_lock, git_commit, make_folder, remove_temp_files,
-                                 write_manifest)
+from flexfin.sweep.spec import (  # noqa: F401
+    MAX_CASES,
+    RESERVED_NAMES,
+    Axis,
+    AxisKey,
+    Range,
+    SweepSpec,
+    default_name,
+    load_sweep,
+)
+from flexfin.sweep.store import (  # noqa: F401
+    BASE_COPY,
+    LOCK,
+    MANIFEST,
+    MANIFEST_FORMAT,
+    SWEEP_COPY,
+    TEMP_SUFFIXES,
+    cases_to_run,
+    check_folder,
+    folder_lock,
+    git_commit,
+    make_folder,
+    remove_temp_files,
+    write_manifest,
+)
 from flexfin.sweep.task import Task, run_linear
 
 # NOTE: numpy, xarray and the solver are imported inside functions, in every

@@ -23,8 +23,15 @@ from typing import Any
 
 from flexfin.errors import CaseError
 from flexfin.sweep.errors import SweepError
-from flexfin.sweep.spec import (MAX_CASES, NAME, SweepSpec, parse_spec, read_sweep_file,
-                                scalar_kind, short)
+from flexfin.sweep.spec import (
+    MAX_CASES,
+    NAME,
+    SweepSpec,
+    parse_spec,
+    read_sweep_file,
+    scalar_kind,
+    short,
+)
 
 __all__ = ["SweepAxis", "SweepCase", "SweepPlan", "case_id", "plan_sweep", "case_from_toml"]
 

@@ -17,10 +17,19 @@ from typing import Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
+from flexfin.case.tomlmodel import (
+    BOUNDS,
+    TYPE_NAMES,
+    StrictModel,
+    field_at,
+    first_error,
+    join_path,
+    pydantic_message,
+    read_toml,
+    unknown_key,
+)
 from flexfin.results.result import INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.errors import SweepError
-from flexfin.case.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
-                               join_path, pydantic_message, read_toml, unknown_key)
 
 __all__ = ["RESERVED_NAMES", "MAX_CASES", "Range", "AxisKey", "Axis", "SweepSpec",
            "default_name", "load_sweep", "parse_spec", "read_sweep_file", "check_grid_size",

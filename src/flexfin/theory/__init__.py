@@ -68,12 +68,25 @@ References
   propulsion", J. Fluid Mech. 757, 599-612 (2014).
 """
 
-from flexfin.theory.moore import (SpringPlateResponse, dimensional_stiffness_to_moore, mass_to_moore_mass_ratio,
-                    moore_mass_ratio_to_mass, moore_spring, moore_stiffness_to_dimensional,
-                    natural_frequency_in_fluid)
+from flexfin.theory.moore import (
+                    SpringPlateResponse,
+                    dimensional_stiffness_to_moore,
+                    mass_to_moore_mass_ratio,
+                    moore_mass_ratio_to_mass,
+                    moore_spring,
+                    moore_stiffness_to_dimensional,
+                    natural_frequency_in_fluid,
+)
 from flexfin.theory.plate import FlexiblePlate, flexible_plate, plate_from_case, plate_metrics
-from flexfin.theory.theodorsen import (SmallAmplitudeLoads, garrick, pitch_thrust_crossover, plate_loads,
-                         reduced_frequency, theodorsen, theodorsen_reduced_frequency)
+from flexfin.theory.theodorsen import (
+                    SmallAmplitudeLoads,
+                    garrick,
+                    pitch_thrust_crossover,
+                    plate_loads,
+                    reduced_frequency,
+                    theodorsen,
+                    theodorsen_reduced_frequency,
+)
 
 __all__ = [
     "SmallAmplitudeLoads",

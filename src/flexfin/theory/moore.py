@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 
 from flexfin.theory.theodorsen import SmallAmplitudeLoads, _out, _theodorsen_core, plate_loads
 
+
 def moore_stiffness_to_dimensional(S, *, chord, speed, density=1000.0):
     r"""Dimensional spring stiffness ``k_s = S rho U^2 c^2`` (N m/rad per m
     span) from Moore's dimensionless stiffness ``S = k_s / (rho U^2 c^2)``.

@@ -277,12 +277,13 @@ def test_hinge_positions_outside_the_chord_are_refused(position):
 
 def test_hinges_must_be_distinct_and_two_panel_lengths_apart():
     # 150 panels: 75 per side, two panel lengths ~ 2 c / 75 = 0.0267 c.
-    err = refuse({"hinge": [hinge(0.4), hinge(0.4)]})
+    foil = {"panels": 150}
+    err = refuse({"foil": foil, "hinge": [hinge(0.4), hinge(0.4)]})
     assert err.path == "hinge[1].position" and "duplicates hinge[0]" in err.reason
-    err = refuse({"hinge": [hinge(0.4), hinge(0.42)]})
+    err = refuse({"foil": foil, "hinge": [hinge(0.4), hinge(0.42)]})
     assert err.path == "hinge[1].position"
     assert "2 panel lengths" in err.reason and "0.02667" in err.reason
-    assert case_from_dict({"hinge": [hinge(0.4), hinge(0.43)]}).hinges[1].position == 0.43
+    assert case_from_dict({"foil": foil, "hinge": [hinge(0.4), hinge(0.43)]}).hinges[1].position == 0.43
     # With more panels the same pair fits.
     case = case_from_dict({"foil": {"panels": 400}, "hinge": [hinge(0.4), hinge(0.42)]})
     assert len(case.hinges) == 2

@@ -290,9 +290,10 @@ def test_hinges_must_be_distinct_and_two_panel_lengths_apart():
 
 
 def test_hinges_keep_clear_of_the_edges():
-    err = refuse({"hinge": [hinge(0.99)]})
+    foil = {"panels": 150}
+    err = refuse({"foil": foil, "hinge": [hinge(0.99)]})
     assert err.path == "hinge[0].position" and "trailing edge" in err.reason
-    err = refuse({"hinge": [hinge(0.01)]})
+    err = refuse({"foil": foil, "hinge": [hinge(0.01)]})
     assert err.path == "hinge[0].position" and "leading edge" in err.reason
     # A spring at the leading edge itself (Moore's problem) is allowed.
     assert case_from_dict({"hinge": [hinge(0.0)]}).hinges[0].position == 0.0
@@ -302,7 +303,7 @@ def test_hinges_may_be_given_in_any_order():
     case = case_from_dict({"hinge": [hinge(0.7), hinge(0.2)]})
     assert [h.position for h in case.hinge] == [0.7, 0.2]  # the file's order
     assert [h.position for h in case.hinges] == [0.2, 0.7]  # LE to TE
-    err = refuse({"hinge": [hinge(0.7), hinge(0.2), hinge(0.71)]})
+    err = refuse({"foil": {"panels": 150}, "hinge": [hinge(0.7), hinge(0.2), hinge(0.71)]})
     assert err.path == "hinge[2].position" and "hinge[0].position = 0.7" in err.reason
 
 

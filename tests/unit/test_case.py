@@ -278,21 +278,23 @@ def test_hinge_positions_outside_the_chord_are_refused(position):
 
 def test_hinges_must_be_distinct_and_two_panel_lengths_apart():
     # 150 panels: 75 per side, two panel lengths ~ 2 c / 75 = 0.0267 c.
-    err = refuse({"hinge": [hinge(0.4), hinge(0.4)]})
+    foil = {"panels": 150}
+    err = refuse({"foil": foil, "hinge": [hinge(0.4), hinge(0.4)]})
     assert err.path == "hinge[1].position" and "duplicates hinge[0]" in err.reason
-    err = refuse({"hinge": [hinge(0.4), hinge(0.42)]})
+    err = refuse({"foil": foil, "hinge": [hinge(0.4), hinge(0.42)]})
     assert err.path == "hinge[1].position"
     assert "2 panel lengths" in err.reason and "0.02667" in err.reason
-    assert case_from_dict({"hinge": [hinge(0.4), hinge(0.43)]}).hinges[1].position == 0.43
+    assert case_from_dict({"foil": foil, "hinge": [hinge(0.4), hinge(0.43)]}).hinges[1].position == 0.43
     # With more panels the same pair fits.
     case = case_from_dict({"foil": {"panels": 400}, "hinge": [hinge(0.4), hinge(0.42)]})
     assert len(case.hinges) == 2
 
 
 def test_hinges_keep_clear_of_the_edges():
-    err = refuse({"hinge": [hinge(0.99)]})
+    foil = {"panels": 150}
+    err = refuse({"foil": foil, "hinge": [hinge(0.99)]})
     assert err.path == "hinge[0].position" and "trailing edge" in err.reason
-    err = refuse({"hinge": [hinge(0.01)]})
+    err = refuse({"foil": foil, "hinge": [hinge(0.01)]})
     assert err.path == "hinge[0].position" and "leading edge" in err.reason
     # A spring at the leading edge itself (Moore's problem) is allowed.
     assert case_from_dict({"hinge": [hinge(0.0)]}).hinges[0].position == 0.0
@@ -302,7 +304,7 @@ def test_hinges_may_be_given_in_any_order():
     case = case_from_dict({"hinge": [hinge(0.7), hinge(0.2)]})
     assert [h.position for h in case.hinge] == [0.7, 0.2]  # the file's order
     assert [h.position for h in case.hinges] == [0.2, 0.7]  # LE to TE
-    err = refuse({"hinge": [hinge(0.7), hinge(0.2), hinge(0.71)]})
+    err = refuse({"foil": {"panels": 150}, "hinge": [hinge(0.7), hinge(0.2), hinge(0.71)]})
     assert err.path == "hinge[2].position" and "hinge[0].position = 0.7" in err.reason
 
 

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from flexfin.foil.kinematics import PitchHeave
-from flexfin.results.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+from flexfin.foil.kinematics import PitchHeave, rigid_te_amplitude
+from flexfin.results.metrics import coefficients, cycle_mean, periodic
 
 SPC = 64  # samples per cycle
 

@@ -131,8 +131,7 @@ def thrust_scale(case) -> float:
 def strouhal(case) -> float:
     """St = f A / U of the case's prescribed motion, A the peak-to-peak
     trailing-edge excursion of the same foil made rigid (dimensionless)."""
-    from flexfin.foil.kinematics import motion_of
-    from flexfin.results.metrics import rigid_te_amplitude
+    from flexfin.foil.kinematics import motion_of, rigid_te_amplitude
 
     amplitude = rigid_te_amplitude(motion_of(case), case.foil.chord)
     return case.motion.frequency * amplitude / case.fluid.speed

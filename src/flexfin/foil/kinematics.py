@@ -94,3 +94,16 @@ def motion_of(case) -> PitchHeave:
     return PitchHeave(frequency=m.frequency, pitch_amplitude=math.radians(m.pitch_amplitude_deg),
                       heave_amplitude=m.heave_amplitude, heave_phase=math.radians(m.heave_phase_deg),
                       pivot=m.pivot * case.foil.chord)
+
+
+def rigid_te_amplitude(motion, chord: float, samples: int = 2048) -> float:
+    """Peak-to-peak vertical excursion [m] of the trailing edge of the same
+    foil made rigid, from the prescribed motion (sampled over one period)."""
+    # The pose's LE height (PitchHeave.pose: X_LE = X_p - x_p e, the pivot
+    # heaving) plus the chord's rise, vectorized over the samples:
+    # y_TE = h(t) + (c - x_p) sin theta(t).
+    w_t = 2.0 * math.pi * motion.frequency * (np.arange(samples) / (samples * motion.frequency))
+    theta = motion.pitch_amplitude * np.sin(w_t)
+    y = motion.heave_amplitude * np.sin(w_t + motion.heave_phase) \
+        + (chord - motion.pivot) * np.sin(theta)
+    return float(np.max(y) - np.min(y))

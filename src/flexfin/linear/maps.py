@@ -16,7 +16,7 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from flexfin import __version__
+from flexfin._version import __version__
 from flexfin.case import stiffness_from_pi_k
 from flexfin.fluid.discretization import panel_count
 from flexfin.linear.fluid import fluid_transfer

@@ -45,7 +45,7 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from flexfin import __version__
+from flexfin._version import __version__
 from flexfin.linear.fluid import FluidTransfer, fluid_transfer
 from flexfin.linear.model import LinearModel, build_model, drive_amplitudes
 from flexfin.structure.chain import actuator_load

@@ -98,19 +98,6 @@ def coefficients(*, thrust, power, power_fluid, power_actuator, power_damping, t
     }
 
 
-def rigid_te_amplitude(motion, chord: float, samples: int = 2048) -> float:
-    """Peak-to-peak vertical excursion [m] of the trailing edge of the same
-    foil made rigid, from the prescribed motion (sampled over one period)."""
-    # The pose's LE height (PitchHeave.pose: X_LE = X_p - x_p e, the pivot
-    # heaving) plus the chord's rise, vectorized over the samples:
-    # y_TE = h(t) + (c - x_p) sin theta(t).
-    w_t = 2.0 * math.pi * motion.frequency * (np.arange(samples) / (samples * motion.frequency))
-    theta = motion.pitch_amplitude * np.sin(w_t)
-    y = motion.heave_amplitude * np.sin(w_t + motion.heave_phase) \
-        + (chord - motion.pivot) * np.sin(theta)
-    return float(np.max(y) - np.min(y))
-
-
 def periodic(coefficients: dict[str, np.ndarray], steps_per_cycle: int, tolerance: float,
              amplitude: np.ndarray | None = None) -> bool:
     """True when the cycle means of every dimensionless coefficient, and

@@ -28,8 +28,8 @@ from flexfin.fluid.rollup import SelfSumAhead
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
 from flexfin.foil.geometry import build_foil
-from flexfin.foil.kinematics import Pose, motion_of
-from flexfin.results.metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+from flexfin.foil.kinematics import Pose, motion_of, rigid_te_amplitude
+from flexfin.results.metrics import coefficients, cycle_mean, periodic
 from flexfin.results.result import Result, history_dataset
 from flexfin.simulation.progress import step_bar
 from flexfin.simulation.record import Record, Step

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from flexfin.fluid.dense_solve import _lu_factor, single_precision
-from flexfin.fluid.panel_method import PanelMethod, preconditioned_gmres
+from flexfin.fluid.dense_solve import _lu_factor, preconditioned_gmres, single_precision
+from flexfin.fluid.panel_method import PanelMethod
 from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil
 

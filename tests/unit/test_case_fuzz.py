@@ -21,7 +21,7 @@ import case_fuzz  # noqa: E402
 from case_fuzz import Mutation, run_case_file, run_case_text  # noqa: E402
 
 from flexfin.case import case_from_dict, load_case  # noqa: E402
-from flexfin.cli import printed_summary  # noqa: E402
+from flexfin.cli.common import printed_summary  # noqa: E402
 from flexfin.errors import CaseError, format_value  # noqa: E402
 
 

@@ -22,7 +22,8 @@ import xarray as xr
 from typer.testing import CliRunner
 
 import flexfin
-from flexfin.cli import app, json_number, partial_path
+from flexfin.cli import app
+from flexfin.cli.common import json_number, partial_path
 from flexfin.errors import SimulationError
 from flexfin.results.result import Result
 

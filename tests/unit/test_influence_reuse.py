@@ -87,7 +87,7 @@ def test_reusing_the_blocks_across_steps_would_be_seen(exact_metrics):
 def test_near_wake_panels_are_those_with_an_end_within_reach():
     """fluid._near_panels (kernels.panels_near_points) against all (end,
     point) distances."""
-    from flexfin.fluid.panel_method import _near_panels
+    from flexfin.fluid.near_wake import _near_panels
 
     rng = np.random.default_rng(5)
     points = np.column_stack([np.linspace(0.0, 0.1, 300), 0.005 * rng.normal(size=300)])

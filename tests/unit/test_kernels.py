@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from flexfin import kernels
-from flexfin.kernels.tree import _spatial_order
+from flexfin.kernels.tree import _LEAF, _panel_tree, _spatial_order
 
 try:  # optional: the property tests below run only with hypothesis
     from hypothesis import given, settings
@@ -434,12 +434,12 @@ def test_far_field_series_is_exact_to_rounding_at_the_acceptance_limit(kind):
     if kind == "doublet":  # doublet_potential_sum groups the panels in space first
         mid = 0.5 * (q1 + q2)
         order = _spatial_order(mid[:, 0].copy(), mid[:, 1].copy())
-        start, stop, skip, centre, radius = kernels._panel_tree(q1[order], q2[order])
+        start, stop, skip, centre, radius = _panel_tree(q1[order], q2[order])
     else:
-        start, stop, skip, centre, radius = kernels._panel_tree(q1, q2)
+        start, stop, skip, centre, radius = _panel_tree(q1, q2)
     ang = np.linspace(0, TWO_PI, 13)[:-1]
     e = np.column_stack([np.cos(ang), np.sin(ang)])
-    clusters = [c for c in range(start.size) if stop[c] - start[c] > kernels._LEAF][:4]
+    clusters = [c for c in range(start.size) if stop[c] - start[c] > _LEAF][:4]
     p = np.vstack([centre[c] + radius[c] / rho * e for c in clusters
                    for rho in (0.5 * (1 + 1e-9), 0.5 * (1 - 1e-9), 0.45, 0.3, 0.1, 0.01, 1e-4)])
     strength = np.random.default_rng(41).normal(size=q1.shape[0])

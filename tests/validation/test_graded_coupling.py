@@ -276,7 +276,7 @@ def test_a_wake_panel_across_the_body_leaves_its_potential_single_valued_there()
     0.698 (= mu, up to the smooth part) to the smooth part (0.002), for both
     orientations, and a panel beside the body is left alone."""
     from flexfin import kernels
-    from flexfin.fluid.panel_method import cut_correction
+    from flexfin.fluid.near_wake import cut_correction
 
     th = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False)
     points = np.column_stack([np.cos(th), 0.1 * np.sin(th)])

@@ -13,22 +13,8 @@ errors), 3 a simulation that stopped (:class:`~flexfin.errors.SimulationError`).
 
 from flexfin.cli import linear, optimize, run, studies, sweep  # noqa: E402,F401  (they register their commands)
 from flexfin.cli.app import app
-from flexfin.cli.common import (  # noqa: F401
-    EXIT_CASE,
-    EXIT_INTERRUPTED,
-    EXIT_OUTPUT,
-    EXIT_SCHEDULER,
-    EXIT_SIMULATION,
-    emit_json,
-    fail,
-    json_number,
-    load_case_or_exit,
-    partial_path,
-    print_table,
-    printed_summary,
-    write_figure,
-    write_result,
-)
+
+__all__ = ["app", "main"]
 
 
 def main() -> None:

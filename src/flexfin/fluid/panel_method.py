@@ -45,17 +45,14 @@ import numpy as np
 
 from flexfin import kernels
 from flexfin.fluid import kutta, rollup
-
-# Also named as flexfin.fluid.panel_method.* by callers and tests.
-from flexfin.fluid.dense_solve import (  # noqa: F401
-    _inverse,
+from flexfin.fluid.dense_solve import (
     _lu_factor,
     _lu_solve,
     _single_factors,
     preconditioned_gmres,
     single_precision,
 )
-from flexfin.fluid.near_wake import (  # noqa: F401
+from flexfin.fluid.near_wake import (
     _EXACT_WAKE_REACH,
     FrozenWake,
     _extent,

@@ -135,8 +135,6 @@ from flexfin.kernels.panels import (  # noqa: E402
                      update_panel_potentials,
 )
 from flexfin.kernels.tree import (  # noqa: E402
-                     _LEAF,
-                     _panel_tree,
                      body_velocity_tree,
                      doublet_potential_tree,
                      source_velocity_tree,
@@ -158,4 +156,4 @@ __all__ = ["TWO_PI", "doublet_potential_matrix", "panel_potential_matrices",
            "vortex_velocity_fmm_in_order", "doublet_potential_fmm_in_order",
            "doublet_potential_gradient_fmm", "doublet_potential_gradient_fmm_in_order",
            "doublet_potential_gradient_sum", "rollup_velocity_fmm_in_order", "rollup_sums",
-           "vortex_self_sum_serial", "panels_across_loop"]
+           "vortex_self_sum_serial", "panels_across_loop", "panels_near_points"]

@@ -22,14 +22,14 @@ directly, not through pyplot, so plotting works without a display, in worker
 processes, and without changing the caller's global matplotlib backend.
 """
 
-from flexfin.plots.common import (  # noqa: F401
+from flexfin.plots.common import (
     case_label,
     mark_figure,
     save_figure,
     wake_node_strength,
     write_study_figure,
 )
-from flexfin.plots.run import (  # noqa: F401
+from flexfin.plots.run import (
     chord_deflection,
     plot_bending,
     plot_histories,
@@ -38,7 +38,7 @@ from flexfin.plots.run import (  # noqa: F401
     plot_sweep,
     plot_wake,
 )
-from flexfin.plots.study import (  # noqa: F401
+from flexfin.plots.study import (
     plot_convergence,
     plot_deflections,
     plot_energy_balance,

@@ -23,7 +23,8 @@ from flexfin.coupling.schemes import Coupler
 from flexfin.errors import RunInterrupted, SimulationError
 from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
-from flexfin.fluid.panel_method import FrozenWake, PanelMethod, PotentialHistory, trailing_edge_slip
+from flexfin.fluid.near_wake import FrozenWake
+from flexfin.fluid.panel_method import PanelMethod, PotentialHistory, trailing_edge_slip
 from flexfin.fluid.rollup import SelfSumAhead
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout

@@ -26,7 +26,6 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from flexfin.results.result import INFO_KEYS, METRIC_KEYS, read_summary  # noqa: F401 (as before)
 from flexfin.sweep.dataset import open_sweep
 from flexfin.sweep.errors import (
     DiskFullError,
@@ -39,23 +38,15 @@ from flexfin.sweep.errors import (
 from flexfin.sweep.executors import connect, quiet_dask_logs, run_tasks
 from flexfin.sweep.plan import SweepAxis, SweepCase, SweepPlan, case_id, flatten_set, plan_sweep
 from flexfin.sweep.progress import Progress
-from flexfin.sweep.spec import (  # noqa: F401
+from flexfin.sweep.spec import (
     MAX_CASES,
-    RESERVED_NAMES,
     Axis,
     AxisKey,
     Range,
     SweepSpec,
-    default_name,
     load_sweep,
 )
-from flexfin.sweep.store import (  # noqa: F401
-    BASE_COPY,
-    LOCK,
-    MANIFEST,
-    MANIFEST_FORMAT,
-    SWEEP_COPY,
-    TEMP_SUFFIXES,
+from flexfin.sweep.store import (
     cases_to_run,
     check_folder,
     folder_lock,
@@ -70,11 +61,6 @@ from flexfin.sweep.task import Task, run_linear
 # module of this package. A local worker process imports the package first,
 # and must set its thread counts (NUMBA_NUM_THREADS, OMP_NUM_THREADS, ...)
 # before numpy or numba load.
-#
-# Besides __all__, the names that flexfin.sweep.py offered before it became
-# a package stay importable from here (the "noqa" imports): the output
-# folder's file names, RESERVED_NAMES, default_name, and the results' key
-# lists METRIC_KEYS and INFO_KEYS.
 
 __all__ = [
     "SweepError",

@@ -1,5 +1,5 @@
 """Mutated case files and what ``flexfin run FILE --json -q`` must do with
-them (issue 13, part 2): exit 0, 2 or 3 only, never a traceback, a refusal
+them: exit 0, 2 or 3 only, never a traceback, a refusal
 in one short line, no NaN printed and no |eta| > 1 without a warning.
 
 Used by the hypothesis property (tests/unit/test_case_fuzz.py) and by the

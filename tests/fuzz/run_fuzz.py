@@ -1,5 +1,5 @@
 """Run many mutated case files through ``flexfin run FILE --json -q`` and
-print the count of each outcome (issue 13, part 2; docs/validation.md,
+print the count of each outcome (docs/validation.md,
 "Robustness").
 
     .venv/bin/python tests/fuzz/run_fuzz.py            # 1200 inputs, 30 s limit each

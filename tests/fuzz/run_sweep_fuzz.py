@@ -1,4 +1,4 @@
-"""Plan >= 100 random sweep files and count the outcomes (issue 13):
+"""Plan >= 100 random sweep files and count the outcomes:
 ``python tests/fuzz/run_sweep_fuzz.py [--count N] [--seed S]``.
 Wanted: only 'refused' and 'planned'; no traceback, no wrong grid."""
 

@@ -1,5 +1,4 @@
-"""Random sweep files and what planning them must do (issue 13, parts 1 and
-3): refuse with one ``sweep error`` line, or give a grid whose every point
+"""Random sweep files and what planning them must do: refuse with one ``sweep error`` line, or give a grid whose every point
 holds the values its labels say (no axis silently overridden, no point
 missing, no two points the same case). Nothing runs.
 

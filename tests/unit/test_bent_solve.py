@@ -163,7 +163,7 @@ def test_a_run_that_refactorizes_behind_gives_the_same_numbers_each_time(monkeyp
     differ only in which factors precondition the GMRES solves, each
     converged to 1e-13 of its right-hand side; a coupled run turns any
     such rounding-level change into ~1e-8 of its coefficients (measured
-    1.9e-8 for a changed summation order, docs/performance.md, session 7;
+    1.9e-8 for a changed summation order, measured;
     1.5e-8 here), far under the issue's 1e-6."""
     import threading
     from pathlib import Path

@@ -1,4 +1,4 @@
-"""Bad case input (issue 13, part 2): a hypothesis property over mutated
+"""Bad case input: a hypothesis property over mutated
 case files, and the file-level refusals (special files, size, nesting,
 an empty case). The generator is tests/fuzz/case_fuzz.py; its long run is
 tests/fuzz/run_fuzz.py (docs/validation.md, "Robustness")."""

@@ -1,4 +1,4 @@
-"""The wake-model evidence's bookkeeping (evidence_figures.py, issue #10):
+"""The wake-model evidence's bookkeeping (flexfin.studies.evidence):
 the resonance from the lambda = 0 scan and the plain answer, on made-up
 sweeps whose answer is known."""
 

@@ -21,7 +21,7 @@ from flexfin.foil.geometry import build_foil
 from flexfin.simulation.loop import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-RESULTS = 1e-6  # relative, Ct, Cp, eta (issue #12)
+RESULTS = 1e-6  # relative, Ct, Cp, eta
 
 
 def _solver_and_layout(panels=120):

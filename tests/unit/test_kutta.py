@@ -1,4 +1,4 @@
-"""The Kutta conditions of [solver] (issue #10): the pressure (iterative)
+"""The Kutta conditions of [solver]: the pressure (iterative)
 condition balances the two trailing-edge pressures, the explicit one does
 not; the Kutta panel can follow the trailing edge's path."""
 

@@ -1,4 +1,4 @@
-"""flexfin optimize (issue #15): the search finds what a dense grid finds
+"""flexfin optimize: the search finds what a dense grid finds
 with fewer evaluations, is reproducible and resumable, writes a folder that
 flexfin run takes, and refuses bad input in one line (exit 2)."""
 

@@ -153,7 +153,7 @@ def test_refuses_what_it_does_not_model(beam, match):
 
 
 def test_plate_figure_draws(tmp_path):
-    """plate_figures: the theory's curves and a plot from stand-in data (the
+    """flexfin.studies.plate: the theory's curves and a plot from stand-in data (the
     linear model and the time domain are the validation tests' business)."""
     from flexfin.studies.plate import _theory, plot_plate_theory
 

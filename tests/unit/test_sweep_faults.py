@@ -1,4 +1,4 @@
-"""Sweeps under faults and hostile input (issue 13, part 3): huge grids, a
+"""Sweeps under faults and hostile input: huge grids, a
 scheduler address that is not a scheduler, output folders that hold other
 files, a ``.lock`` symlink, a full disk and a read-only folder.
 

@@ -1,4 +1,4 @@
-"""The wake-model switches of [solver] (issue #10, item 2): a prescribed
+"""The wake-model switches of [solver]: a prescribed
 wake convects at U without roll-up, and the Kutta panel's length and
 direction can follow the group's public code instead of ours."""
 

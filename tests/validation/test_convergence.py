@@ -41,7 +41,7 @@ def baseline(panels, steps):
 @pytest.mark.slow
 def test_baseline_resolution_is_converged_to_one_percent():
     """Doubling panels or steps per cycle from the default (150, 150)
-    changes eta by less than 1% (issue #2's criterion for the default)."""
+    changes eta by less than 1% (the criterion for the default)."""
     ref = baseline(150, 150)
     for panels, steps in ((300, 150), (150, 300)):
         m = baseline(panels, steps)

@@ -1,4 +1,4 @@
-"""Many-hinge chains in the fluid (issue 11, item 4): a [beam] cut into
+"""Many-hinge chains in the fluid: a [beam] cut into
 N short, stiff, light elements runs (the whole-chain Newton sub-steps of
 flexfin.structure.chain_solve; the paper's Gauss-Seidel sweeps do not converge there)
 and, with the fluid's added mass in the structure (flexfin.coupling.added_mass,

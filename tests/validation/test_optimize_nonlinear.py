@@ -1,4 +1,4 @@
-"""flexfin optimize against the time-domain solver (issue #15, slow): on the
+"""flexfin optimize against the time-domain solver (slow): on the
 one-hinge family the staged search (linear model, then the time-domain
 solver on its best designs, corrected linear rounds) reaches the best point
 of the paper study's grid (5 lambdas x 12 Pi_k = 60 time-domain cases,

@@ -1,4 +1,4 @@
-"""A [beam] plate against linear theory (issue 11 item 3): the package's
+"""A [beam] plate against linear theory: the package's
 linear frequency-domain model (flexfin.linear, which builds its chain from
 the same [beam]) converges in N, and the time-domain solver meets it at
 small amplitude.  Uniform EI, S = 300, mass_ratio 1, cosine hinges, the

@@ -1,4 +1,4 @@
-"""The paper's power against the actuator's (issue #10, item 4).
+"""The paper's power against the actuator's.
 
 For a foil pitched about its fixed leading edge, the actuator's torque tau
 and the fluid's moment M about the LE change the chain's angular momentum

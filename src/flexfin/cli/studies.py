@@ -96,12 +96,12 @@ def figures(
     1. the paper's studies (examples/paper_one_hinge.toml,
        paper_two_hinges.toml, the convergence and Moore studies):
        fig2_convergence.png ... fig7_deflections.png, snapshot.png;
-    2. the wake-model evidence of issue #10 (examples/wake_sensitivity*.toml,
+    2. the wake-model evidence (examples/wake_sensitivity*.toml,
        about 230 cases, up to 300 panels and steps): wake_sensitivity.png;
-    3. the graded-flexibility study of issue #11 (examples/graded_profiles.toml,
+    3. the graded-flexibility study (examples/graded_profiles.toml,
        5 EI(x) profiles x 12 stiffnesses of an 8-hinge plate, 60 cases, and
        the linear model's coupled modes): graded_profiles.png;
-    4. the [beam] plate against the flexible-plate theory of issue #11
+    4. the [beam] plate against the flexible-plate theory
        (flexfin.theory.plate; the linear model over S and four small-amplitude
        time-domain runs, not cached): plate_theory.png;
 

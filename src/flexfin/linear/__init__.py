@@ -1,4 +1,4 @@
-"""Linear frequency-domain model of flexfin (issue #9): the small-amplitude
+"""Linear frequency-domain model of flexfin: the small-amplitude
 harmonic solution about the undeflected foil, maps over stiffness and
 frequency, and the coupled fluid-structure modes.  See docs/linear.md.
 

@@ -1,4 +1,4 @@
-"""The wake-model evidence of issue #10 in ``flexfin figures``: which
+"""The wake-model evidence in ``flexfin figures``: which
 modelling choices move the paper's numbers at its 5 deg, and by how much.
 
 :func:`wake_evidence` runs (what is missing of) the example sweeps
@@ -69,7 +69,7 @@ def wake_evidence(paper) -> dict[str, Any]:
         grid = paper_sweep(examples / name)
         axes = grid.axes if full else [_quick_axis(a) for a in grid.axes]
         ds, _ = paper.runner.run(Path(name).stem, grid.base, {**grid.sets, **common}, axes,
-                                 f"issue #10 wake-model evidence: {name}")
+                                 f"wake-model evidence: {name}")
         sensitivity.append(ds)
     convergence = None
     if full:
@@ -77,11 +77,11 @@ def wake_evidence(paper) -> dict[str, Any]:
         varied = {k["key"] for a in grid.axes for k in a.get("zip", [])}
         sets = {k: v for k, v in {**grid.sets, **common}.items() if k not in varied}
         convergence, _ = paper.runner.run(Path(CONVERGENCE_SWEEP).stem, grid.base, sets,
-                                          grid.axes, "issue #10: panel and step convergence")
+                                          grid.axes, "panel and step convergence")
         grid = paper_sweep(examples / LAMBDA_SWEEP)
         by_lambda, _ = paper.runner.run(Path(LAMBDA_SWEEP).stem, grid.base,
                                         {**grid.sets, **common}, grid.axes,
-                                        "issue #10: the most linear wake at lambda 0.4, 0.8")
+                                        "the most linear wake at lambda 0.4, 0.8")
     data = evidence_data(sensitivity, convergence)
     if full:
         data["most_linear_by_lambda"] = lambda_resonances(by_lambda)

@@ -1,4 +1,4 @@
-"""The graded-flexibility study of issue #11 in ``flexfin figures``: does
+"""The graded-flexibility study in ``flexfin figures``: does
 the proposed effective flexibility Pi_eff collapse the resonance of plates
 whose bending stiffness EI(x) varies along the chord?
 
@@ -73,7 +73,7 @@ def graded_study(paper, s_star_of: Callable[[Any], float] | None = None) -> dict
     full = not paper.cfg.resolution
     axes = grid.axes if full else [_quick_axis(a) for a in grid.axes]
     ds, _ = paper.runner.run(Path(SWEEP).stem, grid.base, {**grid.sets, **paper.common}, axes,
-                             "issue #11: EI(x) profiles over the root stiffness S")
+                             "EI(x) profiles over the root stiffness S")
     profiles = _profile_updates(grid.axes)
     # S* and the linear curves at the sweep's own resolution (the linear
     # model has no time step; panels as in the file).

@@ -18,9 +18,9 @@ what is missing only) and draws it with :mod:`flexfin.plots`:
                               of the two-hinge foil at Pi_k = 0.2, 0.35, 0.5;
     ``snapshot.png``          foil and wake of the two-hinge foil at the
                               Pi_k of fig. 7 nearest 0.35;
-    ``wake_sensitivity.png``  the wake-model evidence of issue #10
+    ``wake_sensitivity.png``  the wake-model evidence
                               (:mod:`flexfin.studies.evidence`);
-    ``graded_profiles.png``   the EI(x) profiles of issue #11 against S and
+    ``graded_profiles.png``   the EI(x) profiles against S and
                               Pi_eff (:mod:`flexfin.studies.graded`);
     ``plate_theory.png``      the [beam] plate against the flexible-plate
                               theory (:mod:`flexfin.studies.plate`);
@@ -116,9 +116,9 @@ def make_figures(out_dir, config: StudyConfig | None = None, *, workers: int | N
 
     data = _figures_data(cfg, one, two, deflections, conv, moore, runner)
     data["snapshot_case"] = snapshot_case
-    data["wake_evidence"] = wake_evidence(paper)  # issue #10: evidence_figures.py
-    data["graded"] = graded_study(paper)  # issue #11: graded_figures.py
-    data["plate_theory"] = plate_study(paper)  # issue #11: plate_figures.py
+    data["wake_evidence"] = wake_evidence(paper)  # studies/evidence.py
+    data["graded"] = graded_study(paper)  # studies/graded.py
+    data["plate_theory"] = plate_study(paper)  # studies/plate.py
     write_json(out / "figures_data.json", data)
     runner.log(f"figures written to {out} ({runner.cases_run} cases run, "
                f"{runner.cases_reused} reused, {len(runner.failed)} not done)")

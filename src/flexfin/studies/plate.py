@@ -1,4 +1,4 @@
-"""The flexible-plate validation of issue #11 item 3 as a figure:
+"""The flexible-plate validation as a figure:
 ``plate_theory.png``, Ct, Cp and A* of a thin uniform ``[beam]`` plate
 against its root stiffness S = EI / (rho U^2 c^3), pitched (top row) and
 heaved (bottom row) at its leading edge at the paper's k = f c / U = 2.87,

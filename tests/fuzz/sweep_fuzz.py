@@ -1,6 +1,7 @@
-"""Random sweep files and what planning them must do: refuse with one
-``sweep error`` line, or give a grid whose every point holds the values its labels say (no axis silently overridden, no point
-missing, no two points the same case). Nothing runs.
+"""Random sweep files and what planning them must do: refuse with one ``sweep
+error`` line, or give a grid whose every point holds the values its labels
+say (no axis silently overridden, no point missing, no two points the same
+case). Nothing runs.
 
 A sweep draws 1-3 axes (some zipped) over keys that overlap on purpose
 (``hinge``, ``hinge[0]``, ``hinge[0].pi_k``, ``hinge[*].pi_k``,

@@ -56,7 +56,7 @@ def test_modes_of_a_beam_plate_list_its_modes_without_a_resonant_pi_k():
     """An 8-hinge [beam] (EI ~ (1 - x)^2, S = 150): the mode search once
     raised a traceback (a stiff-end trial frequency far beyond the linear
     wake's range). Its springs follow from EI(x), so no Pi_k is searched.
-    The first mode: f1 = 3.318 Hz at S = 100 (docs/results.md, the profile
+    The first mode: f1 = 3.318 Hz at S = 100 (docs/studies/graded.md, the profile
     table) scaled by sqrt(150 / 100) for the fluid-dominated plate."""
     result = invoke("modes", EXAMPLES / "graded_plate.toml", "--json")
     assert result.exit_code == 0, result.output

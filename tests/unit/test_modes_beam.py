@@ -57,7 +57,7 @@ def test_graded_plate_modes_are_distinct_and_none_is_negative(mass_ratio):
     found = modes(case_from_dict(graded(mass_ratio)), resonance=False)
     check_mode_set(found, 8)
     assert all(m.reported_damping_ratio >= 0 for m in found.modes)
-    # The first mode: the fluid-dominated plate's (docs/results.md; the
+    # The first mode: the fluid-dominated plate's (docs/studies/graded.md; the
     # measured 4.061 Hz of the CLI test), a few % of damping, resolved.
     first = found.modes[0]
     assert first.damping_resolved and 0 < first.damping_ratio < 0.2

@@ -120,7 +120,7 @@ def test_a_run_that_hit_its_cycle_limit_says_it_is_not_periodic(tmp_path):
 
 def test_the_mean_lift_of_the_last_cycle_is_reported():
     """info["Cl_mean"]: the last cycle's mean lift over rho U^2 c / 2 (the
-    deflected-wake indicator of docs/results.md), from the lift history;
+    deflected-wake indicator of docs/studies/deflected_wake.md), from the lift history;
     a pitching foil's mean lift is small against its lift amplitude."""
     from flexfin.case import case_from_dict
     from flexfin.simulation.loop import simulate

@@ -1,5 +1,5 @@
 """The table `flexfin run` prints: every value with its unit and meaning,
-and which Cp is "the" Cp (SPEC Sec. 5, docs/results.md "Which efficiency")."""
+and which Cp is "the" Cp (SPEC Sec. 5, docs/studies/efficiency.md)."""
 
 from __future__ import annotations
 

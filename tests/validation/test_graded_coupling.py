@@ -2,7 +2,7 @@
 N short, stiff, light elements runs (the whole-chain Newton sub-steps of
 flexfin.structure.chain_solve; the paper's Gauss-Seidel sweeps do not converge there)
 and, with the fluid's added mass in the structure (flexfin.coupling.added_mass,
-docs/theory.md Sec. 5), its coupling converges in a number of iterations
+docs/coupling.md), its coupling converges in a number of iterations
 per step that does not grow with N."""
 
 import numpy as np
@@ -128,7 +128,7 @@ def test_initial_accelerations_solve_the_added_mass_equation():
 def test_initial_accelerations_of_a_light_plate_are_held_by_the_added_mass():
     """N = 8, the teardrop's own mass (tail elements ~1e3 times lighter than
     their added mass): |Theta''(0)| was 5.2e5 rad/s^2 from I alone
-    (docs/theory.md Sec. 5, 150 panels); with M_a 3.8e3 (80 panels)."""
+    (docs/coupling.md, 150 panels); with M_a 3.8e3 (80 panels)."""
     sim = Simulation(beam_case(mass_ratio=None))
     seen = []
     sim.max_steps = 1
@@ -172,7 +172,7 @@ def test_sixteen_hinge_plate_with_the_sections_own_mass_runs():
     structure it stopped at step 29 (IQN residual 8.6, the Aitken retry not
     finite): its unresolved tail modes, kept at |z| = 1, grew into a
     step-to-step flapping of the trailing edge.  With BDF2 (the pressure's
-    own backward difference, docs/theory.md Sec. 5) it runs: measured 3.2
+    own backward difference, docs/coupling.md) it runs: measured 3.2
     evaluations per step, no fallback, the largest surface speed 6.0 U
     after the first half cycle (a rigid foil: 7.1 U), the TE's flapping
     measure 1.06 (smooth: 1; the 8-hinge plate with the trapezoid: 1.52
@@ -371,7 +371,7 @@ def test_a_folding_soft_tip_stops_with_a_message_that_says_so():
 
 @pytest.mark.slow
 def test_the_heaving_plates_of_the_n_study_run():
-    """docs/theory.md Sec. 5's grid (S = 60, cosine, 150 panels, 150 steps
+    """docs/coupling.md's grid (S = 60, cosine, 150 panels, 150 steps
     per cycle, IQN, 4 cycles, heave h0 = 0.1 c), the cases that stopped:
     mass_ratio 1 with N = 4, 16, 32 (steps 247-389) and the section's own
     mass with N = 4 and 16 (steps 497, 153).  All run now; measured 2.9-3.0

@@ -2,7 +2,7 @@
 one-hinge family the staged search (linear model, then the time-domain
 solver on its best designs, corrected linear rounds) reaches the best point
 of the paper study's grid (5 lambdas x 12 Pi_k = 60 time-domain cases,
-docs/results.md, docs/figures/figures_data.json) within 1 % with fewer
+docs/studies/design.md, docs/figures/figures_data.json) within 1 % with fewer
 time-domain runs than the grid has, and every linear optimum it confirms is
 reported with its difference from the time-domain solver."""
 

@@ -104,7 +104,7 @@ def test_time_step_error_of_the_plate_is_the_rigid_foils():
     A* by 0.01 %.  Not 600 steps here: there the default fsi_tolerance
     (1e-8 rad, against the tip hinge's 5e-6 rad swing at 0.1 deg) lets the
     nearly undamped second coupled mode ring; with 1e-9 (3 min more) Cp is
-    -0.62 % against the rigid foil's -0.72 % (docs/theory.md Sec. 5)."""
+    -0.62 % against the rigid foil's -0.72 % (docs/coupling.md)."""
     rigid = {s: periodic_errors(0, s)[0] for s in (150, 300, 600)}
     assert rigid[150] < rigid[300] < rigid[600] < 0
     cp150, a150 = periodic_errors(4, 150)
@@ -124,7 +124,7 @@ def graded(profile, S):
 @pytest.mark.parametrize("profile", [{"profile": "uniform"},
                                      {"profile": "power", "exponent": 3.0}])
 def test_first_coupled_mode_places_the_resonance_of_any_profile(profile):
-    """The proposed effective flexibility Pi_eff = f / f1 (docs/results.md,
+    """The proposed effective flexibility Pi_eff = f / f1 (docs/studies/graded.md,
     "Stiffness distributions"): f1, the first coupled natural frequency at
     S = 100 scaled as sqrt(S), predicts the S of the linear model's A* peak
     within 5 % (measured 0.98 uniform, 1.04 for (1 - x)^3), while the two

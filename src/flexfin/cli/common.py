@@ -113,13 +113,13 @@ _PRINTED = {
 UNITS_NOTE = ("units: - dimensionless (per unit span; forces on rho U^2 c/2, powers on "
               "rho U^3 c/2); m, s.")
 # Which Cp is "the" Cp, and why the three differ (SPEC Sec. 5,
-# docs/results.md "Which efficiency").
+# docs/studies/efficiency.md).
 CP_NOTE = ('Cp is "the" Cp: the paper\'s power (the fluid moment about the LE times the '
            "LE's pitch rate, plus force times velocity in heave), eta = Ct / Cp as in the paper.")
 CP_NOTE_FLEXIBLE = ("For a flexible foil Cp leaves out the power the actuator spends through the "
                     "passive elements' inertia: Cp_fluid is the power the panels put into the "
                     "fluid, Cp_actuator the actuator's, equal to Cp_fluid + Cp_damping once "
-                    "periodic; compare designs by eta_actuator (docs/results.md, Which efficiency).")
+                    "periodic; compare designs by eta_actuator (docs/studies/efficiency.md).")
 
 
 def _unit_and_meaning(key: str) -> tuple[str, str]:

@@ -12,7 +12,7 @@ with M_a [kg m per unit span] the added mass of the discrete flow (Kutta
 panel included): column j is minus the generalized force of the pressure
 rho dmu_j on the surface, dmu_j the potential of a unit rate of element j
 with the body frozen.  The O(1) rest (the velocity terms of Bernoulli's
-equation) is dt times smaller and left out.  docs/theory.md Sec. 5,
+equation) is dt times smaller and left out.  docs/coupling.md,
 "Added mass in the structure".
 """
 

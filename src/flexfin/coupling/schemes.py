@@ -33,7 +33,7 @@ restarts at omega_0).  IQN-ILS stays on that set by construction
 (x_{i+1} = x_hat_i + W alpha).
 
 With the fluid's added mass in the structure (``partitioned``, what the
-time loop does for every flexible foil, docs/theory.md Sec. 5) the coupled
+time loop does for every flexible foil, docs/coupling.md) the coupled
 map only sees the error of that added mass, gains ~1e-3 to 1e-1 instead
 of ~ -25 to -1e3: every scheme then takes the structure's first answer
 as it is, and even the unrelaxed fixed point converges.

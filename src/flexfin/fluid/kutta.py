@@ -13,7 +13,7 @@ Two conditions (``[solver] kutta``):
 
   the condition that no load is carried across the trailing edge.  In
   unsteady flow the explicit condition leaves a pressure jump there (at
-  St 0.5 about 19 q rms on our rigid foil, q = rho U^2 / 2; docs/results.md);
+  St 0.5 about 19 q rms on our rigid foil, q = rho U^2 / 2; docs/studies/wake_model.md);
   the pressure condition is the usual remedy (e.g. Basu & Hancock 1978;
   Katz & Plotkin 2001, ch. 13).
 

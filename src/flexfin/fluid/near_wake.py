@@ -2,7 +2,7 @@
 (its potential at the step's first pose, moved to nearby poses to first
 order, the panels next to the body summed exactly) and the branch cut of a
 wake panel that crosses the body (fluid.py's Dirichlet condition needs a
-single-valued potential on the body; docs/theory.md Sec. 5)."""
+single-valued potential on the body; docs/coupling.md)."""
 
 from __future__ import annotations
 

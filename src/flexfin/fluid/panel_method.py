@@ -379,7 +379,7 @@ class PanelMethod:
         ~2e-4 c: the expansion then missed the wake's potential at the TE
         panels by 10-50 % of mu, and the coupling of a 4-hinge plate of the
         section's own mass (80 panels, 60 steps per cycle) did not converge
-        (docs/theory.md Sec. 5).  The free panels with an end point within
+        (docs/coupling.md).  The free panels with an end point within
         ``_EXACT_WAKE_REACH`` of the body's length of a collocation point,
         and always the newest one (its first end is the Kutta panel's far
         end, which :meth:`Wake.attach` lays afresh from each iterate's TE),

@@ -23,7 +23,7 @@ GIL), and :meth:`PanelMethod.rollup_velocity` adds the two sums of node
 m - 2 (2 (m - 2) pairs) and the body's terms when the roll-up comes.
 The arithmetic is that of the one-thread sums, grouped differently:
 rounding-level changes for the exact sums, within the FMM's bound for
-the fast ones (docs/performance.md, "The roll-up in a second thread").
+the fast ones (docs/performance.md, "Design decisions and their measured reasons").
 
 In a coupled run the worker also sums, first, the next step's frozen
 wake (``PanelMethod.frozen_wake`` at the predicted pose, on copies of the

@@ -16,7 +16,7 @@ panels (by mid-point) for the fast multipole sums (``kernels.fmm``): the
 roll-up and the wake's velocity on the body sum the nodes' vortices, its
 potential on the body the panels, and each order is made once a step, at
 the step's first sum, for all of them (``KeptOrder``, keyed by the count;
-measured in docs/performance.md, "Wake sums: one order per step ...").
+measured in docs/performance.md, "Design decisions and their measured reasons").
 Two things measured there were not kept: panels ordered as one of their
 end nodes (one order for all: a stretched panel, up to 3.6 chords long in
 a rolled-up wake, widens its node's cluster by its whole length; the

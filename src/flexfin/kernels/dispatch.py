@@ -4,7 +4,7 @@ fast multipole method (``fmm``, error bound ``FMM_TOL``) for large ones.
 
 The switches were measured on real wakes (the rigid baseline at 800 steps
 per cycle, the newest M nodes; ``benchmarks/bench_wake.py --wake``), where
-the two methods cost the same; docs/performance.md, "Fast multipole sums".
+the two methods cost the same; docs/kernel_timings.md, "Wake sums".
 They are read at each call, so a test or a benchmark may move them.
 
 The sums of a wake take an ``order`` of its vortices or panels (a k-d
@@ -54,7 +54,7 @@ SOURCE_FMM_PAIRS = 10**18
 # sizes (the tree's own default, 1e-16, sums to rounding: 55 terms at the
 # acceptance limit against 35 here; the 700-panel body on a 6400-node wake
 # 1.48 -> 1.14 ms in two threads, largest change 4e-13 of the largest
-# velocity; docs/performance.md, "The roll-up in a second thread").
+# velocity; docs/performance.md, "Design decisions and their measured reasons").
 BODY_SERIES_TOL = 1.0e-10
 
 
@@ -172,7 +172,7 @@ def body_velocity_sum(targets, q1, q2, sigma, gamma, threads=2):
     replaced the source tree plus a separate vortex sum (from 500,000
     pairs the FMM, whose target ordering and tree were a second pass over
     the wake): the body is compact, its tree small, and the vortices ride
-    on the source series for nothing (docs/performance.md, "The rigid
-    paper-resolution run").  ``threads`` < 2 keeps it in the calling
+    on the source series for nothing (docs/performance.md, "Design
+    decisions and their measured reasons").  ``threads`` < 2 keeps it in the calling
     thread (the same numbers)."""
     return body_velocity_tree(targets, q1, q2, sigma, gamma, BODY_SERIES_TOL, threads)

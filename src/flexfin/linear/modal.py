@@ -489,7 +489,7 @@ def first_coupled_mode(model: LinearModel, stiffness=None, method: str = "fit") 
     ``[beam]``): their higher modes lie far beyond the drive, outside the
     frequencies the linear fluid is fitted for, and the all-mode search of
     :func:`coupled_modes` can lose them; the first mode is the one that sets
-    the resonance (docs/results.md, "Graded flexibility": Pi_eff = f / f1).
+    the resonance (docs/studies/graded.md: Pi_eff = f / f1).
     """
     if model.n_passive == 0:
         raise ValueError("a rigid foil has no coupled modes")

@@ -63,7 +63,7 @@ def load_problem(spec: str | os.PathLike | Mapping[str, Any] | OptimizeSpec,
 
 def _efficiency_warnings(problem: Problem) -> list[str]:
     """Warn when the goal or a constraint reads the paper's eta / Cp on a
-    foil with massive passive parts (docs/results.md, "Which efficiency")."""
+    foil with massive passive parts (docs/studies/efficiency.md)."""
     used = {m for m in problem.goal + tuple(c.metric for c in problem.constraints)
             if m in ("eta", "Cp", "Cp_prime")}
     if not used:

@@ -256,7 +256,7 @@ def build_problem(spec: OptimizeSpec, source: str, base_dir: Path) -> Problem:
 def passive_mass_ratio(case) -> float:
     """The passive elements' mean mass per unit length over rho c (0 for a
     rigid foil): what makes the paper's ``eta`` overstate the energy
-    efficiency (docs/results.md, "Which efficiency"; at rho_s = rho and
+    efficiency (docs/studies/efficiency.md; at rho_s = rho and
     t/c = 0.1 the ratio is ~0.05 and Cp falls ~25 % short of Cp_actuator)."""
     if not case.hinges:
         return 0.0

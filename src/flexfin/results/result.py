@@ -3,7 +3,7 @@
 A :class:`Result` holds
 
 * ``metrics``: the cycle-averaged coefficients, keys :data:`METRIC_KEYS`
-  (docs/theory.md, Sec. 5; computed by :mod:`flexfin.results.metrics`);
+  (docs/theory.md, Sec. 3; computed by :mod:`flexfin.results.metrics`);
 * ``info``: run facts, at least :data:`INFO_KEYS`;
 * ``dataset``: an xarray Dataset of time histories (dimension ``time``,
   one row per fluid step) and the final body and wake geometry, built by

@@ -115,7 +115,7 @@ class Simulation:
         self.chain = make_chain(case, self.geometry)
         self.n_passive = self.chain.n_passive
         # A [beam]'s chain of two or more elements carries the fluid's added
-        # mass in the structure (docs/theory.md Sec. 5); [[hinge]] cases, and
+        # mass in the structure (docs/coupling.md); [[hinge]] cases, and
         # a beam of one hinge (the hinged foil it stands for, bit for bit),
         # keep the paper's scheme, where it converges in 2-3 evaluations and
         # its results are settled (measured with the partition: one- and
@@ -183,7 +183,7 @@ class Simulation:
         structure consistent to the coupling tolerance.
 
         For a [beam] (``self.partitioned``) the structure carries the fluid's added mass M_a on both sides
-        (docs/theory.md Sec. 5, "Added mass in the structure"):
+        (docs/coupling.md, "Added mass in the structure"):
         (I + M_a) Theta'' = Q(x) + M_a A(x), A(x) the acceleration the
         pressure sees in the iterate's rates (:meth:`_reference_acceleration`):
         the added-mass force acts at the structure's own acceleration, and
@@ -211,11 +211,11 @@ class Simulation:
             # not used; structure.advance_chain): with the added mass on its
             # left-hand side the structure is stable and second order in one
             # step, its unresolved modes damped (the trapezoid kept them at
-            # |z| = 1 and they grew, docs/theory.md Sec. 5), and sub-steps
+            # |z| = 1 and they grew, docs/coupling.md), and sub-steps
             # would resolve wet modes that the loads, known at the step's ends
             # only, cannot see; their aliasing grew (measured: a 4-hinge plate's
             # step-to-step second difference 2x per cycle at N_s = 10 or 100,
-            # decaying at N_s = 1, docs/theory.md Sec. 5).
+            # decaying at N_s = 1, docs/coupling.md).
             driven = self.motion.driven_arrays(np.array([t - dt, t]))
             # The fluid's added mass at the predicted body, for the structure.
             added = added_mass(self.fluid, self.layout, body0, wake)
@@ -522,7 +522,7 @@ class Simulation:
                 "periodic": bool(n) and self._finished(rec, n),
                 # Mean lift over the last cycle, L / (rho U^2 c / 2): zero for a
                 # wake symmetric about the stroke, growing where it deflects
-                # (docs/results.md, "A deflected wake near the resonance").
+                # (docs/studies/deflected_wake.md).
                 "Cl_mean": (cycle_mean(rec.force[:, 1], self.steps_per_cycle)
                             / (0.5 * self.density * self.speed**2 * case.foil.chord)
                             if n >= self.steps_per_cycle else math.nan),

@@ -241,7 +241,7 @@ def initial_chain_state(chain: Chain, pose, q: np.ndarray,
     and the fluid resists every departure from the rigid motion.  Without
     it (I Theta'' = ... alone) an element much lighter than its added mass
     starts with an acceleration ~M_a / I times too large (5e5 rad/s^2 for
-    an 8-hinge plate of the section's own mass, docs/theory.md Sec. 5)."""
+    an 8-hinge plate of the section's own mass, docs/coupling.md)."""
     n = chain.lengths.size
     th = np.full(n, pose.angle)
     dth = np.full(n, pose.rate)
@@ -342,7 +342,7 @@ def _advance_backward(chain: Chain, prev: ChainState, driven, q_end, dt: float, 
     resolve at |z| = 1, and the mismatch M_t - M_a (the O(1) velocity
     terms, the pose's change in the step) then decides their fate: for one
     element, omega dt = 2, |z| = 1.0025 per step where M_a overestimates
-    M_t by 1 % of I + M_a, 1.03 at 10 % (docs/theory.md Sec. 5).  The
+    M_t by 1 % of I + M_a, 1.03 at 10 % (docs/coupling.md).  The
     light tail elements of a graded plate (omega dt ~ 2-20 wet) grew that
     way into a step-to-step flapping of the trailing edge until a shed
     vortex landed on its panels (surface speed > 1000 U).  With the same

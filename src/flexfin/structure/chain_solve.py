@@ -19,7 +19,7 @@ positive definite), factored once per sub-step (LDL^T); what A leaves out
 O(h^2 theta'^2) of it, so a sub-step converges in two or three steps
 however many elements there are, however stiff and light they are.
 
-*Added mass in the sub-steps* (docs/theory.md Sec. 5, "Added mass in the
+*Added mass in the sub-steps* (docs/coupling.md, "Added mass in the
 structure").  Given an added-mass matrix M_a (n-1, n-1; zero size: none)
 and reference accelerations a_ref at the step's two ends (linear between),
 each sub-step solves instead
@@ -33,7 +33,7 @@ sub-step) the term vanishes.  The time loop does not use these trapezoidal
 sub-steps with added mass any more (only the Gauss-Seidel variant keeps
 them): ``step_bdf_added`` takes one BDF2 step per fluid step instead, whose
 numerical damping keeps the unresolved tail modes from growing
-(docs/theory.md Sec. 5, "Why graded plates stopped").
+(docs/coupling.md, "Why graded plates stopped").
 
 ``integrate_gauss_seidel`` is the paper's Eq. 10: each angle from its own
 equation with the latest values of the others, on the diagonal of A.  Its
@@ -404,7 +404,7 @@ def step_bdf_added(th, dth, ddth, th_before, dth_before, drv_th, drv_dth, drv_dd
                    q_end, lengths, mass, static, inertia, stiff, damp, dt, tol, max_iter,
                    added, acc_ref, second_order):
     """One backward-difference step of the chain over a fluid step of ``dt``
-    with the added mass in the structure (docs/theory.md Sec. 5): solve
+    with the added mass in the structure (docs/coupling.md): solve
 
         R(theta_n) + M_a (theta_n'' - a_ref) = 0,
         theta_n'  = (c0 theta_n  + c1 theta_{n-1}  + c2 theta_{n-2})  / dt,

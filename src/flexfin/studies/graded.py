@@ -11,7 +11,7 @@ S = EI(0) / (rho U^2 c^3) (12 values, 20-400), and draws
 ``graded_profiles.png``: A*, Ct and eta_actuator against S (top row) and
 against Pi_eff (bottom row), one curve per profile.
 
-The effective flexibility (docs/results.md, "Stiffness distributions") is
+The effective flexibility (docs/studies/graded.md) is
 the drive over the first coupled natural frequency,
 
     Pi_eff = f / f1(S),   f1(S) = f1(S_ref) sqrt(S / S_ref),   S_ref = 100,

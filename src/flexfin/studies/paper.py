@@ -26,7 +26,7 @@ what is missing only) and draws it with :mod:`flexfin.plots`:
                               theory (:mod:`flexfin.studies.plate`);
     ``figures_data.json``     the plotted numbers, the resonance Pi_k
                               (argmax of A*) per curve, the paper's claims
-                              evaluated on the grid (docs/results.md, "The
+                              evaluated on the grid (docs/studies/paper.md, "The
                               paper's claims"), failed cases.
 """
 
@@ -434,7 +434,7 @@ def _figures_data(cfg, one, two, deflections, conv, moore, runner) -> dict[str, 
 
 
 def paper_claims(one, two, resonance, two_res) -> dict[str, Any]:
-    """The paper's claims (docs/results.md, "The paper's claims"), evaluated
+    """The paper's claims (docs/studies/paper.md, "The paper's claims"), evaluated
     on this grid. ``one``: "lambda", "pi_k", "rigid" (a dict, may be empty)
     and (lambda x Pi_k) arrays "Ct", "eta"; ``two``: "pi_k" and "Ct";
     ``resonance`` / ``two_res``: :func:`resonance_peak` per lambda (keys

@@ -151,6 +151,7 @@ def _fake_sweep_folder(folder: Path, done: dict[tuple[int, int], dict[str, float
                     for key, value in done[(i, j)].items():
                         f.attrs[f"metric_{key}"] = value
                     f.attrs["git_commit"], f.attrs["git_dirty"] = "abcdef0123", str(j > 2).lower()
+                    f.attrs["sweep_case_id"] = cid  # as a sweep's worker stamps it
                     f.attrs["info_json"] = json.dumps({"cycles": 7.0, "periodic": False,
                                                        "wall_time_s": 42.0,
                                                        "fsi_fallback_steps": 3})

@@ -297,9 +297,10 @@ def test_tls_options_with_an_unencrypted_address_are_refused(tmp_path):
 
 def test_a_future_lost_with_the_scheduler_is_not_recorded_as_a_crashed_case(tmp_path):
     """The scheduler can die between a worker writing its case and the
-    client fetching the result: that case is done (its file is there), a
-    case lost with the connection is left to the next run (no error file),
-    and only the cluster killing the case's worker is a crash (retried)."""
+    client fetching the result: that case is done (its staged file becomes
+    the case file), a case lost with the connection is left to the next
+    run (no error file), and only the cluster killing the case's worker is
+    a crash (retried)."""
     from distributed import KilledWorker
     from distributed.client import FutureCancelledError
 
@@ -312,16 +313,102 @@ def test_a_future_lost_with_the_scheduler_is_not_recorded_as_a_crashed_case(tmp_
                     runner=fake_runner)
 
     written = task("written")
-    assert run_case_task(written)["status"] == "done"
-    outcome = _failed_future_outcome(written, OSError("connection closed"))
+    assert run_case_task(written, "tok")["staged"]
+    assert not written.nc_path.exists() and written.staged_path("tok").exists()
+    outcome = _failed_future_outcome(written, OSError("connection closed"), "tok")
     assert outcome["status"] == "done" and set(METRIC_KEYS) <= set(outcome["metrics"])
+    assert written.nc_path.exists() and not written.staged_path("tok").exists()
+    again = _failed_future_outcome(written, OSError("connection closed"), "tok")
+    assert again["status"] == "done"  # the case file, already kept
     for err in (OSError("Stream is closed"),
                 FutureCancelledError("k", "scheduler-connection-lost")):
-        assert _failed_future_outcome(task("lost"), err) is None
+        assert _failed_future_outcome(task("lost"), err, "tok") is None
         assert not task("lost").error_path.exists()
-    crashed = _failed_future_outcome(task("killer"), KilledWorker("k", _Worker(), 3))
+    crashed = _failed_future_outcome(task("killer"), KilledWorker("k", _Worker(), 3), "tok")
     assert crashed["status"] == "failed" and crashed["kind"] == "crash"
     assert task("killer").error_path.exists()
+
+
+def test_a_worker_that_finishes_after_its_sweep_stopped_leaves_no_case_file(tmp_path,
+                                                                          monkeypatch):
+    """A Dask worker can outlive its sweep (its scheduler was killed; Ctrl-C
+    does not interrupt a running task) and finish a case after the sweep
+    released the folder's lock. What it writes then (a result, a failure)
+    goes only to a temporary name of that run: a resume does not take the
+    case as done (nor as failed), removes the file and runs the case."""
+    from flexfin.sweep import _tasks
+    from flexfin.sweep.executors import run_case_on_dask
+    from flexfin.sweep.store import cases_to_run
+
+    from test_sweep import FAIL_SIMULATION
+
+    log = tmp_path / "calls.log"
+    monkeypatch.setenv("FLEXFIN_FAKE_LOG", str(log))
+    out = tmp_path / "out"
+    run_sweep(freq_sweep([2.5], name="late"), out, workers=0, runner=fake_runner)
+    spec = freq_sweep([2.0, FAIL_SIMULATION, 2.5], name="late")  # the sweep, edited
+    plan = plan_sweep(spec)
+    late = _tasks(plan, plan.cases[:2], out, fake_runner)  # what the stopped run had sent
+    for task in late:  # the orphaned worker, no client, no lock
+        run_case_on_dask(task, {}, "0123abcd")
+    assert late[0].staged_path("0123abcd").is_file()
+    assert not any(t.nc_path.exists() or t.error_path.exists() for t in late)
+    todo, done, kept = cases_to_run(plan, out, retry_failed=False)
+    assert [c.id for c in todo] == [t.id for t in late] and (done, kept) == (1, 0)
+    log.write_text("")
+    again = run_sweep(spec, out, workers=0, runner=fake_runner)
+    assert again.attrs["cases_run"] == 2 and again.attrs["cases_reused"] == 1
+    assert sorted(map(float, log.read_text().split())) == [FAIL_SIMULATION, 2.0]
+    assert again["status"].values.tolist() == ["done", "failed", "done"]
+    assert not list(out.glob("*.tmp"))
+
+
+def test_the_sweep_cancels_its_futures_and_keeps_finished_ones_when_its_client_stops(
+        tmp_path):
+    """A client that is no longer running (here: closing, its scheduler lost):
+    the sweep stops in one line, cancels what is outstanding (a reconnecting
+    or closing client still sends it) and keeps the case whose worker wrote
+    its result before the stop, though its future never said so."""
+    from flexfin.sweep import SchedulerError, _tasks
+    from flexfin.sweep.executors import _run_dask, run_case_on_dask
+    from flexfin.sweep.progress import Progress
+
+    class Future:
+        def __init__(self, key):
+            self.key, self.status = key, "pending"
+
+        def done(self):
+            return False
+
+    class Client:
+        status = "closing"
+
+        def __init__(self):
+            self.cancelled = []
+
+        def run(self, fn):
+            raise OSError("no scheduler")
+
+        def submit(self, fn, task, plan, stage, key, pure):
+            if task.id == first:  # a worker that wrote its file before the stop
+                run_case_on_dask(task, plan, stage)
+            return Future(key)
+
+        def cancel(self, futures):
+            self.cancelled.extend(f.key for f in futures)
+
+    out = tmp_path / "out"
+    out.mkdir()
+    plan = plan_sweep(freq_sweep([2.0, 3.0, 4.0]))
+    tasks = _tasks(plan, plan.cases, out, fake_runner)
+    first = tasks[0].id
+    client, bar = Client(), Progress(3, 0, False, desc="t")
+    with pytest.raises(SchedulerError, match=r"lost the Dask scheduler \(closing\); 2 cases"):
+        _run_dask(client, tasks, bar)
+    assert sorted(k.rsplit("-", 1)[0] for k in client.cancelled) == \
+        sorted(f"flexfin-{t.id}" for t in tasks[1:])
+    assert tasks[0].nc_path.is_file() and not list(out.glob("*.tmp"))
+    assert not tasks[1].nc_path.exists() and not tasks[2].nc_path.exists()
 
 
 class _Worker:

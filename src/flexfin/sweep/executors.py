@@ -15,7 +15,7 @@ from typing import Any
 
 from flexfin.sweep.errors import DiskFullError, SchedulerError, SweepError
 from flexfin.sweep.progress import Progress
-from flexfin.sweep.task import Task, crash_outcome, run_case_task
+from flexfin.sweep.task import Task, crash_outcome, keep_outcome, run_case_task
 
 __all__ = ["cpu_count", "connect", "tls_security", "quiet_dask_logs", "run_tasks"]
 
@@ -321,19 +321,28 @@ def quiet_dask_logs():
 
 
 def _run_dask(client, tasks: Sequence[Task], progress: Progress) -> None:
-    """One Dask task per case; the workers write the files."""
+    """One Dask task per case. The workers write each result under a
+    temporary name of this run (``case-<id>.nc.<token>.tmp``,
+    :meth:`Task.staged_path`); this process, which holds the folder's lock,
+    makes it the case file when it collects the result (and writes the
+    error records). A worker that goes on after the sweep stopped (its
+    scheduler was killed, Ctrl-C: a running task is not interrupted) so
+    leaves only a temporary file, removed by the next run."""
     import uuid
 
     token = uuid.uuid4().hex[:8]
     plan = _dask_thread_plan(client)
-    futures = {client.submit(run_case_on_dask, task, plan, key=f"flexfin-{task.id}-{token}",
-                             pure=False): task for task in tasks}
+    futures = {client.submit(run_case_on_dask, task, plan, token,
+                             key=f"flexfin-{task.id}-{token}", pure=False): task
+               for task in tasks}
     pending = set(futures)
     lost = 0
     threads, asked = 0, -math.inf
     try:
         while pending:
             if client.status not in ("running", "connecting", "newly-created"):
+                for outcome in _keep_staged(pending, futures, token):
+                    _finished(progress, outcome)
                 raise SchedulerError(f"scheduler error: lost the Dask scheduler "
                                      f"({client.status}); {len(pending)} cases did not run: "
                                      "run the sweep again to resume")
@@ -348,25 +357,64 @@ def _run_dask(client, tasks: Sequence[Task], progress: Progress) -> None:
                 continue
             for future in done:
                 pending.discard(future)
-                task = futures[future]
-                if future.status == "cancelled":
+                outcome = _future_outcome(future, futures[future], token)
+                if outcome is None:
                     lost += 1
-                    continue
-                try:
-                    outcome = future.result()
-                except Exception as err:  # KilledWorker, a lost scheduler, ...
-                    outcome = _failed_future_outcome(task, err)
-                    if outcome is None:
-                        lost += 1
-                        continue
-                _finished(progress, outcome)
+                else:
+                    _finished(progress, outcome)
     finally:
-        if pending and client.status == "running":
-            with contextlib.suppress(Exception):
-                client.cancel(list(pending))
+        if pending:
+            _cancel(client, pending)
+            # Results written before the stop are complete: keep them.
+            _keep_staged(pending, futures, token)
     if lost:
         raise SchedulerError(f"scheduler error: the scheduler cancelled {lost} cases; "
                              "run the sweep again to resume")
+
+
+def _future_outcome(future, task: Task, token: str) -> dict[str, Any] | None:
+    """The kept outcome of a finished future; None if the cluster lost the case."""
+    if future.status == "cancelled":
+        return _staged_outcome(task, token)
+    try:
+        outcome = future.result()
+    except Exception as err:  # KilledWorker, a lost scheduler, ...
+        return _failed_future_outcome(task, err, token)
+    return keep_outcome(task, outcome, token)
+
+
+def _cancel(client, futures) -> None:
+    """Cancel the futures, whatever the client's state: a running client
+    sends it at once, a reconnecting one when (if) it is back, a closed one
+    cannot (its scheduler has forgotten them). Never blocks or raises."""
+    with contextlib.suppress(Exception):
+        client.cancel(list(futures))
+
+
+def _keep_staged(pending: set, futures: dict, token: str) -> list[dict[str, Any]]:
+    """Keep the cases of the ``pending`` futures whose staged result is
+    complete although the future did not say so (the scheduler was lost
+    between the worker's write and the client's gathering): each becomes
+    its case file and leaves ``pending``; their outcomes."""
+    kept = []
+    for future in list(pending):
+        outcome = _staged_outcome(futures[future], token)
+        if outcome is not None:
+            pending.discard(future)
+            kept.append(outcome)
+    return kept
+
+
+def _staged_outcome(task: Task, token: str) -> dict[str, Any] | None:
+    """The case's staged result of this run, made its case file; None if
+    there is none complete (the worker renames it into place whole)."""
+    from flexfin.results import read_summary
+
+    metrics = read_summary(task.staged_path(token), task.id)
+    if metrics is None:
+        return None
+    return keep_outcome(task, {"id": task.id, "status": "done", "metrics": metrics,
+                               "staged": True}, token)
 
 
 def _dask_thread_plan(client) -> dict[str, int]:
@@ -393,13 +441,15 @@ def _dask_thread_plan(client) -> dict[str, int]:
             for address in workers}
 
 
-def run_case_on_dask(task: Task, plan: dict[str, int]) -> dict[str, Any]:
-    """:func:`run_case_task` on a Dask worker, its numba threads those of
-    ``plan`` for this worker (:func:`_dask_thread_plan`; one for a worker
-    that joined later), unless the worker was started with
-    ``NUMBA_NUM_THREADS`` set (the user's choice, docs/cluster.md)."""
+def run_case_on_dask(task: Task, plan: dict[str, int], stage: str | None = None
+                     ) -> dict[str, Any]:
+    """:func:`run_case_task` on a Dask worker (its result staged under the
+    run's token ``stage``), its numba threads those of ``plan`` for this
+    worker (:func:`_dask_thread_plan`; one for a worker that joined later),
+    unless the worker was started with ``NUMBA_NUM_THREADS`` set (the
+    user's choice, docs/cluster.md)."""
     if "NUMBA_NUM_THREADS" in os.environ:
-        return run_case_task(task)
+        return run_case_task(task, stage)
     import numba
     from distributed import get_worker
 
@@ -410,18 +460,19 @@ def run_case_on_dask(task: Task, plan: dict[str, int]) -> dict[str, Any]:
     threads = numba.get_num_threads()
     numba.set_num_threads(max(1, min(wanted, numba.config.NUMBA_NUM_THREADS)))
     try:
-        return run_case_task(task)
+        return run_case_task(task, stage)
     finally:
         numba.set_num_threads(threads)
 
 
-def _failed_future_outcome(task: Task, err: Exception) -> dict[str, Any] | None:
+def _failed_future_outcome(task: Task, err: Exception, token: str) -> dict[str, Any] | None:
     """The outcome of a case whose future raised; None if the cluster lost it.
 
     run_case_task never raises for a failure of the case itself, so this
-    is the cluster's doing.  A case whose worker wrote its file is done,
-    even when its result could not be fetched (the scheduler died between
-    the worker finishing and the client gathering: a race seen under load).
+    is the cluster's doing.  A case whose worker wrote its (staged) file is
+    done, even when its result could not be fetched (the scheduler died
+    between the worker finishing and the client gathering: a race seen
+    under load); the file is kept as the case's.
     A lost connection (OSError, e.g. CommClosedError; a cancelled future)
     only leaves the case to the next run, like a cancelled one: recording
     it as crashed would mark a case failed that nothing had been wrong
@@ -434,6 +485,9 @@ def _failed_future_outcome(task: Task, err: Exception) -> dict[str, Any] | None:
     done = read_summary(task.nc_path, task.id)
     if done is not None:
         return {"id": task.id, "status": "done", "metrics": done}
+    staged = _staged_outcome(task, token)
+    if staged is not None:
+        return staged
     if isinstance(err, (OSError, CancelledError)):
         return None
     return crash_outcome(task, err, f"{type(err).__name__}: {err}")

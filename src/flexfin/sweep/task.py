@@ -26,7 +26,8 @@ from flexfin.sweep.errors import is_disk_full, write_error_text
 from flexfin.sweep.plan import case_from_toml
 from flexfin.sweep.store import git_state, write_atomic
 
-__all__ = ["Task", "run_case_task", "error_record", "record_failure", "crash_outcome"]
+__all__ = ["Task", "run_case_task", "keep_outcome", "error_record", "record_failure",
+           "crash_outcome"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +47,13 @@ class Task:
     @property
     def error_path(self) -> Path:
         return Path(self.folder) / f"{self.id}.error.json"
+
+    def staged_path(self, stage: str) -> Path:
+        """Where a worker of the run ``stage`` writes this case's result: a
+        temporary name (``case-<id>.nc.<stage>.tmp``), made the case file by
+        the sweep holding the folder's lock (:func:`keep_outcome`), removed
+        by the next run otherwise (:func:`flexfin.sweep.store.remove_temp_files`)."""
+        return Path(self.folder) / f"{self.id}.nc.{stage}.tmp"
 
 
 def error_record(task: Task, kind: str, err: BaseException | None, message: str,
@@ -86,11 +94,19 @@ def run_linear(case):
     return Result(metrics=metrics, info=info, dataset=result.to_dataset())
 
 
-def run_case_task(task: Task) -> dict[str, Any]:
+def run_case_task(task: Task, stage: str | None = None) -> dict[str, Any]:
     """Run one case and write its .nc (or its .error.json); return a summary.
 
     Never raises for a failure of the case itself: every Exception becomes
     an error record, so one case never stops the others.
+
+    With a ``stage`` (a Dask worker, which may outlive the sweep that sent
+    it the case) nothing final is written here: the result goes to
+    :meth:`Task.staged_path` (the outcome says ``"staged": True``) and a
+    failure's record is only returned; the sweep, holding the folder lock,
+    keeps them (:func:`keep_outcome`). A worker that finishes after the
+    sweep stopped so leaves only a temporary file, which no resume takes
+    for a finished case.
     """
     done = read_summary(task.nc_path, task.id)
     if done is not None:  # already there (a rerun after a lost pool): keep it
@@ -109,9 +125,10 @@ def run_case_task(task: Task) -> dict[str, Any]:
         result = runner(case)
     except Exception as err:
         kind = "simulation" if isinstance(err, SimulationError) else "error"
-        return record_failure(task, error_record(
-            task, kind, err, f"{type(err).__name__}: {err}", traceback.format_exc(limit=20),
-            time.perf_counter() - start))
+        record = error_record(task, kind, err, f"{type(err).__name__}: {err}",
+                              traceback.format_exc(limit=20), time.perf_counter() - start)
+        return record if stage else record_failure(task, record)
+    target = task.staged_path(stage) if stage else task.nc_path
     try:
         commit, dirty = git_state()
         result.dataset.attrs.update(task.attrs)
@@ -120,19 +137,42 @@ def run_case_task(task: Task) -> dict[str, Any]:
                                      "flexfin_version": __version__,
                                      "git_commit": commit, "git_dirty": dirty,
                                      "sweep_host": socket.gethostname()})
-        result.to_netcdf(task.nc_path)
+        result.to_netcdf(target)
     except Exception as err:  # cannot write: retried on the next run
-        message = f"cannot write {task.nc_path}: {write_error_text(err)}"
+        message = f"cannot write {target}: {write_error_text(err)}"
         record = error_record(task, "crash", err, message, traceback.format_exc(limit=20),
                               time.perf_counter() - start)
         if is_disk_full(err):  # the sweep stops (every case would fail so): nothing written
             return record | {"disk_full": message}
-        return record_failure(task, record)
-    with contextlib.suppress(OSError):
-        task.error_path.unlink()
+        return record if stage else record_failure(task, record)
     metrics = {k: float(v) for k, v in result.metrics.items()}
     info = {k: v for k, v in result.info.items() if isinstance(v, (int, float))}
-    return {"id": task.id, "status": "done", "metrics": metrics | info}
+    outcome = {"id": task.id, "status": "done", "metrics": metrics | info}
+    if stage:
+        return outcome | {"staged": True}
+    with contextlib.suppress(OSError):
+        task.error_path.unlink()
+    return outcome
+
+
+def keep_outcome(task: Task, outcome: dict[str, Any], stage: str) -> dict[str, Any]:
+    """Make a staged outcome of :func:`run_case_task` final: the sweep that
+    holds the folder lock renames the staged result to the case file (and
+    removes an old error record), or writes the failure's record. A staged
+    file that is gone (removed by hand) leaves the case to the next run."""
+    outcome = dict(outcome)
+    if outcome.pop("staged", False):
+        try:
+            os.replace(task.staged_path(stage), task.nc_path)
+        except OSError as err:
+            return crash_outcome(task, err, f"cannot keep the result {task.staged_path(stage)}: "
+                                 f"{write_error_text(err)}")
+        with contextlib.suppress(OSError):
+            task.error_path.unlink()
+        return outcome
+    if outcome.get("status") == "failed" and not outcome.get("disk_full"):
+        return record_failure(task, outcome)
+    return outcome  # done before (reused), or a full disk (nothing is written)
 
 
 def crash_outcome(task: Task, err: BaseException | None, message: str) -> dict[str, Any]:

@@ -36,6 +36,15 @@ SWEEP = {
 }
 
 
+# Every listening socket on 127.0.0.1 (docs/cluster.md): ``--host`` alone
+# leaves the HTTP server (dashboard, /health), which runs even with
+# --no-dashboard, on all interfaces; a worker without ``--host`` binds its
+# comm port to 0.0.0.0 and :: too.
+SCHEDULER_LOOPBACK = ("--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                      "--dashboard-address", "127.0.0.1:0")
+WORKER_LOOPBACK = ("--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0")
+
+
 def _stop(procs: list[subprocess.Popen]) -> None:
     """SIGTERM every process group, then SIGKILL what is left."""
     for proc in procs:
@@ -78,9 +87,8 @@ class Cluster:
         self.procs: list[subprocess.Popen] = []
         self.logs = []
         try:
-            self.start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-                        "--no-dashboard", "--scheduler-file", self.file, *scheduler_options],
-                       "scheduler")
+            self.start(["distributed.cli.dask_scheduler", *SCHEDULER_LOOPBACK,
+                        "--scheduler-file", self.file, *scheduler_options], "scheduler")
             deadline = time.monotonic() + 60
             while not Path(self.file).exists() or not Path(self.file).read_text().strip():
                 assert self.procs[0].poll() is None, (folder / "scheduler.log").read_text()
@@ -88,7 +96,7 @@ class Cluster:
                 time.sleep(0.1)
             for i in range(workers):
                 self.start(["distributed.cli.dask_worker", "--scheduler-file", self.file,
-                            "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
+                            "--nworkers", "1", "--nthreads", "1", *WORKER_LOOPBACK,
                             "--local-directory", str(folder / f"w{i}")], f"worker{i}")
             self.wait_for_workers(workers)
         except BaseException:
@@ -238,21 +246,23 @@ def test_a_case_that_kills_every_worker_is_recorded_and_rerun_next_time(cluster,
     assert again.attrs["cases_run"] == 1  # a crash is always retried
 
 
-def _finished(out: Path) -> set[str]:
-    """The case files, once no worker writes any more (no .tmp for 1 s)."""
+def _settled(out: Path, seconds: float = 1.5) -> set[str]:
+    """The folder's file names, once they have not changed for ``seconds``
+    (a worker that outlived the sweep has finished writing)."""
     stable_since, seen = time.monotonic(), None
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
-        now = (frozenset(p.name for p in out.glob("case-*.nc")), bool(list(out.glob("*.tmp"))))
+        now = frozenset(p.name for p in out.iterdir())
         if now != seen:
             stable_since, seen = time.monotonic(), now
-        elif not now[1] and time.monotonic() - stable_since > 1.0:
-            return set(now[0])
+        elif time.monotonic() - stable_since > seconds:
+            return set(now)
         time.sleep(0.1)
-    raise AssertionError("the worker still writes 20 s after the sweep stopped")
+    raise AssertionError("the worker still writes 30 s after the sweep stopped")
 
 
-def test_a_killed_scheduler_stops_the_sweep_in_one_line_and_leaves_nothing_to_clean(tmp_path):
+def test_a_killed_scheduler_stops_the_sweep_in_one_line_and_late_writes_are_not_kept(
+        tmp_path):
     n = 8
     sweep = tmp_path / "s.toml"
     sweep.write_text("[base.foil]\npanels = 40\n[base.motion]\npitch_amplitude_deg = 5.0\n"
@@ -278,15 +288,85 @@ def test_a_killed_scheduler_stops_the_sweep_in_one_line_and_leaves_nothing_to_cl
         lines = stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("scheduler error: "), lines
         assert stopped < 10.0
+        kept = {p.name for p in out.glob("case-*.nc")}  # as the sweep left them
         print(f"exit 4 {stopped:.2f} s after the scheduler was killed")
-        finished = _finished(out)  # the worker ends its case, and writes it
+        files = _settled(out)  # the orphaned worker ends its case
     finally:
         lone.stop()
-    assert not list(out.glob("*.error.json")) and not list(out.glob("*.tmp"))
+    late = sorted(name for name in files if name.endswith(".tmp"))
+    print(f"{len(kept)} cases kept; written after the sweep stopped: {late}")
+    assert {name for name in files if name.endswith(".nc")} == kept
+    assert not list(out.glob("*.error.json"))
     rerun = subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep), "-o", str(out),
                             "--workers", "1"], capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr
-    assert f"{n} of {n} cases done ({n - len(finished)} run now)" in rerun.stderr
+    assert f"{n} of {n} cases done ({n - len(kept)} run now)" in rerun.stderr
+    assert not list(out.glob("*.tmp"))
+
+
+def gated_runner(case):
+    """fake_runner's result once the file $FLEXFIN_GATE exists (at most 60 s)."""
+    from test_sweep import fake_runner
+
+    result = fake_runner(case)
+    gate = Path(os.environ["FLEXFIN_GATE"])
+    deadline = time.monotonic() + 60
+    while not gate.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return result
+
+
+def test_a_case_finished_after_the_scheduler_died_and_the_lock_was_released_is_not_kept(
+        tmp_path, monkeypatch):
+    """The worker of a killed scheduler goes on with its case. It finishes
+    it (the test opens its gate) only after the sweep stopped and released
+    the folder lock: it writes a temporary file, no case file; the resume
+    runs the case and removes that file."""
+    import threading
+
+    from test_sweep import freq_sweep
+
+    from flexfin.sweep import SchedulerError
+    from flexfin.sweep.store import folder_lock
+
+    gate, log = tmp_path / "gate", tmp_path / "calls.log"
+    monkeypatch.setenv("FLEXFIN_GATE", str(gate))  # here and on the worker
+    (tmp_path / "cluster").mkdir()
+    lone = Cluster(tmp_path / "cluster", 1, env={"FLEXFIN_FAKE_LOG": str(log)})
+    out, spec = tmp_path / "out", freq_sweep([2.1], name="gated")
+    outcome = {}
+
+    def sweep():
+        try:
+            run_sweep(spec, out, scheduler=lone.file, runner=gated_runner, connect_timeout=2.0)
+        except BaseException as err:  # noqa: BLE001 (the test looks at it)
+            outcome["error"] = err
+
+    thread = threading.Thread(target=sweep)
+    try:
+        thread.start()
+        deadline = time.monotonic() + 60
+        while _calls(str(log), [2.1]) < 1:  # the worker runs the case
+            assert time.monotonic() < deadline and thread.is_alive(), outcome
+            time.sleep(0.05)
+        os.killpg(lone.procs[0].pid, signal.SIGKILL)
+        thread.join(30)
+        assert not thread.is_alive() and isinstance(outcome.get("error"), SchedulerError)
+        with folder_lock(out):  # released
+            pass
+        gate.touch()  # the orphaned worker finishes its case now
+        deadline = time.monotonic() + 30
+        while not list(out.glob("case-*.nc.*.tmp")):
+            assert time.monotonic() < deadline, "the orphaned worker wrote nothing"
+            time.sleep(0.05)
+        files = _settled(out, 0.5)
+    finally:
+        gate.touch()
+        lone.stop()
+    assert not [name for name in files if name.endswith((".nc", ".error.json"))], files
+    again = run_sweep(spec, out, workers=0, runner=gated_runner)
+    assert again.attrs["cases_run"] == 1 and again["status"].values.tolist() == ["done"]
+    assert not list(out.glob("*.tmp"))
 
 
 # --------------------------------------------------------------------------

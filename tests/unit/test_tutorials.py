@@ -4,6 +4,7 @@ they computed is checked against the physics the page states."""
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -90,3 +91,130 @@ def test_a_sweep_on_a_dask_cluster(tmp_path, monkeypatch):
     there = ds.sel(**{"lambda": 0.6, "pi_k": 0.5})
     for key in ("Ct", "Cp", "Cp_actuator", "A_star"):
         assert float(there[key]) == pytest.approx(here[key], rel=1e-9, abs=1e-12), key
+
+
+# --------------------------------------------------------------------------
+# The tutorial's shell set-up of a cluster listens on 127.0.0.1 only
+# --------------------------------------------------------------------------
+
+_SH_BLOCK = re.compile(r"^```sh\n(.*?)^```", re.S | re.M)
+_DASK_CLI = {"scheduler": "distributed.cli.dask_scheduler", "worker": "distributed.cli.dask_worker"}
+
+
+def shell_cluster_commands(page: Path, ports: dict[str, str]) -> list[list[str]]:
+    """The ``dask scheduler`` and ``dask worker`` commands of the page's
+    first ```sh block that has them, as argument lists for this Python
+    (``python -m distributed.cli.dask_*``), its ports replaced by ``ports``
+    (free ones: several people share a machine)."""
+    import shlex
+    import sys
+
+    for block in _SH_BLOCK.findall(page.read_text()):
+        for old, new in ports.items():
+            block = block.replace(old, new)
+        lines = block.replace("\\\n", " ").splitlines()
+        commands = [shlex.split(line.rstrip().rstrip("&")) for line in lines
+                    if line.startswith(("dask scheduler", "dask worker"))]
+        if commands:
+            return [[sys.executable, "-m", _DASK_CLI[c[1]], *c[2:]] for c in commands]
+    raise AssertionError(f"{page.name}: no ```sh block starts a Dask cluster")
+
+
+def _free_port() -> str:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return str(sock.getsockname()[1])
+
+
+def listening(pid: int) -> list[tuple[int, str, int]]:
+    """(pid, address, port) of every TCP socket that the process ``pid`` and
+    its children listen on."""
+    import psutil
+
+    root = psutil.Process(pid)
+    found = []
+    for proc in [root, *root.children(recursive=True)]:
+        try:
+            conns = (proc.net_connections if hasattr(proc, "net_connections")
+                     else proc.connections)(kind="tcp")
+        except psutil.NoSuchProcess:
+            continue
+        found += [(proc.pid, c.laddr.ip, c.laddr.port) for c in conns
+                  if c.status == psutil.CONN_LISTEN]
+    return found
+
+
+def test_the_tutorial_s_shell_cluster_listens_on_127_0_0_1_only(tmp_path):
+    """Every socket of the scheduler (its port, its HTTP server) and of each
+    worker (comm, nanny, HTTP) is bound to 127.0.0.1, none to 0.0.0.0 or ::."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    pytest.importorskip("distributed")
+    pytest.importorskip("psutil")
+    from distributed import Client
+
+    port = _free_port()
+    commands = shell_cluster_commands(TUTORIALS / "dask_sweep.md",
+                                      {"8786": port, "8787": _free_port()})
+    assert [c[2] for c in commands] == list(_DASK_CLI.values())
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    procs = []
+    try:
+        for command in commands:
+            procs.append(subprocess.Popen(command, cwd=tmp_path, env=env, start_new_session=True,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            if len(procs) == 1:
+                deadline = time.monotonic() + 60
+                while not any(p == int(port) for _, _, p in listening(procs[0].pid)):
+                    assert procs[0].poll() is None and time.monotonic() < deadline
+                    time.sleep(0.1)
+        with Client(f"tcp://127.0.0.1:{port}", timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+            workers = list(client.scheduler_info()["workers"])
+        sockets = [s for proc in procs for s in listening(proc.pid)]
+    finally:
+        for proc in procs[::-1]:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGTERM)
+        for proc in procs[::-1]:
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+    print(f"{len(sockets)} listening sockets: {sorted(s[1:] for s in sockets)}")
+    assert all(w.startswith("tcp://127.0.0.1:") for w in workers), workers
+    assert {ip for _, ip, _ in sockets} == {"127.0.0.1"}, sockets
+    by_pid = {pid for pid, _, _ in sockets}
+    # the scheduler (port and HTTP), and each worker process (comm and HTTP)
+    assert len([s for s in sockets if s[0] == procs[0].pid]) >= 2
+    assert len(by_pid) >= 3 and len(sockets) >= 6, sockets
+
+
+def test_the_tutorial_s_local_cluster_listens_on_127_0_0_1_only(tmp_path, monkeypatch):
+    """The tutorial's LocalCluster (its first block): the scheduler in this
+    process, the workers and nannies in its children, all on 127.0.0.1."""
+    import os
+
+    pytest.importorskip("distributed")
+    pytest.importorskip("psutil")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": "tutorial_dask_sweep"}
+    block = python_blocks(TUTORIALS / "dask_sweep.md")[0]
+    assert "LocalCluster(" in block
+    try:
+        exec(compile(block, "dask_sweep.md[block 0]", "exec"), namespace)
+        cluster = namespace["cluster"]
+        cluster.wait_for_workers(2, timeout=60)
+        sockets = listening(os.getpid())
+    finally:
+        if "cluster" in namespace:
+            namespace["cluster"].close()
+    print(f"{len(sockets)} listening sockets: {sorted(s[1:] for s in sockets)}")
+    assert {ip for _, ip, _ in sockets} == {"127.0.0.1"}, sockets
+    assert len({pid for pid, _, _ in sockets}) >= 3, sockets

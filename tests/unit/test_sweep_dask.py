@@ -418,22 +418,34 @@ def test_a_sweep_over_a_tls_cluster_gives_the_local_results(tmp_path):
         address = json.loads(Path(secure.file).read_text())["address"]
         assert address.startswith("tls://127.0.0.1:")
 
-        def command(*args: str) -> subprocess.CompletedProcess:
+        def command(*args: str, env=None) -> subprocess.CompletedProcess:
             return subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep), *args],
-                                  capture_output=True, text=True, timeout=300)
+                                  capture_output=True, text=True, timeout=300,
+                                  env=dict(os.environ, **(env or {})))
 
         plain = command("-o", str(tmp_path / "plain"), "--scheduler", address)
         assert plain.returncode == 4 and len(plain.stderr.strip().splitlines()) == 1, \
             plain.stderr
         remote = command("-o", str(tmp_path / "tls"), "--scheduler", address, *tls)
         assert remote.returncode == 0, remote.stderr
+        # No --tls-* options: Dask's configuration (distributed.comm.tls.*), here
+        # by its environment variables, as docs/cluster.md says.
+        configured = command("-o", str(tmp_path / "config"), "--scheduler", address, env={
+            "DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION": "True",
+            "DASK_DISTRIBUTED__COMM__TLS__CA_FILE": str(ca),
+            "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": str(cert),
+            "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY": str(key)})
+        assert configured.returncode == 0, configured.stderr
     finally:
         secure.stop()
     local = command("-o", str(tmp_path / "local"), "--workers", "1")
     assert local.returncode == 0, local.stderr
     a, b = open_sweep(tmp_path / "tls"), open_sweep(tmp_path / "local")
+    c = open_sweep(tmp_path / "config")
     for name in METRIC_KEYS:
         np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, atol=1e-15,
+                                   err_msg=name)
+        np.testing.assert_allclose(c[name].values, b[name].values, rtol=1e-12, atol=1e-15,
                                    err_msg=name)
 
 

@@ -22,7 +22,8 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from flexfin.sweep import METRIC_KEYS, open_sweep, plan_sweep, run_sweep  # noqa: E402
+from flexfin.results.result import METRIC_KEYS  # noqa: E402
+from flexfin.sweep import open_sweep, plan_sweep, run_sweep  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

@@ -222,7 +222,6 @@ class LinearModel:
 
 
 @dataclass(frozen=True)
-@dataclass(frozen=True)
 class FixedParts:
     """The frequency-independent pieces of the first-order system."""
 
@@ -259,6 +258,7 @@ def fixed_parts(model: "LinearModel") -> FixedParts:
                        force_geometric=force_geo)
 
 
+@dataclass(frozen=True)
 class FreestreamWake:
     """The planar sheet convecting at U, in closed form from the trailing edge."""
 

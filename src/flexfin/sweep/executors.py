@@ -408,7 +408,7 @@ def _keep_staged(pending: set, futures: dict, token: str) -> list[dict[str, Any]
 def _staged_outcome(task: Task, token: str) -> dict[str, Any] | None:
     """The case's staged result of this run, made its case file; None if
     there is none complete (the worker renames it into place whole)."""
-    from flexfin.results import read_summary
+    from flexfin.results.result import read_summary
 
     metrics = read_summary(task.staged_path(token), task.id)
     if metrics is None:

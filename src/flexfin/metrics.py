@@ -24,7 +24,7 @@ import numpy as np
 # An efficiency is only a number with a positive input power above this
 # (Cp, Cp_actuator; dimensionless) and at most 1 in magnitude.
 POWER_FLOOR = 1e-12
-EFFICIENCIES = {"eta": "Cp", "eta_actuator": "Cp_actuator"}
+EFFICIENCIES = {"eta": "Cp", "eta_actuator": "Cp_actuator", "eta_corrected": "Cp"}
 
 
 def undefined_metrics(summary: dict) -> dict[str, str]:
@@ -96,6 +96,25 @@ def coefficients(*, thrust, power, power_fluid, power_actuator, power_damping, t
         "St": frequency * amplitude / speed,
         "Cp_damping": cycle_mean(power_damping, steps_per_cycle) / (q * speed),
     }
+
+
+def corrected_thrust(ct: float, cp: float, drag: float) -> dict[str, float]:
+    """The thrust with the panel method's steady drag added back.
+
+    ``Ct`` is the panel method's thrust as computed (as the paper reports
+    it); it includes ``-Cd_disc``, the steady drag of the discretized
+    section at rest at zero incidence (zero in exact inviscid flow;
+    :func:`flexfin.discretization.steady_drag_coefficient`): a run at rest
+    gives Ct = -Cd_disc. So
+
+        Ct_corrected = Ct + Cd_disc,    eta_corrected = Ct_corrected / Cp,
+
+    both dimensionless; Ct_corrected = 0 at rest. Cp needs no such term: at
+    rest no power flows. The correction removes the thrust's steady bias
+    (order panels^-2), not the unsteady panel error of Ct and Cp
+    (docs/cases.md, "Panels")."""
+    ct_corrected = ct + drag
+    return {"Ct_corrected": ct_corrected, "eta_corrected": _ratio(ct_corrected, cp)}
 
 
 def rigid_te_amplitude(motion, chord: float, samples: int = 2048) -> float:

@@ -39,6 +39,11 @@ METRIC_KEYS = ("Ct", "Cp", "eta", "Cp_fluid", "Cp_actuator", "eta_actuator",
                "A", "A_star", "Ct_prime", "Cp_prime", "St")
 """The cycle-averaged coefficients of a run, in the order they are printed."""
 
+CORRECTED_KEYS = ("Ct_corrected", "eta_corrected")
+"""The time-domain run's thrust and efficiency with the steady
+discretization drag added back (:func:`flexfin.metrics.corrected_thrust`),
+printed after :data:`METRIC_KEYS`. The linear model does not report them."""
+
 INFO_KEYS = ("cycles", "steps", "fsi_iterations_mean", "wall_time_s")
 """Run facts that ``flexfin run --json`` prints after the metrics."""
 
@@ -212,6 +217,9 @@ _METRIC_META = {
     "Cp_prime": ("1", "power coefficient P / (rho U A^2 f^2 c / 2)"),
     "St": ("1", "Strouhal number f A / U"),
     "Cp_damping": ("1", "coefficient of the power dissipated by the hinge dampers"),
+    "Ct_corrected": ("1", "Ct + Cd_discretization: the thrust with the section's steady "
+                          "panel drag at rest added back"),
+    "eta_corrected": ("1", "Ct_corrected / Cp"),
 }
 
 

@@ -32,7 +32,7 @@ from .structure import (FOLD_LIMIT_DEG, Chain, ChainState, actuator_load, advanc
                         largest_hinge_deflection, rigid_chain_state)
 from .kinematics import PitchHeave, Pose
 from .kutta import te_path_direction
-from .metrics import coefficients, cycle_mean, periodic, rigid_te_amplitude
+from .metrics import coefficients, corrected_thrust, cycle_mean, periodic, rigid_te_amplitude
 from .record import Record, Step
 from .results import Result, history_dataset
 from .rollup import SelfSumAhead
@@ -515,6 +515,8 @@ class Simulation:
             metrics = {}
         drag = steady_drag_coefficient(case.foil.section, case.foil.thickness,
                                        self.geometry.n_panels, case.solver.collocation_shift)
+        if metrics:
+            metrics.update(corrected_thrust(metrics["Ct"], metrics["Cp"], drag))
         info = {"cycles": n / self.steps_per_cycle, "steps": n,
                 "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
                 "fsi_fallback_steps": self.coupler.fallback_steps,

@@ -104,6 +104,8 @@ _PRINTED = {
     "Cp_prime": ("-", "power coefficient P / (rho U A^2 f^2 c / 2)"),
     "St": ("-", "Strouhal number f A / U"),
     "Cp_damping": ("-", "power dissipated by the hinge dampers"),
+    "Ct_corrected": ("-", "Ct + Cd_discretization (the steady panel drag at rest added back)"),
+    "eta_corrected": ("-", "Ct_corrected / Cp"),
     "cycles": ("", "motion cycles run"),
     "steps": ("", "time steps run"),
     "fsi_iterations_mean": ("", "coupling iterations per step, mean"),

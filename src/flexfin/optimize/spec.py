@@ -20,7 +20,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from flexfin.errors import FlexfinError
 from flexfin.sweep.spec import base_file_or_table
-from flexfin.results import INFO_KEYS, METRIC_KEYS
+from flexfin.results import CORRECTED_KEYS, INFO_KEYS, METRIC_KEYS
 from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
                                join_path, pydantic_message, read_toml, unknown_key)
 
@@ -40,7 +40,7 @@ HISTORY_FIELDS = ("evaluation", "model", "phase", "run", "generation", "status",
                   "feasible", "violation")
 """The history Dataset's own variables beside the design variables and metrics."""
 
-RESERVED_NAMES = frozenset(OBJECTIVE_METRICS + INFO_KEYS + HISTORY_FIELDS)
+RESERVED_NAMES = frozenset(OBJECTIVE_METRICS + CORRECTED_KEYS + INFO_KEYS + HISTORY_FIELDS)
 _PER_HINGE = re.compile(r"deflection_(amplitude|phase_deg)_\d+")
 
 

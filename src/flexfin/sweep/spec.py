@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from flexfin.results import INFO_KEYS, METRIC_KEYS
+from flexfin.results import CORRECTED_KEYS, INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.errors import SweepError
 from flexfin.tomlmodel import (BOUNDS, TYPE_NAMES, StrictModel, field_at, first_error,
                                join_path, pydantic_message, read_toml, unknown_key)
@@ -26,7 +26,7 @@ __all__ = ["RESERVED_NAMES", "MAX_CASES", "Range", "AxisKey", "Axis", "SweepSpec
            "default_name", "load_sweep", "parse_spec", "read_sweep_file", "check_grid_size",
            "scalar_kind", "is_number", "short"]
 
-RESERVED_NAMES = frozenset(METRIC_KEYS + INFO_KEYS + ("status", "error", "file", "case_id"))
+RESERVED_NAMES = frozenset(METRIC_KEYS + CORRECTED_KEYS + INFO_KEYS + ("status", "error", "file", "case_id"))
 
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 """An identifier: what axis and coordinate names must be."""

@@ -107,8 +107,13 @@ OUT_OF_RANGE = [
     ("solver", "relaxation", 1.5, "must be in (0, 1]"),
     ("solver", "core_radius", 0.0, "must be in (0, 1) (/chord)"),
     ("solver", "core_radius", 1.0, "must be in (0, 1) (/chord)"),
-    ("solver", "collocation_shift", -0.01, "must be in [0, 0.5)"),
-    ("solver", "collocation_shift", 0.5, "must be in [0, 0.5)"),
+    ("solver", "collocation_shift", -0.01, "must be in (0, 0.5)"),
+    ("solver", "collocation_shift", 0.0, "must be in (0, 0.5)"),
+    ("solver", "collocation_shift", 0.5, "must be in (0, 0.5)"),
+    ("solver", "collocation_shift", 1e-16, "must be in [1e-06, 0.45] (of local thickness)"),
+    ("solver", "collocation_shift", 0.46, "must be in [1e-06, 0.45] (of local thickness)"),
+    ("solver", "kutta_fraction", 0.0, "must be in (0, 1]"),
+    ("solver", "kutta_fraction", 1e-14, "must be in [1e-06, 1]"),
 ]
 
 
@@ -130,7 +135,9 @@ ON_THE_EDGE = [
     ("motion", "heave_phase_deg", -360.0),
     ("solver", "steps_per_cycle", 8),
     ("solver", "relaxation", 1.0),
-    ("solver", "collocation_shift", 0.0),
+    ("solver", "collocation_shift", 1e-6),
+    ("solver", "collocation_shift", 0.45),
+    ("solver", "kutta_fraction", 1e-6),
     ("solver", "coupling", "fixed_point"),
     ("foil", "pi_k_form", "printed"),
 ]

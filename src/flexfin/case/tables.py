@@ -16,6 +16,12 @@ from .fields import _NACA, PiKForm, _Config, _field, _refuse, section_name
 PI_K_LIMITS = (1e-4, 1e3)
 PI_K_WHY = "from nearly rigid to nearly free (docs/cases.md, Limits)"
 PITCH_MIN_DEG = 1e-6  # a smaller, non-zero amplitude drives loads at the rounding level
+# Measured on the examples (docs/cases.md, Limits): a collocation shift of 0
+# or 1e-16 gives wrong loads, 1e-14 to 0.4999 the default's within 0.3 %
+# (time domain; linear two hinges: 1e-14 wrong, 0.4999 -2.7 %, 0.45 -0.9 %).
+COLLOCATION_SHIFT_LIMITS = (1e-6, 0.45)
+# Measured: NaN at step 2-5 for kutta_fraction <= 1e-14, finite from 1e-12.
+KUTTA_FRACTION_LIMITS = (1e-6, 1.0)
 
 
 class FluidConfig(_Config):
@@ -190,13 +196,20 @@ class SolverConfig(_Config):
                                 description="Rankine core radius of wake vortices",
                                 limits=(1e-3, 0.5), why="a smaller core lets close vortices "
                                 "blow up the roll-up; a larger one smears the wake")
-    collocation_shift: float = _field(0.01, ge=0, lt=0.5, unit="of local thickness",
-                                      description="inward shift of collocation points")
+    collocation_shift: float = _field(
+        0.01, gt=0, lt=0.5, unit="of local thickness",
+        description="inward shift of collocation points", limits=COLLOCATION_SHIFT_LIMITS,
+        why="at 0 (below 1e-14, by rounding) a point lies on its own panel and rounding "
+            "picks the side of its doublet's jump: wrong loads; towards 0.5 the two sides' "
+            "trailing-edge points meet (docs/cases.md, Limits)")
     wake: Literal["free", "prescribed"] = Field(
         "free", description="free: the wake rolls up; prescribed: shed vortices convect at U")
     kutta_length: Literal["slip", "freestream"] = Field(
         "slip", description="Kutta panel length: kutta_fraction x (TE slip speed or U) x dt")
-    kutta_fraction: float = _field(0.3, gt=0, le=1, description="Kutta panel length fraction")
+    kutta_fraction: float = _field(
+        0.3, gt=0, le=1, description="Kutta panel length fraction", limits=KUTTA_FRACTION_LIMITS,
+        why="at 1e-14 and below the Kutta panel is lost to rounding and the run ends in "
+            "NaN (docs/cases.md, Limits)")
     kutta_direction: Literal["bisector", "freestream", "path"] = Field(
         "bisector", description="Kutta panel along the TE bisector, the free stream (+x) "
         "or the TE's path through the fluid, unit(U - v_TE)")

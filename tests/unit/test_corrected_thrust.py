@@ -34,9 +34,9 @@ max_cycles = 1
 min_cycles = 1
 """
 
-# Measured: |Ct + Cd_disc| = 3e-14 at 60 panels (Cd_disc = 2.8e-3); the
-# bound leaves room for the rounding of other machines, not for physics
-# (the thrust of 1e-6 deg is ~1e-13).
+# Measured: Ct + Cd_disc = 4e-14 at 60 and 150 panels, teardrop and NACA
+# 0012 (Cd_disc 4.2e-3 and 2.7e-4 at 60): the thrust of the 1e-6 deg motion
+# itself (~ theta_0^2); the bound is 1e-7 of the teardrop's Cd_disc.
 AT_REST_TOLERANCE = 1e-10
 
 
@@ -52,7 +52,7 @@ def test_a_run_at_rest_gives_minus_the_steady_drag_and_zero_corrected(section, t
     result = flexfin.simulate(at_rest(section=section, thickness=thickness))
     m, drag = result.metrics, result.info["Cd_discretization"]
     assert drag == steady_drag_coefficient(section, thickness, 60)
-    assert drag > 1e-6  # the check below means something
+    assert drag > 1e-4  # the check below means something
     assert abs(m["Ct"] + drag) < AT_REST_TOLERANCE
     assert abs(m["Ct_corrected"]) < AT_REST_TOLERANCE
     assert m["Ct_corrected"] == m["Ct"] + drag

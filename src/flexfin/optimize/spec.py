@@ -30,7 +30,7 @@ from flexfin.case.tomlmodel import (
     unknown_key,
 )
 from flexfin.errors import FlexfinError
-from flexfin.results.result import INFO_KEYS, METRIC_KEYS
+from flexfin.results.result import CORRECTED_KEYS, INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.spec import base_file_or_table
 
 __all__ = ["OptimizeError", "OBJECTIVE_METRICS", "HISTORY_FIELDS", "RESERVED_NAMES",
@@ -49,7 +49,7 @@ HISTORY_FIELDS = ("evaluation", "model", "phase", "run", "generation", "status",
                   "feasible", "violation")
 """The history Dataset's own variables beside the design variables and metrics."""
 
-RESERVED_NAMES = frozenset(OBJECTIVE_METRICS + INFO_KEYS + HISTORY_FIELDS)
+RESERVED_NAMES = frozenset(OBJECTIVE_METRICS + CORRECTED_KEYS + INFO_KEYS + HISTORY_FIELDS)
 _PER_HINGE = re.compile(r"deflection_(amplitude|phase_deg)_\d+")
 
 

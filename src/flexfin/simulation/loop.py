@@ -30,7 +30,7 @@ from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
 from flexfin.foil.geometry import build_foil
 from flexfin.foil.kinematics import Pose, motion_of, rigid_te_amplitude
-from flexfin.results.metrics import coefficients, cycle_mean, periodic
+from flexfin.results.metrics import coefficients, corrected_thrust, cycle_mean, periodic
 from flexfin.results.result import Result, history_dataset
 from flexfin.simulation.progress import step_bar
 from flexfin.simulation.record import Record, Step
@@ -516,6 +516,8 @@ class Simulation:
             metrics = {}
         drag = steady_drag_coefficient(case.foil.section, case.foil.thickness,
                                        self.geometry.n_panels, case.solver.collocation_shift)
+        if metrics:
+            metrics.update(corrected_thrust(metrics["Ct"], metrics["Cp"], drag))
         info = {"cycles": n / self.steps_per_cycle, "steps": n,
                 "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
                 "fsi_fallback_steps": self.coupler.fallback_steps,

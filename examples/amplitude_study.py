@@ -1,4 +1,4 @@
-"""The amplitude study (issue #10, item 1): where the resonance lies as the
+"""The amplitude study: where the resonance lies as the
 pitch amplitude goes from the linear limit to the paper's 5 deg.
 
 Run the three sweeps first (about 25 minutes on 2 cores)::
@@ -8,7 +8,7 @@ Run the three sweeps first (about 25 minutes on 2 cores)::
     flexfin sweep examples/amplitude_two_hinges.toml -o out/amplitude_two_hinges
     python examples/amplitude_study.py [--out out] [--figures docs/figures]
 
-It prints the tables of docs/results.md ("Amplitude") and draws
+It prints the tables of docs/studies/amplitude.md and draws
 ``amplitude_resonance.png``: A* against Pi_k per amplitude, with the linear
 model's curve (flexfin.linear.linear_map, same panels and structure).
 The resonant Pi_k is the vertex of the parabola through the largest A* and

@@ -1,4 +1,4 @@
-"""Graded flexibility study (docs/results.md, "Graded flexibility"): five
+"""Graded flexibility study (docs/studies/graded.md): five
 EI(x) profiles of an 8-hinge plate (examples/graded_plate.toml).
 
 1. The linear model over the root stiffness S: where A* peaks (the first

@@ -1,4 +1,4 @@
-"""The "Design" study of docs/results.md (issue #15): Pareto fronts of
+"""The "Design" study of docs/studies/design.md: Pareto fronts of
 (Ct, eta_actuator) at the paper's kinematics by the linear model for
 (a) one hinge, (b) two hinges, (c) graded [beam] profiles (uniform, linear,
 power, a free six-point table); each front against the paper's one- and

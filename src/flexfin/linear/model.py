@@ -222,7 +222,6 @@ class LinearModel:
 
 
 @dataclass(frozen=True)
-@dataclass(frozen=True)
 class FixedParts:
     """The frequency-independent pieces of the first-order system."""
 

@@ -1,7 +1,10 @@
 """Studies: what `flexfin figures` and `flexfin validate` run (the paper's
-figures, the evidence beyond it, graded plates, plate theory) and animation.
+figures, the evidence beyond it, graded plates, plate theory), animation,
+and the report of the paper's whole study at its resolution.
 
 Modules: ``runner`` (study configurations and the runner), ``paper``
-(Figs. 2-7), ``evidence``, ``graded``, ``plate``, ``validation`` and
-``animate`` (a run as a GIF or MP4).
+(Figs. 2-7), ``evidence``, ``graded``, ``plate``, ``validation``,
+``animate`` (a run as a GIF or MP4), and ``report_data`` (the study's sweep
+folders and log read back), ``report`` (its numbers) and ``report_format``
+(its Markdown and the docs writer) behind ``benchmarks/study_report.py``.
 """

@@ -21,6 +21,7 @@ from flexfin.cli.common import (
     printed_summary,
     write_result,
 )
+from flexfin.cli.outputs import NETCDF_SUFFIXES, check_output_file
 from flexfin.errors import CaseError
 
 
@@ -37,7 +38,7 @@ def _linear_result_or_exit(case):
 def linear(
     case: Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)],
     output: Annotated[Optional[Path], typer.Option(
-        "-o", "--output", help="Write the harmonic solution as NetCDF to this file.")] = None,
+        "-o", "--output", help="Write the harmonic solution as NetCDF to this file (.nc).")] = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the metrics and hinge responses as one JSON object (last line).")]
         = False,
@@ -53,6 +54,7 @@ def linear(
     the drive [deg]. A case the model cannot represent exits 2.
     """
     the_case = load_case_or_exit(case, require_motion=True)
+    check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "a NetCDF result")
     result = _linear_result_or_exit(the_case)
     if output is not None:
         write_result(result, output)

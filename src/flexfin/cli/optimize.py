@@ -11,6 +11,7 @@ import typer
 
 from flexfin.cli.app import app
 from flexfin.cli.common import EXIT_CASE, fail, sigterm_as_interrupt
+from flexfin.cli.outputs import check_output_folder
 from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
 
 
@@ -51,6 +52,7 @@ def optimize(
     if output is not None and not output.strip():
         fail('error: -o "": give the output folder', EXIT_CASE)
     folder = Path(output) if output is not None else Path("out") / opt_file.stem
+    check_output_folder(folder, "-o/--output")
     with warnings.catch_warnings(record=True) as caught, \
             _sweep_exit_codes(folder, "optimization", folder):
         warnings.simplefilter("always")

@@ -25,6 +25,7 @@ from flexfin.cli.common import (
     write_figure,
     write_result,
 )
+from flexfin.cli.outputs import NETCDF_SUFFIXES, check_output_file, image_suffixes
 from flexfin.errors import RunInterrupted, SimulationError
 
 
@@ -33,11 +34,11 @@ from flexfin.errors import RunInterrupted, SimulationError
 def run(
     case: Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)],
     output: Annotated[Optional[Path], typer.Option(
-        "-o", "--output", help="Write the result as NetCDF to this file.")] = None,
+        "-o", "--output", help="Write the result as NetCDF to this file (.nc).")] = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the metrics and run facts as one JSON object (last line).")] = False,
     figure: Annotated[Optional[Path], typer.Option(
-        "--figure", help="Draw the final foil and wake to this PNG file.")] = None,
+        "--figure", help="Draw the final foil and wake to this image file (.png, .pdf, .svg, ...).")] = None,
     quiet: Annotated[bool, typer.Option(
         "--quiet", "-q", help="No progress bar, table or file messages.")] = False,
 ) -> None:
@@ -49,6 +50,10 @@ def run(
     "warnings" list names each with its reason.
     """
     the_case = load_case_or_exit(case, require_motion=True)
+    # The files are checked before the run, which may take minutes.
+    check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "a NetCDF result")
+    if figure is not None:
+        check_output_file(figure, "--figure", image_suffixes(), "an image matplotlib writes")
     from flexfin.cli.fast_start import defer_numpy_f2py
 
     defer_numpy_f2py()  # scipy's import would load it for nothing (fast_start.py)

@@ -16,6 +16,12 @@ from flexfin.cli.common import (
     fail,
     load_case_or_exit,
 )
+from flexfin.cli.outputs import (
+    ANIMATION_SUFFIXES,
+    NETCDF_SUFFIXES,
+    check_output_file,
+    check_output_folder,
+)
 from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
 from flexfin.errors import CaseError, SimulationError
 
@@ -42,6 +48,33 @@ def _with_coupling(config, coupling: str):
     return dataclasses.replace(config, coupling=coupling)
 
 
+def checkout_docs_figures() -> Optional[Path]:
+    """docs/figures of the flexfin checkout this package runs from (an
+    editable install or PYTHONPATH=src); None for an installed wheel."""
+    import flexfin
+
+    root = Path(flexfin.__file__).resolve().parents[2]
+    if (root / "pyproject.toml").is_file() and (root / "docs" / "index.md").is_file():
+        return root / "docs" / "figures"
+    return None
+
+
+def _figures_folder(output: Optional[Path], into_docs: bool) -> Path:
+    """Where ``flexfin figures`` writes: -o, the checkout's docs/figures
+    (--into-docs, only asked for: it replaces the documentation's figures),
+    or ./figures."""
+    if not into_docs:
+        return output if output is not None else Path("figures")
+    if output is not None:
+        fail("error: --into-docs writes into the checkout's docs/figures; give it or -o, "
+             "not both", EXIT_CASE)
+    docs = checkout_docs_figures()
+    if docs is None:
+        fail("error: --into-docs: this flexfin is not run from a checkout (no docs/ beside "
+             "src/flexfin); give -o FOLDER", EXIT_CASE)
+    return docs
+
+
 def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: str,
            retry_failed: bool, sweeps: Optional[Path], quiet: bool) -> None:
     """``flexfin figures`` and ``flexfin validate``: run the study ``what``
@@ -59,6 +92,8 @@ def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: s
         run_all, see = validation.run_validation, "the report"
     config = _with_coupling(config, coupling)
     _no_workers_with_scheduler(workers, scheduler)
+    check_output_folder(output, "-o/--output")
+    check_output_folder(sweeps, "--sweeps")
     log = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
     with _sweep_exit_codes(output, what, sweeps if sweeps is not None else output / "sweeps"):
         data = run_all(output, config, workers=workers, scheduler=scheduler,
@@ -75,9 +110,13 @@ def figures(
         "--quick", help="A coarse grid (3 lambdas x 4 Pi_k, 4 wake models, 3 stiffnesses of "
                         "each EI(x) profile; 60 panels, 60 steps per cycle, 3 cycles): "
                         "every figure in about a minute, not converged.")] = False,
-    output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Folder of the figures; the cases go into OUTPUT/sweeps/ "
-                               "(run again to resume).")] = Path("docs/figures"),
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Folder of the figures (default: ./figures); the cases go "
+                               "into OUTPUT/sweeps/ (run again to resume).",
+        show_default=False)] = None,
+    into_docs: Annotated[bool, typer.Option(
+        "--into-docs", help="Write into the docs/figures folder of this flexfin checkout "
+                            "(the documentation's figures, replaced); instead of -o.")] = False,
     workers: WorkersOption = None,
     scheduler: Annotated[Optional[str], typer.Option(
         "--scheduler", help="Run the cases on this Dask cluster (tcp://HOST:PORT or a "
@@ -116,7 +155,8 @@ def figures(
     model, 40 s measured on 2 cores at load ~1.2. Exit codes as for sweep;
     3 when some cases failed (the figures are drawn with gaps).
     """
-    _study("figures", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
+    folder = _figures_folder(output, into_docs)
+    _study("figures", quick, folder, workers, scheduler, coupling, retry_failed, sweeps, quiet)
 
 
 @app.command()
@@ -189,13 +229,17 @@ def animate(
         "--from", help="Animate this NetCDF instead: its saved frames (from --save), or "
                        "else its case (rerun).")] = None,
     save: Annotated[Optional[Path], typer.Option(
-        "--save", help="Also write the result with the frames as NetCDF.")] = None,
+        "--save", help="Also write the result with the frames as NetCDF (.nc).")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or messages.")] = False,
 ) -> None:
     """Animate the foil and its wake over the last cycle(s) of a run (MP4, GIF fallback)."""
     if (case is None) == (from_nc is None):
         fail("error: give either a CASE file or --from OUT.nc", EXIT_CASE)
     say = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
+    stem = (case or from_nc).stem
+    target = output if output is not None else Path("out") / f"{stem}.mp4"
+    check_output_file(target, "-o/--output", ANIMATION_SUFFIXES, "an animation")
+    check_output_file(save, "--save", NETCDF_SUFFIXES, "a NetCDF result")
     if from_nc is not None:
         result, frames, the_case = _saved_animation(from_nc, cycles, say)
     else:
@@ -214,8 +258,6 @@ def animate(
             except OSError as err:
                 fail(f"error: cannot write {save}: {err}", EXIT_OUTPUT)
             say(f"result and frames written to {save}")
-    stem = (case or from_nc).stem
-    target = output if output is not None else Path("out") / f"{stem}.mp4"
     try:
         written = movie.render_run(result, frames, target, name=stem, fps=fps, log=say)
     except OSError as err:

@@ -18,6 +18,7 @@ from flexfin.cli.common import (
     fail,
     sigterm_as_interrupt,
 )
+from flexfin.cli.outputs import check_output_folder
 from flexfin.errors import CaseError
 
 
@@ -70,6 +71,7 @@ def sweep(
     if output is not None and not output.strip():
         fail('error: -o "": give the folder of the sweep\'s results', EXIT_CASE)
     folder = Path(output) if output is not None else Path("out") / sweep_file.stem
+    check_output_folder(folder, "-o/--output")
     with _sweep_exit_codes(folder, "sweep", folder):
         security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
         ds = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler,

@@ -157,6 +157,11 @@ MAX_TOML_BYTES = 1024 * 1024
 """The largest case or sweep file read (1 MiB; the paper's files are ~1 kB)."""
 
 
+# The first bytes of a NetCDF-4 (HDF5) file and of a classic NetCDF file
+# (CDF, version 1, 2 or 5): what `flexfin run -o` and the sweeps write.
+NETCDF_SIGNATURES = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")
+
+
 def _kind_of(mode: int) -> str:
     if stat.S_ISFIFO(mode):
         return "a FIFO (named pipe)"
@@ -183,6 +188,9 @@ def read_toml(path: str | os.PathLike, what: str,
             raise fail(f"is {_kind_of(info.st_mode)}, not a {what} file")
         with open(path, "rb") as stream:
             raw = stream.read(MAX_TOML_BYTES + 1)
+        if raw.startswith(NETCDF_SIGNATURES):
+            raise fail(f"is a NetCDF file (a result, such as flexfin run -o writes), not a "
+                       f"{what} file; flexfin.open_result reads it")
         if len(raw) > MAX_TOML_BYTES:
             raise fail(f"over {MAX_TOML_BYTES // 1024} KiB: too large for a {what} file "
                        f"(is it one?)")

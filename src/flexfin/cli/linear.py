@@ -54,7 +54,7 @@ def linear(
     the drive [deg]. A case the model cannot represent exits 2.
     """
     the_case = load_case_or_exit(case, require_motion=True)
-    check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "a NetCDF result")
+    check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "the result is NetCDF")
     result = _linear_result_or_exit(the_case)
     if output is not None:
         write_result(result, output)

@@ -74,14 +74,14 @@ def check_output_file(path: Optional[Path], option: str, suffixes: Iterable[str]
                       what: str) -> None:
     """Exit 1 unless ``path`` (given to ``option``; None: not asked for) ends
     in one of ``suffixes`` and can be written: not a folder, an existing file
-    writable, its folder writable or creatable. ``what`` names the format in
-    the message ("NetCDF", "an image matplotlib writes")."""
+    writable, its folder writable or creatable. ``what`` says what the file
+    is, for the message ("the result is NetCDF", "the figure is an image")."""
     if path is None:
         return
     allowed = tuple(suffixes)
     if path.suffix.lower() not in allowed:
         given = f'suffix "{path.suffix}"' if path.suffix else "no suffix"
-        fail(f"error: {option} {path}: {given}; {what} needs a file name ending in "
+        fail(f"error: {option} {path}: {given}; {what}: give a file name ending in "
              f"{', '.join(allowed)}", EXIT_OUTPUT)
     if path.is_dir():
         fail(f"error: {option} {path}: is a folder; give a file name", EXIT_OUTPUT)

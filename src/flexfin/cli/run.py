@@ -51,9 +51,9 @@ def run(
     """
     the_case = load_case_or_exit(case, require_motion=True)
     # The files are checked before the run, which may take minutes.
-    check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "a NetCDF result")
+    check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "the result is NetCDF")
     if figure is not None:
-        check_output_file(figure, "--figure", image_suffixes(), "an image matplotlib writes")
+        check_output_file(figure, "--figure", image_suffixes(), "the figure is an image")
     from flexfin.cli.fast_start import defer_numpy_f2py
 
     defer_numpy_f2py()  # scipy's import would load it for nothing (fast_start.py)

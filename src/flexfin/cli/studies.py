@@ -238,8 +238,8 @@ def animate(
     say = (lambda message: None) if quiet else (lambda message: typer.echo(message, err=True))
     stem = (case or from_nc).stem
     target = output if output is not None else Path("out") / f"{stem}.mp4"
-    check_output_file(target, "-o/--output", ANIMATION_SUFFIXES, "an animation")
-    check_output_file(save, "--save", NETCDF_SUFFIXES, "a NetCDF result")
+    check_output_file(target, "-o/--output", ANIMATION_SUFFIXES, "the animation is MP4 or GIF")
+    check_output_file(save, "--save", NETCDF_SUFFIXES, "the result is NetCDF")
     if from_nc is not None:
         result, frames, the_case = _saved_animation(from_nc, cycles, say)
     else:

@@ -429,4 +429,21 @@ def read_sweep_file(path: Path, max_cases: int | None = MAX_CASES) -> tuple[Swee
     # The case file's reader: a FIFO, a device or a file over 1 MiB refused.
     data, text = read_toml(path, "sweep",
                            lambda reason: SweepError(f"sweep error: {name}: {reason}"))
+    if _looks_like_a_case(data):
+        tables = ", ".join(f"[[{t}]]" if isinstance(data[t], list) else f"[{t}]"
+                           for t in _CASE_TABLES if isinstance(data.get(t), (dict, list)))
+        raise SweepError(f"sweep error: {name}: looks like a case file (it has {tables} and no "
+                         f"[[axis]]); `flexfin run {name}` runs it, and a sweep file names it "
+                         f'as base = "{path.name}" beside one or more [[axis]] tables')
     return parse_spec(data, name, max_cases), text
+
+
+# Tables of a case file that a sweep file never has at its top level (a
+# sweep's own `solver` is a string: "nonlinear" or "linear").
+_CASE_TABLES = ("foil", "fluid", "motion", "solver", "hinge", "beam")
+
+
+def _looks_like_a_case(data: dict[str, Any]) -> bool:
+    """A file with no ``axis`` and a case file's tables: a case given to ``sweep``."""
+    return "axis" not in data and any(
+        isinstance(data.get(t), (dict, list)) for t in _CASE_TABLES)

@@ -11,7 +11,7 @@ user must fix (:class:`~flexfin.errors.CaseError`; also typer's usage
 errors), 3 a simulation that stopped (:class:`~flexfin.errors.SimulationError`).
 """
 
-from flexfin.cli import linear, optimize, run, studies, sweep  # noqa: E402,F401  (they register their commands)
+from flexfin.cli import examples, linear, optimize, run, studies, sweep  # noqa: E402,F401  (they register their commands)
 from flexfin.cli.app import app
 
 __all__ = ["app", "main"]

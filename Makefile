@@ -23,7 +23,7 @@ $(BIN)/python:
 
 # The stamp records an install against the current pyproject.toml.
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -e '.[test,docs]'
+	$(BIN)/python -m pip install -e '.[test,docs,cluster]'
 	touch $@
 
 run: $(STAMP)

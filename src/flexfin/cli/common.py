@@ -22,6 +22,7 @@ EXIT_OUTPUT = 1
 EXIT_CASE = 2
 EXIT_SIMULATION = 3
 EXIT_SCHEDULER = 4  # sweep only: the Dask scheduler cannot be reached or was lost
+EXIT_CHECK = 5  # validate only: a check outside its tolerance
 EXIT_INTERRUPTED = 130
 
 

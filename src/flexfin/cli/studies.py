@@ -10,6 +10,7 @@ import typer
 from flexfin.cli.app import app
 from flexfin.cli.common import (
     EXIT_CASE,
+    EXIT_CHECK,
     EXIT_OUTPUT,
     EXIT_SIMULATION,
     _report_failure,
@@ -102,6 +103,28 @@ def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: s
     if data["failed_cases"]:
         typer.echo(f"{len(data['failed_cases'])} cases not done; see {see}", err=True)
         raise typer.Exit(EXIT_SIMULATION)
+    if what == "validation":
+        _say_verdicts(data, output, quiet)
+
+
+def _say_verdicts(data: dict, output: Path, quiet: bool) -> None:
+    """One line per check (error, tolerance, verdict; only the failed ones
+    with --quiet), a summary line; exit 5 when a check is outside its tolerance."""
+    failed = [c for c in data["checks"] if c["verdict"] != "pass"]
+    for c in data["checks"]:
+        if quiet and c["verdict"] == "pass":
+            continue
+        error = "n/a" if c["error"] is None else f"{100 * c['error']:+.2f} %"
+        typer.echo(f"{c['verdict']:<17}  {c['check']}: error {error}, tolerance "
+                   f"{100 * c['tolerance']:.2g} %", err=True)
+    mode = data["mode"]
+    if failed:
+        typer.echo(f"validation ({mode}): {len(failed)} of {len(data['checks'])} checks "
+                   f"outside tolerance; see {output / 'validation_report.md'}", err=True)
+        raise typer.Exit(EXIT_CHECK)
+    if not quiet:
+        typer.echo(f"validation ({mode}): all {len(data['checks'])} checks within tolerance",
+                   err=True)
 
 
 @app.command()
@@ -182,6 +205,13 @@ def validate(
     hinge and the energy balance of a damped hinge; tables of BEM against
     the reference with relative errors, validation_garrick.png,
     validation_energy.png and validation_data.json.
+
+    Each check is stated with its tolerance on |relative error| and a
+    verdict (pass / outside tolerance): full mode Garrick's Ct and Cp 5 %,
+    the rigid limit 0.5 %, the energy balance 1 % (docs/validation.md);
+    --quick, a smoke check at coarse resolution, Ct 30 %, Cp 15 %, 1 % and
+    2 %; eta's follows from Ct's and Cp's. Exit codes as for sweep, and 5
+    when a check is outside its tolerance.
     """
     _study("validation", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
 

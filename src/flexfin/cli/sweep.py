@@ -121,9 +121,19 @@ def _sweep_exit_codes(folder: Path, what: str, kept_in: Path):
 
 
 def _no_workers_with_scheduler(workers, scheduler) -> None:
+    """Refuse --workers with --scheduler, and a --scheduler without
+    dask.distributed (exit 4), before anything runs."""
     if scheduler is not None and workers is not None:
         fail("error: --workers is for local runs; with --scheduler the cluster's "
              "workers run the cases", EXIT_CASE)
+    if scheduler is not None:
+        from flexfin.sweep import SchedulerError
+        from flexfin.sweep.executors import require_distributed
+
+        try:
+            require_distributed()
+        except SchedulerError as err:
+            fail(str(err), EXIT_SCHEDULER)
 
 
 # --------------------------------------------------------------------------

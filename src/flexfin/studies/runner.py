@@ -123,6 +123,26 @@ def quick_config() -> StudyConfig:
         moore_resolution={**res, "foil.panels": 200})
 
 
+# The validation's tolerances, on |relative error| (docs/validation.md).
+# Full mode: Garrick's Ct and Cp within the 5 % asked of the thin foil at
+# 600 panels (Sec. 2; measured -0.3 to -3.2 % in Ct, +1.0 to +3.7 % in Cp);
+# the rigid limit within 0.5 % and the energy balance within 1 % (Sec. 6,
+# what tests/validation asserts). Quick mode (200 panels and 80 steps per
+# cycle for Garrick, 60 and 60 for the hinged foil, 3-4 cycles) is a smoke
+# check, not a convergence one: the steady discretization drag, about
+# panels^-2 (Sec. 4), takes -18 % off the thin plate's thrust at 300 panels
+# and half the amplitude, the nose and the Kutta panel add a few percent to
+# Cp (Secs. 2 and 4), so Ct within 30 %, Cp within 15 %, the rigid limit
+# within 1 % and the energy balance within 2 % (a run of 4 cycles is not yet
+# periodic). eta = Ct / Cp takes the tolerance the two imply:
+# 1 - (1 - tol_Ct) / (1 + tol_Cp) for Garrick, (1 + tol) / (1 - tol) - 1
+# for the rigid limit.
+FULL_TOLERANCES = {"garrick_Ct": 0.05, "garrick_Cp": 0.05, "rigid_limit": 0.005,
+                   "energy_balance": 0.01}
+QUICK_TOLERANCES = {"garrick_Ct": 0.30, "garrick_Cp": 0.15, "rigid_limit": 0.01,
+                    "energy_balance": 0.02}
+
+
 @dataclass(frozen=True)
 class ValidationConfig(_RunConfig):
     """What :func:`flexfin.studies.validation.run_validation` runs.
@@ -150,6 +170,7 @@ class ValidationConfig(_RunConfig):
         "position": 0.6, "pi_k": 0.4, "damping": 2e-3})
     energy_resolution: Mapping[str, Any] = field(default_factory=lambda: {
         "solver.max_cycles": 10, "solver.min_cycles": 8})
+    tolerances: Mapping[str, float] = field(default_factory=lambda: dict(FULL_TOLERANCES))
 
 
 def full_validation_config() -> ValidationConfig:
@@ -164,7 +185,8 @@ def quick_validation_config() -> ValidationConfig:
         tag="quick", garrick_k=(1.0, 2.87),
         garrick_resolution={**res, "foil.panels": 200, "solver.steps_per_cycle": 80},
         flexible_resolution=dict(res),
-        energy_resolution={"solver.max_cycles": 4, "solver.min_cycles": 4})
+        energy_resolution={"solver.max_cycles": 4, "solver.min_cycles": 4},
+        tolerances=dict(QUICK_TOLERANCES))
 
 
 def examples_dir(config_examples: Path | None = None) -> Path:

@@ -10,7 +10,6 @@ very stiff hinge and the energy balance of a damped hinge (what runs: a
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +29,7 @@ from flexfin.studies.runner import (
     write_json,
 )
 
-__all__ = ["run_validation", "VALIDATION_FILES"]
+__all__ = ["run_validation", "validation_checks", "VALIDATION_FILES"]
 
 VALIDATION_FILES = ("validation_report.md", "validation_data.json",
                     "validation_garrick.png", "validation_energy.png")
@@ -67,6 +66,8 @@ def run_validation(out_dir, config: ValidationConfig | None = None, *, workers: 
         "failed_cases": runner.failed,
         "coupling_fallbacks": runner.fallbacks,
     }
+    data["checks"] = validation_checks(data, cfg)
+    data["passed"] = all(c["verdict"] == "pass" for c in data["checks"])
     write_json(out / "validation_data.json", data)
     (out / "validation_report.md").write_text(_report(data, cfg), encoding="utf-8")
     runner.log(f"validation report written to {out / 'validation_report.md'}")
@@ -190,8 +191,96 @@ def _energy_balance(cfg: ValidationConfig, runner: StudyRunner, base: str,
 
 
 # --------------------------------------------------------------------------
+# The verdicts
+# --------------------------------------------------------------------------
+
+def _check(name: str, error, tolerance: float, done: bool = True) -> dict[str, Any]:
+    """One check: pass when |error| <= tolerance; "not done" for a case that
+    did not finish or an error that is not a number."""
+    ok = done and error is not None and math.isfinite(float(error))
+    verdict = ("pass" if abs(float(error)) <= tolerance else "outside tolerance") if ok \
+        else "not done"
+    return {"check": name, "error": float(error) if ok else None, "tolerance": tolerance,
+            "verdict": verdict}
+
+
+def validation_checks(data: dict[str, Any], cfg: ValidationConfig) -> list[dict[str, Any]]:
+    """Every check of the suite with its relative error, its tolerance
+    (``cfg.tolerances``; :data:`flexfin.studies.runner.FULL_TOLERANCES`
+    says where they come from) and its verdict."""
+    tol = cfg.tolerances
+    eta_garrick = 1 - (1 - tol["garrick_Ct"]) / (1 + tol["garrick_Cp"])
+    eta_rigid = (1 + tol["rigid_limit"]) / (1 - tol["rigid_limit"]) - 1
+    checks = []
+    for kind in ("heave", "pitch"):
+        for row in data["garrick"][kind]:
+            for key, t in (("Ct", tol["garrick_Ct"]), ("Cp", tol["garrick_Cp"]),
+                           ("eta", eta_garrick)):
+                checks.append(_check(f"Garrick {kind} k = {row['k']:g}: {key}",
+                                     row.get(f"{key}_rel_error"), t, row["status"] == "done"))
+    for row in data["rigid_limit"]:
+        t = eta_rigid if row["metric"] == "eta" else tol["rigid_limit"]
+        checks.append(_check(f"rigid limit: {row['metric']}", row["rel_diff"], t))
+    energy = data["energy_balance"]
+    checks.append(_check("energy balance: Cp_actuator against Cp_fluid + Cp_damping",
+                         energy["rel_error"], tol["energy_balance"],
+                         energy["status"] == "done"))
+    return checks
+
+
+# --------------------------------------------------------------------------
 # The report
 # --------------------------------------------------------------------------
+
+_RESOLUTION_WORDS = {"foil.panels": "{} panels", "solver.steps_per_cycle": "{} steps per cycle",
+                     "solver.max_cycles": "at most {} cycles",
+                     "solver.min_cycles": "at least {} cycles"}
+
+
+def _resolution_text(settings) -> str:
+    """A resolution's case keys in words: "200 panels, 80 steps per cycle, 3 cycles"."""
+    settings = dict(settings)
+    if settings.get("solver.max_cycles") is not None and \
+            settings.get("solver.max_cycles") == settings.get("solver.min_cycles"):
+        cycles = settings.pop("solver.max_cycles")
+        settings.pop("solver.min_cycles")
+        settings["cycles"] = cycles
+    parts = []
+    for key, value in settings.items():
+        if key == "cycles":
+            parts.append(f"{value} cycles")
+        else:
+            parts.append(_RESOLUTION_WORDS.get(key, f"{key} = {{}}").format(value))
+    return ", ".join(parts)
+
+
+def _values_text(values) -> str:
+    """A case's sweep values as "name = value, ..."."""
+    values = json_ready(values)
+    if isinstance(values, dict):
+        return ", ".join(f"{k} = {v}" for k, v in values.items())
+    return str(values)
+
+
+def _verdict_section(data: dict[str, Any], cfg: ValidationConfig) -> list[str]:
+    """The checks' table: error, tolerance, verdict; and where the tolerances come from."""
+    failed = [c for c in data["checks"] if c["verdict"] != "pass"]
+    mode = data["mode"]
+    source = ("the documented validation (docs/validation.md: Garrick Sec. 2, the rigid "
+              "limit and the energy balance Sec. 6)" if mode == "full" else
+              "looser ones for the coarse quick resolution (a smoke check; the full mode "
+              "holds docs/validation.md's 5 %, 0.5 % and 1 %)")
+    total = len(data["checks"])
+    headline = "All checks pass" if not failed else f"{len(failed)} of {total} checks not passed"
+    lines = ["## Verdict", "",
+             f"**{headline}** "
+             f"({mode} mode). Tolerances on |relative error|, from {source}; eta's follows "
+             "from those of Ct and Cp (eta = Ct / Cp).", "",
+             "| check | error | tolerance | verdict |", "|---|---|---|---|"]
+    for c in data["checks"]:
+        lines.append(f"| {c['check']} | {_pct(c['error'])} | {100 * c['tolerance']:.2g}% | "
+                     f"{c['verdict']} |")
+    return lines + [""]
 
 def _fmt(value, spec: str = ".4g") -> str:
     if value is None:
@@ -219,6 +308,7 @@ def _report(data: dict[str, Any], cfg: ValidationConfig) -> str:
         "(Theodorsen's k_T = pi k).",
         "",
     ]
+    lines += _verdict_section(data, cfg)
     lines += _garrick_section(data, cfg)
     lines += _rigid_limit_section(data, cfg)
     lines += _energy_section(data)
@@ -232,7 +322,7 @@ def _garrick_section(data: dict[str, Any], cfg: ValidationConfig) -> list[str]:
         "",
         f"Teardrop t/c = {cfg.thickness:g}; output Strouhal number St = f A / U = "
         f"{cfg.strouhal:g} at every k (heave h0/c = St / (2k); pitch about the LE, "
-        f"sin theta0 = St / (2k)); resolution {dict(cfg.garrick_resolution)}. Garrick's "
+        f"sin theta0 = St / (2k)); resolution: {_resolution_text(cfg.garrick_resolution)}. Garrick's "
         "theory is linear thin-plate theory (zero thickness, flat wake): thickness, finite "
         "amplitude and wake roll-up account for part of any difference.",
         "",
@@ -259,11 +349,12 @@ def _garrick_section(data: dict[str, Any], cfg: ValidationConfig) -> list[str]:
 
 
 def _rigid_limit_section(data: dict[str, Any], cfg: ValidationConfig) -> list[str]:
-    f_res = dict(cfg.flexible_resolution) or "the examples' default (examples/one_hinge.toml)"
+    f_res = (_resolution_text(cfg.flexible_resolution)
+             or "the examples' default (examples/one_hinge.toml)")
     lines = ["## 2. Rigid limit", "",
              f"A hinge at x/c = {cfg.rigid_limit_lambda:g} with Pi_k = {cfg.rigid_limit_pi_k:g} "
              f"(a spring ~1/Pi_k^2 times stiffer than the fluid's added-mass moment) against the "
-             f"rigid foil; resolution {f_res}.", "",
+             f"rigid foil; resolution: {f_res}.", "",
              "| metric | rigid | stiff hinge | rel. difference |", "|---|---|---|---|"]
     for r in data["rigid_limit"]:
         lines.append(f"| {r['metric']} | {_fmt(r['rigid'], '.6g')} | {_fmt(r['stiff_hinge'], '.6g')} "
@@ -294,13 +385,13 @@ def _exceptions_section(data: dict[str, Any], cfg: ValidationConfig) -> list[str
                   f"These cases failed with coupling = \"{cfg.coupling}\" (no convergence, or a "
                   "diverging run) and were "
                   "run again with \"aitken\" (the same coupled solution):", ""]
-        lines += [f"- {f['study']}: {json.dumps(json_ready(f['values']))}"
+        lines += [f"- {f['study']}: {_values_text(f['values'])}"
                   for f in data["coupling_fallbacks"]]
         lines.append("")
     if data["failed_cases"]:
         lines += ["## Cases not done", "", "| study | values | status | error |", "|---|---|---|---|"]
         for f in data["failed_cases"]:
-            lines.append(f"| {f['study']} | {json.dumps(json_ready(f['values']))} | {f['status']} "
+            lines.append(f"| {f['study']} | {_values_text(f['values'])} | {f['status']} "
                          f"| {f['error'][:200]} |")
         lines.append("")
     return lines

@@ -156,6 +156,16 @@ def _collect(done, inflight: dict[Any, tuple[Task, bool]], suspects: deque[Task]
     return broken
 
 
+def require_distributed() -> None:
+    """Raise a one-line SchedulerError unless dask.distributed is installed
+    (the ``cluster`` extra: a Dask scheduler needs it, local runs do not)."""
+    try:
+        import distributed.security  # noqa: F401
+    except ImportError:
+        raise SchedulerError("scheduler error: a Dask scheduler needs dask.distributed, "
+                             "which is not installed: pip install 'flexfin[cluster]'") from None
+
+
 def connect(address: str, timeout: float, security=None):
     """A dask.distributed Client of the scheduler at ``address`` (``tcp://``,
     ``tls://``, or a scheduler file), or one-line SchedulerError within
@@ -168,11 +178,9 @@ def connect(address: str, timeout: float, security=None):
     checks that a Dask scheduler answers there (not an HTTP dashboard, not
     a worker), so nothing hangs and no half-made Client is left behind.
     """
-    try:
-        from distributed.security import Security
-    except ImportError:
-        raise SchedulerError("scheduler error: a Dask scheduler needs dask.distributed "
-                             "(pip install 'dask[distributed]')") from None
+    require_distributed()
+    from distributed.security import Security
+
     deadline = time.monotonic() + timeout
     where = _scheduler_address(address)
     if security is None:
@@ -206,6 +214,7 @@ def tls_security(scheduler: str | None, ca_file=None, cert=None, key=None):
     for path in (ca_file, cert, key):
         if path is not None and not os.path.isfile(path):
             raise SweepError(f"sweep error: no such file: {path}")
+    require_distributed()
     from distributed.security import Security
 
     return Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert),

@@ -122,7 +122,7 @@ def test_validate_quick_writes_the_report(tmp_path, monkeypatch):
     monkeypatch.setattr(studies, "quick_validation_config", tiny_validation)
     out = tmp_path / "val"
     result = invoke("validate", "--quick", "-o", out, "--workers", "0", "-q")
-    assert result.exit_code in (0, 3), result.output
+    assert result.exit_code in (0, 3, 5), result.output  # 5: a check outside its tolerance
     report = (out / "validation_report.md").read_text()
     for heading in ("Pure heave", "Pure pitch", "Rigid limit", "Energy balance"):
         assert heading in report

@@ -52,9 +52,7 @@ def _with_coupling(config, coupling: str):
 def checkout_docs_figures() -> Optional[Path]:
     """docs/figures of the flexfin checkout this package runs from (an
     editable install or PYTHONPATH=src); None for an installed wheel."""
-    import flexfin
-
-    root = Path(flexfin.__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]  # cli/ -> flexfin/ -> src/ -> the checkout
     if (root / "pyproject.toml").is_file() and (root / "docs" / "index.md").is_file():
         return root / "docs" / "figures"
     return None

@@ -86,10 +86,11 @@ def check_output_file(path: Optional[Path], option: str, suffixes: Iterable[str]
     if path.is_dir():
         fail(f"error: {option} {path}: is a folder; give a file name", EXIT_OUTPUT)
     if path.exists() and not os.access(path, os.W_OK):
-        fail(f"error: {option} {path}: the file exists and is not writable", EXIT_OUTPUT)
+        fail(f"error: cannot write {path} ({option}): the file exists and is not writable",
+             EXIT_OUTPUT)
     why = _folder_problem(path.parent)
-    if why is not None:
-        fail(f"error: {option} {path}: {why}", EXIT_OUTPUT)
+    if why is not None:  # worded as the write's own failure would be
+        fail(f"error: cannot write {path} ({option}): {why}", EXIT_OUTPUT)
 
 
 def check_output_folder(folder: Optional[Path], option: str) -> None:
@@ -99,4 +100,4 @@ def check_output_folder(folder: Optional[Path], option: str) -> None:
         return
     why = _folder_problem(folder)
     if why is not None:
-        fail(f"error: {option} {folder}: {why}", EXIT_OUTPUT)
+        fail(f"error: cannot write into {folder} ({option}): {why}", EXIT_OUTPUT)

@@ -8,7 +8,10 @@ them. The solver and plotting modules are imported inside the commands, so
 
 Exit codes: 0 success, 1 an output file could not be written, 2 a case the
 user must fix (:class:`~flexfin.errors.CaseError`; also typer's usage
-errors), 3 a simulation that stopped (:class:`~flexfin.errors.SimulationError`).
+errors), 3 a simulation that stopped (:class:`~flexfin.errors.SimulationError`),
+4 a Dask scheduler that cannot be reached (or dask.distributed not installed),
+5 a ``validate`` check outside its tolerance, 130 interrupted. Outputs are
+checked before the work starts (:mod:`flexfin.cli.outputs`).
 """
 
 from flexfin.cli import examples, linear, optimize, run, studies, sweep  # noqa: E402,F401  (they register their commands)

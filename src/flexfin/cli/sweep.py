@@ -18,6 +18,7 @@ from flexfin.cli.common import (
     fail,
     sigterm_as_interrupt,
 )
+from flexfin.cli.outputs import check_output_folder
 from flexfin.errors import CaseError
 
 
@@ -70,6 +71,7 @@ def sweep(
     if output is not None and not output.strip():
         fail('error: -o "": give the folder of the sweep\'s results', EXIT_CASE)
     folder = Path(output) if output is not None else Path("out") / sweep_file.stem
+    check_output_folder(folder, "-o/--output")
     with _sweep_exit_codes(folder, "sweep", folder):
         security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
         ds = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler,
@@ -119,9 +121,19 @@ def _sweep_exit_codes(folder: Path, what: str, kept_in: Path):
 
 
 def _no_workers_with_scheduler(workers, scheduler) -> None:
+    """Refuse --workers with --scheduler, and a --scheduler without
+    dask.distributed (exit 4), before anything runs."""
     if scheduler is not None and workers is not None:
         fail("error: --workers is for local runs; with --scheduler the cluster's "
              "workers run the cases", EXIT_CASE)
+    if scheduler is not None:
+        from flexfin.sweep import SchedulerError
+        from flexfin.sweep.executors import require_distributed
+
+        try:
+            require_distributed()
+        except SchedulerError as err:
+            fail(str(err), EXIT_SCHEDULER)
 
 
 # --------------------------------------------------------------------------

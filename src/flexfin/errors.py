@@ -14,6 +14,9 @@ __all__ = [
     "CaseError",
     "SimulationError",
     "ConvergenceError",
+    "FlexfinWarning",
+    "LinearRangeWarning",
+    "NotPeriodicWarning",
     "format_value",
 ]
 
@@ -192,3 +195,19 @@ class RunInterrupted(KeyboardInterrupt):
     def __init__(self, step: int, time: float, partial=None):
         self.step, self.time, self.partial = step, time, partial
         super().__init__(f"run interrupted after {step} steps (t = {time:.6g} s)")
+
+
+class FlexfinWarning(UserWarning):
+    """Base class of the warnings flexfin issues (``warnings.warn``): a
+    result that was computed but should be read with care."""
+
+
+class LinearRangeWarning(FlexfinWarning):
+    """A linear (small-amplitude) result outside the range where it meets
+    the time-domain solver within the tolerance of docs/linear.md
+    ("Range of validity"), or with a hinge amplitude no plate could reach."""
+
+
+class NotPeriodicWarning(FlexfinWarning):
+    """A run that reached ``solver.max_cycles`` before it became periodic:
+    its metrics are of the last cycle, not of the periodic state."""

@@ -4,6 +4,7 @@ frequency-domain model (docs/linear.md)."""
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -25,10 +26,16 @@ from flexfin.errors import CaseError
 
 
 def _linear_result_or_exit(case):
+    import warnings
+
+    from flexfin.errors import LinearRangeWarning
     from flexfin.linear import solve_linear
 
     try:
-        return solve_linear(case)
+        # The command prints result.warnings itself: not the Python warning too.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LinearRangeWarning)
+            return solve_linear(case)
     except CaseError as err:  # NotLinearizableError: a case the model cannot represent
         fail(str(err), EXIT_CASE)
 
@@ -50,7 +57,9 @@ def linear(
     frequency, with the same panels and structure as `flexfin run` and a
     planar wake; the metrics have `flexfin run`'s names (second-order cycle
     means), plus each hinge's deflection amplitude [deg] and phase against
-    the drive [deg]. A case the model cannot represent exits 2.
+    the drive [deg]. A case the model cannot represent exits 2. Beyond
+    St = 0.06 or a hinge amplitude of 5 deg the linear Ct is more than 10%
+    off the time domain's: the table and --json's "warnings" say so.
     """
     the_case = load_case_or_exit(case, require_motion=True)
     result = _linear_result_or_exit(the_case)
@@ -62,10 +71,14 @@ def linear(
     for i, hinge in enumerate(result.hinges):
         summary[f"hinge{i}_amplitude_deg"] = json_number(hinge.amplitude_deg)
         summary[f"hinge{i}_phase_deg"] = json_number(hinge.phase_deg)
+    notes = [f"{key}: {why}" for key, why in undefined.items()] + list(result.warnings)
     if as_json:
-        emit_json({**summary, "warnings": [f"{key}: {why}" for key, why in undefined.items()]})
+        emit_json({**summary, "warnings": notes})
     elif not quiet:
         print_table(summary, undefined)
+        for message in result.warnings:  # part of the table: out of range is its meaning
+            typer.echo(textwrap.fill(message, 100, initial_indent="warning: ",
+                                     subsequent_indent="         ", break_on_hyphens=False))
 
 
 def _plain(value: Any) -> Any:

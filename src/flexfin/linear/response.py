@@ -48,6 +48,8 @@ from threadpoolctl import threadpool_limits
 from flexfin._version import __version__
 from flexfin.linear.fluid import FluidTransfer, fluid_transfer
 from flexfin.linear.model import LinearModel, build_model, drive_amplitudes
+from flexfin.linear.validity import range_warnings, warn_out_of_range
+from flexfin.results.result import metric_variables
 from flexfin.structure.chain import actuator_load
 
 __all__ = ["HingeResponse", "LinearResult", "solve_linear", "coupled_coordinates",
@@ -182,6 +184,9 @@ class LinearResult:
     lift: complex  # total fluid force, y [N/m]
     moment_le: complex  # fluid moment about the LE [N m/m]
     info: dict = field(default_factory=dict)
+    #: One-line reasons the result is outside the linear range
+    #: (:func:`flexfin.linear.validity.range_warnings`); empty when in range.
+    warnings: tuple = ()
 
     @property
     def reduced_frequency(self) -> float:
@@ -191,26 +196,38 @@ class LinearResult:
     def to_dataset(self) -> xr.Dataset:
         """xarray Dataset: metrics as scalars, complex amplitudes as real/imag
         and amplitude/phase variables (NetCDF has no complex type)."""
-        data = {k: ((), float(v)) for k, v in self.metrics.items()}
+        data = dict(metric_variables(self.metrics))
+        for name in data:  # second-order cycle means of the harmonic solution
+            data[name][2]["cell_methods"] = "time: mean (harmonic, second order)"
         g = self.coordinates
         n_el = g.size - 1
-        data["theta_real"] = ("element", g[1:].real, {"units": "rad"})
-        data["theta_imag"] = ("element", g[1:].imag, {"units": "rad"})
-        for name, value, unit in (("y_le", g[0], "m"), ("te_y", self.trailing_edge, "m"),
-                                  ("wake_strength", self.wake_strength, "m^2/s"),
-                                  ("lift", self.lift, "N/m"),
-                                  ("moment_le", self.moment_le, "N m/m")):
-            data[f"{name}_real"] = ((), value.real, {"units": unit})
-            data[f"{name}_imag"] = ((), value.imag, {"units": unit})
+        data["theta_real"] = ("element", g[1:].real,
+                              {"units": "rad", "long_name": "element orientation amplitude, real part"})
+        data["theta_imag"] = ("element", g[1:].imag,
+                              {"units": "rad", "long_name": "element orientation amplitude, "
+                               "imaginary part"})
+        values = {"y_le": g[0], "te_y": self.trailing_edge, "wake_strength": self.wake_strength,
+                  "lift": self.lift, "moment_le": self.moment_le}
+        for name, unit, meaning in _COMPLEX_META:
+            value = values[name]
+            for part, x in (("real", value.real), ("imag", value.imag)):
+                data[f"{name}_{part}"] = ((), x, {"units": unit,
+                                                  "long_name": f"{meaning}, {part} part"})
         if self.hinges:
             d = np.array([h.deflection for h in self.hinges])
-            data["hinge_position"] = ("hinge", [h.position for h in self.hinges], {"units": "x/c"})
+            data["hinge_position"] = ("hinge", [h.position for h in self.hinges],
+                                      {"units": "1", "long_name": "x/c of the hinge"})
             data["hinge_stiffness"] = ("hinge", [h.stiffness for h in self.hinges],
-                                       {"units": "N m/rad"})
-            data["hinge_pi_k"] = ("hinge", [h.pi_k for h in self.hinges])
-            data["deflection_real"] = ("hinge", d.real, {"units": "rad"})
-            data["deflection_imag"] = ("hinge", d.imag, {"units": "rad"})
-            data["deflection_amplitude"] = ("hinge", np.abs(d), {"units": "rad"})
+                                       {"units": "N m/rad", "long_name": "torsional spring "
+                                        "stiffness per unit span"})
+            data["hinge_pi_k"] = ("hinge", [h.pi_k for h in self.hinges],
+                                  {"units": "1", "long_name": "effective flexibility Pi_k"})
+            data["deflection_real"] = ("hinge", d.real, {"units": "rad", "long_name":
+                                       "hinge deflection amplitude, real part"})
+            data["deflection_imag"] = ("hinge", d.imag, {"units": "rad", "long_name":
+                                       "hinge deflection amplitude, imaginary part"})
+            data["deflection_amplitude"] = ("hinge", np.abs(d), {"units": "rad", "long_name":
+                                            "hinge deflection amplitude |deflection|"})
             data["deflection_phase_deg"] = ("hinge", [h.phase_deg for h in self.hinges],
                                             {"units": "deg",
                                              "long_name": "phase of the deflection against the drive"})
@@ -219,12 +236,21 @@ class LinearResult:
                  "wake": "planar doublet sheet convecting at U, closed form (exponential integral)",
                  "thrust": "energy balance T U = P_fluid - rho omega |Delta_mu|^2 / 8",
                  "frequency": self.frequency, "reduced_frequency": self.reduced_frequency,
-                 "n_elements": n_el, "case_toml": self.case.to_toml()}
+                 "n_elements": n_el, "case_toml": self.case.to_toml(),
+                 "warnings": "\n".join(self.warnings)}
         attrs.update({k: v for k, v in self.info.items() if isinstance(v, (int, float, str))})
         return xr.Dataset(data, attrs=attrs)
 
     def to_netcdf(self, path) -> None:
         self.to_dataset().to_netcdf(path, engine="h5netcdf")
+
+
+#: (variable, units, long name) of the complex scalar amplitudes of the Dataset.
+_COMPLEX_META = (("y_le", "m", "leading-edge heave amplitude"),
+                 ("te_y", "m", "trailing-edge heave amplitude"),
+                 ("wake_strength", "m^2/s", "shed doublet strength (Kutta) amplitude"),
+                 ("lift", "N/m", "fluid force across the stream, amplitude"),
+                 ("moment_le", "N m/m", "fluid moment about the LE, amplitude"))
 
 
 def _hinge_responses(model: LinearModel, g: np.ndarray) -> tuple:
@@ -294,9 +320,13 @@ def _solve_linear(case, model, wake) -> LinearResult:
     direct = actuator_power_direct(model, omega, g, loads) / q
     info = {"panels": model.n_panels, "wake": type(model.wake).__name__, "Cp_actuator_direct": direct,
             "actuator_identity_error": abs(direct - metrics["Cp_actuator"])}
+    hinges = _hinge_responses(model, g)
+    out_of_range = range_warnings(metrics["St"], [h.amplitude_deg for h in hinges])
+    warn_out_of_range(out_of_range, stacklevel=4)
     return LinearResult(case=case, frequency=case.motion.frequency, metrics=metrics,
-                        hinges=_hinge_responses(model, g), coordinates=g,
+                        hinges=hinges, coordinates=g,
                         trailing_edge=complex(g @ model.te_row()),
                         wake_strength=complex(transfer.wake_strength[0] @ g),
                         lift=complex(loads[layout.force.start + 1]),
-                        moment_le=complex(loads[layout.moment_le]), info=info)
+                        moment_le=complex(loads[layout.moment_le]), info=info,
+                        warnings=out_of_range)

@@ -217,6 +217,7 @@ _METRIC_META = {
     "Cp_prime": ("1", "power coefficient P / (rho U A^2 f^2 c / 2)"),
     "St": ("1", "Strouhal number f A / U"),
     "Cp_damping": ("1", "coefficient of the power dissipated by the hinge dampers"),
+    "Ce_wake": ("1", "coefficient of the kinetic-energy flux left in the wake"),
     "Ct_corrected": ("1", "Ct + Cd_discretization: the thrust with the section's steady "
                           "panel drag at rest added back"),
     "eta_corrected": ("1", "Ct_corrected / Cp"),

@@ -51,12 +51,12 @@ def linear_curve(case, pi_k: np.ndarray) -> dict[str, np.ndarray]:
 def one_hinge_rows(ds, base) -> list[dict]:
     rows = []
     fine = np.linspace(0.12, 0.40, 281)
-    for lam in ds["lambda"].values:
+    for lam in ds["lambda_"].values:
         case = base.with_updates({"hinge[0].position": float(lam)})
         lin = linear_curve(case, fine)
         lin_peak = parabola_peak(fine, lin["A_star"])
         for theta in ds["theta0_deg"].values:
-            sub = ds.sel(**{"lambda": lam, "theta0_deg": theta})
+            sub = ds.sel(lambda_=lam, theta0_deg=theta)
             rows.append(_row(f"lambda {lam:g}", float(theta), sub, lin_peak))
     return rows
 
@@ -104,11 +104,11 @@ def rigid_rows(ds, base) -> list[dict]:
 def draw(ds, base, path: Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=False)
     fine = np.linspace(0.12, 0.40, 281)
-    for ax, lam in zip(axes, ds["lambda"].values):
+    for ax, lam in zip(axes, ds["lambda_"].values):
         case = base.with_updates({"hinge[0].position": float(lam)})
         ax.plot(fine, linear_curve(case, fine)["A_star"], "k--", label="linear model")
         for theta in ds["theta0_deg"].values:
-            sub = ds.sel(**{"lambda": lam, "theta0_deg": theta})
+            sub = ds.sel(lambda_=lam, theta0_deg=theta)
             ax.plot(sub["pi_k"], sub["A_star"], "o-", ms=3, label=f"{theta:g} deg")
         ax.set_title(f"one hinge, lambda = {lam:g}")
         ax.set_xlabel(r"$\Pi_k$")

@@ -35,7 +35,7 @@ def test_bending_energy_by_hand():
 def test_a_run_stores_the_springs_energy(one_hinge_run):
     case, result = one_hinge_run
     ds = result.dataset
-    k = case.hinge_stiffnesses()[0]
+    k = case.hinge_stiffnesses[0]
     by_hand = 0.5 * k * ds["hinge_deflection"].values[:, 0] ** 2
     np.testing.assert_allclose(ds["bending_energy"].values, by_hand, rtol=1e-12, atol=0)
     assert ds["bending_energy"].attrs["units"] == "J/m"

@@ -379,15 +379,15 @@ def test_the_conversion_refuses_meaningless_input(call):
 def test_case_hinge_stiffnesses_and_pi_k_follow_the_sorted_hinges():
     case = case_from_dict({"hinge": [hinge(0.7, stiffness=0.5), hinge(0.4)]})
     k04 = stiffness_from_pi_k(0.3, 0.4, **PAPER)
-    assert case.hinge_stiffnesses() == pytest.approx([k04, 0.5])
-    assert case.hinge_pi_k() == pytest.approx([0.3, pi_k_from_stiffness(0.5, 0.7, **PAPER)])
+    assert case.hinge_stiffnesses == pytest.approx([k04, 0.5])
+    assert case.hinge_pi_k == pytest.approx([0.3, pi_k_from_stiffness(0.5, 0.7, **PAPER)])
 
 
 def test_case_stiffness_uses_the_chosen_pi_k_form_and_the_fluid_density():
     printed = case_from_dict({"foil": {"pi_k_form": "printed"}, "hinge": [hinge(0.4)]})
-    assert printed.hinge_stiffnesses() == pytest.approx([6.4577296])
+    assert printed.hinge_stiffnesses == pytest.approx([6.4577296])
     light = case_from_dict({"fluid": {"density": 500.0}, "hinge": [hinge(0.4)]})
-    assert light.hinge_stiffnesses() == pytest.approx([1.1861136 / 2])
+    assert light.hinge_stiffnesses == pytest.approx([1.1861136 / 2])
 
 
 # --------------------------------------------------------------------------
@@ -463,7 +463,7 @@ def test_the_examples_say_what_they_are():
     baseline = load_case(EXAMPLES / "baseline.toml")
     assert baseline.hinges == [] and baseline.solver.max_cycles == 8
     assert [h.position for h in load_case(EXAMPLES / "one_hinge.toml").hinges] == [0.4]
-    assert load_case(EXAMPLES / "two_hinges.toml").hinge_pi_k() == [0.35, 0.35]
+    assert load_case(EXAMPLES / "two_hinges.toml").hinge_pi_k == [0.35, 0.35]
     heave = load_case(EXAMPLES / "heave_thin.toml")
     assert heave.motion.pitch_amplitude_deg == 0 and heave.motion.heave_amplitude == 0.0025
     assert heave.foil.thickness == 0.01
@@ -516,7 +516,7 @@ def test_with_updates_swaps_pi_k_and_stiffness():
 
 def test_with_updates_sets_every_hinge_with_a_star():
     case = load_case(EXAMPLES / "two_hinges.toml")
-    assert case.with_updates({"hinge[*].pi_k": 0.5}).hinge_pi_k() == [0.5, 0.5]
+    assert case.with_updates({"hinge[*].pi_k": 0.5}).hinge_pi_k == [0.5, 0.5]
     with pytest.raises(CaseError, match="no hinges"):
         Case().with_updates({"hinge[*].pi_k": 0.5})
 

@@ -92,7 +92,7 @@ def test_the_folder_holds_a_runnable_best_case_and_the_summary(tmp_path):
     info = json.loads((folder / "summary.json").read_text())
     case = flexfin.load_case(folder / "best.toml")
     assert case.hinges[0].position == pytest.approx(info["best"]["variables"]["lambda"], abs=0)
-    assert case.hinge_pi_k()[0] == pytest.approx(info["best"]["variables"]["pi_k"], rel=1e-12)
+    assert case.hinge_pi_k[0] == pytest.approx(info["best"]["variables"]["pi_k"], rel=1e-12)
     # the best case really gives the reported metrics
     m = linear_metrics(case)
     assert m["eta_actuator"] == pytest.approx(info["best"]["metrics"]["eta_actuator"], rel=1e-9)

@@ -239,7 +239,7 @@ def test_linear_model_places_the_plate_resonance(motion):
 
     theory = peak(np.array([plate_metrics(thin_plate(s, 8, motion))["A_star"] for s in S]))
     base = thin_plate(40.0, 32, motion)
-    k = np.asarray(base.hinge_stiffnesses())
+    k = np.asarray(base.hinge_stiffnesses)
     model = peak(linear_map(base, stiffness=np.outer(S / 40.0, k)).A_star.values[:, 0])
     assert theory[0] == pytest.approx(41.43 if motion == "pitch" else 41.30, abs=0.02)
     assert model[0] == pytest.approx(theory[0], rel=0.01)

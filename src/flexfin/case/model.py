@@ -140,12 +140,14 @@ class Case(_Config):
         return {"density": self.fluid.density, "chord": self.foil.chord,
                 "frequency": self.motion.frequency, "form": self.foil.pi_k_form}
 
+    @property
     def hinge_stiffnesses(self) -> list[float]:
         """Spring stiffness of each hinge of :attr:`hinges` (N m/rad per unit span)."""
         return [h.stiffness if h.stiffness is not None
                 else stiffness_from_pi_k(h.pi_k, h.position, **self._pi_k_args())
                 for h in self.hinges]
 
+    @property
     def hinge_pi_k(self) -> list[float]:
         """Effective flexibility Pi_k of each hinge of :attr:`hinges` (-)."""
         return [h.pi_k if h.pi_k is not None

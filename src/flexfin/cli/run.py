@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -25,7 +26,7 @@ from flexfin.cli.common import (
     write_figure,
     write_result,
 )
-from flexfin.errors import RunInterrupted, SimulationError
+from flexfin.errors import NotPeriodicWarning, RunInterrupted, SimulationError
 
 
 @app.command()
@@ -58,11 +59,14 @@ def run(
         from flexfin.cli.fast_start import defer_dask_probe
 
         defer_dask_probe()
-    from flexfin.simulation.loop import simulate
+    from flexfin.simulation.loop import not_periodic_message, simulate
 
     try:
         # None lets the solver show a progress bar only on a terminal.
-        result = simulate(the_case, progress=False if quiet else None)
+        # The command reports a run that is not periodic itself (below): not twice.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotPeriodicWarning)
+            result = simulate(the_case, progress=False if quiet else None)
     except SimulationError as err:
         _report_failure(err, output, quiet)
     except RunInterrupted as stop:
@@ -80,21 +84,18 @@ def run(
         if not quiet:
             typer.echo(f"figure written to {figure}", err=True)
     summary, undefined = printed_summary(result.summary())
-    warnings = [f"{key}: {why}" for key, why in undefined.items()]
+    messages = [f"{key}: {why}" for key, why in undefined.items()]
     if result.info.get("periodic") is False:
-        warnings.append(f"not periodic: the run reached max_cycles = "
-                        f"{the_case.solver.max_cycles} before Ct and Cp changed by less than "
-                        f"periodic_tolerance = {the_case.solver.periodic_tolerance:g} from one "
-                        "cycle to the next; the metrics are of its last cycle")
+        messages.append(not_periodic_message(the_case))
         if not quiet:
-            typer.echo(f"warning: {warnings[-1]}", err=True)
+            typer.echo(f"warning: {messages[-1]}", err=True)
     drag_warning = discretization_warning(result)
     if drag_warning:
-        warnings.append(drag_warning)
+        messages.append(drag_warning)
         if not quiet:
             typer.echo(f"warning: {drag_warning}", err=True)
     if as_json:
-        emit_json({**summary, "warnings": warnings})
+        emit_json({**summary, "warnings": messages})
     elif not quiet:
         flexible = bool(the_case.hinges) or getattr(the_case, "beam", None) is not None
         notes = (UNITS_NOTE, CP_NOTE, CP_NOTE_FLEXIBLE) if flexible else (UNITS_NOTE, CP_NOTE)

@@ -75,7 +75,7 @@ def _stiffness_grid(case, f, pi_k, stiffness):
         s2 = np.repeat(s[:, None], n_h, axis=1) if s.ndim == 1 else s
         return np.broadcast_to(s2, (f.size, *s2.shape)).copy(), ("stiffness", s if s.ndim == 1
                                                                else np.arange(s2.shape[0]))
-    k = np.asarray(case.hinge_stiffnesses(), dtype=float)
+    k = np.asarray(case.hinge_stiffnesses, dtype=float)
     return np.broadcast_to(k, (f.size, 1, n_h)).copy(), None
 
 

@@ -257,7 +257,7 @@ def _hinge_responses(model: LinearModel, g: np.ndarray) -> tuple:
     case = model.case
     theta, heave = g[1], g[0]
     reference = theta if abs(theta) > 0 else heave
-    pis = case.hinge_pi_k()
+    pis = case.hinge_pi_k
     out = []
     for h, hinge in enumerate(case.hinges):
         deflection = complex(g[h + 2] - g[h + 1])

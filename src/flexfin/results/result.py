@@ -69,13 +69,22 @@ class Result:
             out[key] = self.info.get(key, math.nan)
         return out
 
+    def last_cycle(self) -> xr.Dataset:
+        """The Dataset over the last full cycle, t in [k T, (k + 1) T] (the
+        cycle the metrics average over, :func:`last_cycles`); variables
+        without a ``time`` dimension are kept whole. The whole record when
+        the run is shorter than one cycle."""
+        ds = self.dataset
+        return ds.isel(time=last_cycles(ds)) if "time" in ds.dims else ds
+
     def to_netcdf(self, path: str | os.PathLike) -> Path:
         """Write the dataset (metrics and info in its attributes) to ``path``,
         under a temporary name first so a crash never leaves a corrupt file."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         ds = self.dataset.copy()
-        ds = ds.assign(metric_variables(self.metrics))
+        # As metric_<key>: the names Ct and Cp are the coefficients' time series.
+        ds = ds.assign(metric_variables(self.metrics, prefix="metric_"))
         ds.attrs.update({f"metric_{k}": float(v) for k, v in self.metrics.items()})
         ds.attrs["info_json"] = json.dumps(self.info)
         tmp = path.with_name(path.name + ".tmp")
@@ -224,15 +233,68 @@ _METRIC_META = {
 }
 
 
-def metric_variables(metrics: Mapping[str, float]) -> dict[str, tuple]:
-    """The metrics as 0-d variables with units and long names (what a
-    result file holds besides the ``metric_<key>`` attributes)."""
+#: Units and long names of the run facts (``info``) that a sweep's Dataset
+#: holds as variables.
+_INFO_META = {
+    "cycles": ("1", "motion cycles run (steps / steps_per_cycle)"),
+    "steps": ("1", "fluid time steps run"),
+    "fsi_iterations_mean": ("1", "coupling evaluations per step, mean"),
+    "fsi_fallback_steps": ("1", "steps where the Aitken scheme took over from IQN-ILS"),
+    "periodic": ("1", "1 if the run settled within periodic_tolerance before max_cycles, else 0"),
+    "Cl_mean": ("1", "the last cycle's mean lift coefficient L / (rho U^2 c / 2)"),
+    "panels": ("1", "body panels used"),
+    "Cd_discretization": ("1", "steady drag coefficient of the discretized section at rest"),
+    "wall_time_s": ("s", "wall-clock time of the run"),
+}
+
+
+def variable_meta(key: str) -> tuple[str, str] | None:
+    """(units, long_name) of a metric or run fact by its key (the linear
+    model's ``deflection_amplitude_<i>`` and ``deflection_phase_deg_<i>``
+    included); None for a key this table does not know."""
+    if key in _METRIC_META:
+        return _METRIC_META[key]
+    if key in _INFO_META:
+        return _INFO_META[key]
+    for prefix, units, name in (("deflection_amplitude_", "rad", "deflection amplitude of hinge"),
+                                ("deflection_phase_deg_", "deg",
+                                 "phase against the drive of the deflection of hinge")):
+        if key.startswith(prefix) and key[len(prefix):].isdigit():
+            return units, f"{name} {key[len(prefix):]}"
+    return None
+
+
+def metric_variables(metrics: Mapping[str, float], prefix: str = "") -> dict[str, tuple]:
+    """The metrics as 0-d variables ``<prefix><key>`` with units and long
+    names (what a result file holds besides the ``metric_<key>``
+    attributes, with ``prefix`` "metric_")."""
     out = {}
     for key, value in metrics.items():
         units, name = _METRIC_META.get(key, ("1", key))
-        out[key] = ((), float(value), {"units": units, "long_name": name,
+        out[prefix + key] = ((), float(value), {"units": units, "long_name": name,
                                                    "cell_methods": "time: mean (last cycle)"})
     return out
+
+
+def _coefficient_variables(rec, attrs: Mapping[str, Any]) -> dict[str, tuple]:
+    """Ct(t), Cl(t), Cp(t): thrust and lift over q c = rho U^2 c / 2, the
+    power (the paper's) over q U c, from the run's ``density`` [kg/m^3],
+    ``speed`` [m/s] and ``chord`` [m] attributes; none where one is missing."""
+    try:
+        rho, speed, chord = (float(attrs[k]) for k in ("density", "speed", "chord"))
+    except (KeyError, TypeError, ValueError):
+        return {}
+    q = 0.5 * rho * speed**2 * chord  # [N/m]
+    if not q > 0:
+        return {}
+    return {
+        "Ct": ("time", -rec.force[:, 0] / q, {"units": "1", "long_name":
+               "thrust coefficient T(t) / (rho U^2 c / 2)"}),
+        "Cl": ("time", rec.force[:, 1] / q, {"units": "1", "long_name":
+               "lift coefficient L(t) / (rho U^2 c / 2)"}),
+        "Cp": ("time", rec.power / (q * speed), {"units": "1", "long_name":
+               "power coefficient P(t) / (rho U^3 c / 2), the paper's input power"}),
+    }
 
 
 def _history_variables(rec) -> dict[str, tuple]:
@@ -305,6 +367,7 @@ def history_dataset(rec, body, wake, attrs: Mapping[str, Any],
     import xarray as xr
 
     data = _history_variables(rec)
+    data.update(_coefficient_variables(rec, attrs))
     if body is not None:
         data["body_x"] = ("body_node", body.nodes[:, 0], {"units": "m", "long_name": "final body outline x"})
         data["body_y"] = ("body_node", body.nodes[:, 1], {"units": "m", "long_name": "final body outline y"})

@@ -20,7 +20,7 @@ from threadpoolctl import threadpool_limits
 
 from flexfin.coupling.added_mass import added_mass
 from flexfin.coupling.schemes import Coupler
-from flexfin.errors import RunInterrupted, SimulationError
+from flexfin.errors import NotPeriodicWarning, RunInterrupted, SimulationError
 from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.near_wake import FrozenWake
@@ -579,7 +579,11 @@ class DeferredResult(Result):
 def simulate(case, progress: bool | None = None,
              observer: Callable[[Step], None] | None = None) -> Result:
     """Run one case (a :class:`flexfin.case.Case`) and return its Result
-    (``progress`` and ``observer`` as for :meth:`Simulation.run`)."""
+    (``progress`` and ``observer`` as for :meth:`Simulation.run`).
+
+    A run that reached ``solver.max_cycles`` before it became periodic
+    (``result.info["periodic"]`` False) also issues a
+    :class:`flexfin.errors.NotPeriodicWarning` (:func:`not_periodic_message`)."""
     try:
         simulation = Simulation(case)
     except _NUMERICAL_ERRORS as exc:
@@ -587,4 +591,17 @@ def simulate(case, progress: bool | None = None,
             raise
         raise SimulationError(f"{str(exc)[:200]} ({type(exc).__name__})", step=0, time=0.0,
                               quantity=_failed_quantity(exc, "set-up")) from None
-    return simulation.run(progress, observer)
+    result = simulation.run(progress, observer)
+    if result.info.get("periodic") is False:
+        import warnings
+
+        warnings.warn(NotPeriodicWarning(not_periodic_message(case)), stacklevel=2)
+    return result
+
+
+def not_periodic_message(case) -> str:
+    """Why the metrics of a run that ended at max_cycles unsettled are of its last cycle."""
+    solver = case.solver
+    return (f"not periodic: the run reached max_cycles = {solver.max_cycles} before Ct and Cp "
+            f"changed by less than periodic_tolerance = {solver.periodic_tolerance:g} from one "
+            "cycle to the next; the metrics are of its last cycle")

@@ -445,7 +445,7 @@ def make_chain(case, geometry) -> Chain:
     n_el = geometry.n_elements
     stiffness = np.zeros(n_el)
     damping = np.zeros(n_el)
-    stiffness[1:] = case.hinge_stiffnesses()
+    stiffness[1:] = case.hinge_stiffnesses
     damping[1:] = [h.damping for h in case.hinges]
     lengths = np.diff(geometry.breakpoints) * geometry.chord
     if case.beam is not None and case.beam.mass_ratio is not None:

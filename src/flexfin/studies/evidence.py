@@ -135,8 +135,8 @@ def lambda_resonances(ds) -> dict[str, Any]:
     """Resonant Pi_k and peak A* per lambda of a lambda x pi_k sweep."""
     out: dict[str, Any] = {}
     pi_k = np.asarray(ds["pi_k"].values, dtype=float)
-    for lam in ds["lambda"].values:
-        sub = ds.sel(**{"lambda": lam})
+    for lam in ds["lambda_"].values:  # open_sweep's name of axis "lambda"
+        sub = ds.sel(lambda_=lam)
         a_star = np.where(sub["status"].values == "done", sub["A_star"].values, np.nan)
         peak = parabola_peak(pi_k, np.asarray(a_star, dtype=float))
         out[f"{float(lam):g}"] = {"resonant_pi_k": peak[0], "peak_A_star": peak[1]}

@@ -157,10 +157,10 @@ def fig4_5_one_hinge(paper: _Paper, sweep_file: Path):
     rigid = {}
     if str(rigid_ds["status"].values.ravel()[0]) == "done":
         rigid = {k: float(rigid_ds[k].values.ravel()[0]) for k in _CURVE_KEYS if k in rigid_ds}
-    one = {"lambda": np.asarray(one_ds["lambda"].values, dtype=float),
+    one = {"lambda": np.asarray(one_ds["lambda_"].values, dtype=float),  # axis "lambda"
            "pi_k": np.asarray(one_ds["pi_k"].values, dtype=float), "rigid": rigid}
     for key in _CURVE_KEYS:
-        one[key] = _grid(one_ds, key, ("lambda", "pi_k"))
+        one[key] = _grid(one_ds, key, ("lambda_", "pi_k"))
     one["case"] = study_label(grid.base, grid.sets)
     paper.write(plot_one_hinge(one), "fig4_one_hinge.png")
     paper.write(plot_one_hinge_prime(one), "fig5_one_hinge_prime.png")

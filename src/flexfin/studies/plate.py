@@ -86,7 +86,7 @@ def _linear(motion: str, s_values) -> dict[str, list[float]]:
     from flexfin.linear.maps import linear_map
 
     base = plate_case(motion, 100.0)
-    k = np.asarray(base.hinge_stiffnesses())
+    k = np.asarray(base.hinge_stiffnesses)
     ds = linear_map(base, stiffness=np.outer(np.asarray(s_values) / 100.0, k))
     return {"S": [float(s) for s in s_values],
             **{key: [float(v) for v in ds[key].values[:, 0]] for key in KEYS}}

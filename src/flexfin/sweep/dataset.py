@@ -3,17 +3,31 @@
 
 from __future__ import annotations
 
+import keyword
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from flexfin.results.result import INFO_KEYS, METRIC_KEYS, read_summary
+from flexfin.results.result import INFO_KEYS, METRIC_KEYS, read_summary, variable_meta
 from flexfin.sweep.plan import SweepAxis
 from flexfin.sweep.spec import is_number
 from flexfin.sweep.store import read_error, read_manifest
 
-__all__ = ["open_sweep"]
+__all__ = ["open_sweep", "python_name"]
+
+
+def python_name(name: str) -> str:
+    """The Dataset name of a sweep axis or coordinate: ``name`` itself,
+    or, where it is a Python keyword (``lambda``), ``name`` + "_"
+    (``lambda_``), so that ``ds.sel(lambda_=0.2)`` is valid Python. Axis
+    names are identifiers already (the sweep file's rule)."""
+    return f"{name}_" if keyword.iskeyword(name) else name
+
+
+_STRING_META = {"status": '"done", "failed" or "missing"',
+                "error": "the message of a failed case, else empty",
+                "file": "the case's result file in the sweep folder"}
 
 # (status, metrics and run facts or None, error message) of one case id
 _State = tuple[str, "dict[str, float] | None", str]
@@ -22,20 +36,23 @@ _State = tuple[str, "dict[str, float] | None", str]
 def open_sweep(path: str | os.PathLike):
     """The results of a sweep folder as one xarray Dataset on its grid.
 
-    One dimension per axis (coordinates as described in docs/sweeps.md); a
+    One dimension per axis, named as the axis (a Python keyword with "_"
+    appended: ``lambda_``, :func:`python_name`), its coordinate's attribute
+    ``key`` the case key path (docs/sweeps.md); a
     variable for every metric (docs/theory.md Sec. 3) and run fact (cycles,
     steps, fsi_iterations_mean, wall_time_s), NaN where a case failed or has
     not run; ``status`` ("done", "failed" or "missing"), ``error`` (the
     message of a failed case, else "") and ``file`` (the case's result file
     in the folder). Reads only finished files; works while a sweep is still
-    running.
+    running. Every metric and run fact carries ``units`` and
+    ``long_name`` as in a run's file.
     """
     import xarray as xr
 
     folder = Path(path)
     manifest = read_manifest(folder)
     axes = [SweepAxis.from_json(a) for a in manifest["axes"]]
-    dims = tuple(a.name for a in axes)
+    dims = tuple(python_name(a.name) for a in axes)
     shape = tuple(a.size for a in axes)
     states = _case_states(folder, manifest["cases"])
     variables = _grid_variables(manifest["cases"], states, dims, shape)
@@ -91,11 +108,17 @@ def _grid_variables(cases: Sequence[Mapping[str, Any]], states: Mapping[str, _St
         for key, value in (values or {}).items():
             if key in data:
                 data[key][tuple(case["index"])] = value
-    variables = {k: (dims, v) for k, v in data.items()}
-    variables["status"] = (dims, status.astype(str))
-    variables["error"] = (dims, error.astype(str))
-    variables["file"] = (dims, files.astype(str))
+    variables = {k: (dims, v, _attrs(k)) for k, v in data.items()}
+    variables["status"] = (dims, status.astype(str), {"long_name": _STRING_META["status"]})
+    variables["error"] = (dims, error.astype(str), {"long_name": _STRING_META["error"]})
+    variables["file"] = (dims, files.astype(str), {"long_name": _STRING_META["file"]})
     return variables
+
+
+def _attrs(key: str) -> dict[str, str]:
+    """units and long_name of a metric or run fact, as in a run's file."""
+    meta = variable_meta(key)
+    return {} if meta is None else {"units": meta[0], "long_name": meta[1]}
 
 
 def _coordinates(axes: Sequence[SweepAxis]) -> dict[str, Any]:
@@ -104,13 +127,17 @@ def _coordinates(axes: Sequence[SweepAxis]) -> dict[str, Any]:
 
     coords: dict[str, Any] = {}
     for axis in axes:
-        coords[axis.name] = xr.Variable(
-            axis.name, _coord_array([axis.coordinate(i) for i in range(axis.size)]),
-            attrs={"keys": ", ".join(axis.keys)})
+        dim = python_name(axis.name)
+        keys = ", ".join(axis.keys)
+        coords[dim] = xr.Variable(
+            dim, _coord_array([axis.coordinate(i) for i in range(axis.size)]),
+            attrs={"key": keys, "keys": keys, "axis_name": axis.name,
+                   "long_name": f"sweep axis {axis.name!r} ({keys})"})
         for name, values in axis.extra_coords():
-            coords[name] = xr.Variable(axis.name, _coord_array(values), attrs={
-                "key": axis.keys[axis.key_names.index(name)] if name in axis.key_names
-                else axis.keys[0]})
+            key = (axis.keys[axis.key_names.index(name)] if name in axis.key_names
+                   else axis.keys[0])
+            coords[python_name(name)] = xr.Variable(dim, _coord_array(values), attrs={
+                "key": key, "long_name": f"{key} along sweep axis {axis.name!r}"})
     return coords
 
 

@@ -15,12 +15,13 @@ import os
 import socket
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from flexfin._version import __version__
-from flexfin.errors import SimulationError
+from flexfin.errors import FlexfinWarning, SimulationError
 from flexfin.results.result import read_summary
 from flexfin.sweep.errors import is_disk_full, write_error_text
 from flexfin.sweep.plan import case_from_toml
@@ -122,7 +123,11 @@ def run_case_task(task: Task, stage: str | None = None) -> dict[str, Any]:
             # No per-case bar: drawn by a worker on the sweep's terminal it
             # would overwrite the sweep's own bar (sweep/progress.py).
             runner = functools.partial(simulate, progress=False)
-        result = runner(case)
+        # The sweep's Dataset holds `periodic` per case; a warning printed by
+        # a worker would only break the sweep's progress bar.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FlexfinWarning)
+            result = runner(case)
     except Exception as err:
         kind = "simulation" if isinstance(err, SimulationError) else "error"
         record = error_record(task, kind, err, f"{type(err).__name__}: {err}",

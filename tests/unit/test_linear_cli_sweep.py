@@ -36,7 +36,8 @@ def test_linear_prints_the_run_metrics_and_the_hinge_response(tmp_path):
     for key in METRIC_KEYS:
         assert data[key] == pytest.approx(expected.metrics[key], rel=1e-12)
     assert data["hinge0_amplitude_deg"] == pytest.approx(expected.hinges[0].amplitude_deg)
-    assert data["warnings"] == []
+    # 5 deg is far outside the linear range (docs/linear.md, Range of validity)
+    assert data["warnings"] == list(expected.warnings) and expected.warnings
     assert (tmp_path / "lin.nc").is_file()
 
 

@@ -70,8 +70,8 @@ class Result:
         return out
 
     def last_cycle(self) -> xr.Dataset:
-        """The Dataset over the last full cycle, t in [k T, (k + 1) T] (the
-        cycle the metrics average over, :func:`last_cycles`); variables
+        """The Dataset over the last full cycle, the steps_per_cycle rows
+        from t = k T (the cycle the metrics average over, :func:`last_cycles`); variables
         without a ``time`` dimension are kept whole. The whole record when
         the run is shorter than one cycle."""
         ds = self.dataset

@@ -83,7 +83,7 @@ def test_the_period_comes_from_the_frequency():
 
 def test_a_run_file_describes_itself(tmp_path):
     """CF-style: units and long names on every variable and coordinate, the
-    metrics as 0-d variables, hinge positions as coordinates."""
+    metrics as 0-d variables metric_<key>, hinge positions as coordinates."""
     from flexfin.case import case_from_dict
     from flexfin.simulation.loop import simulate
 
@@ -94,7 +94,7 @@ def test_a_run_file_describes_itself(tmp_path):
         assert ds.attrs["Conventions"] == "CF-1.10" and "flexfin" in ds.attrs["history"]
         for name in list(ds.data_vars) + list(ds.coords):
             assert ds[name].attrs.get("units") and ds[name].attrs.get("long_name"), name
-        assert float(ds["Ct"]) == pytest.approx(result.metrics["Ct"])
+        assert float(ds["metric_Ct"]) == pytest.approx(result.metrics["Ct"])
         assert ds["hinge"].values.tolist() == [0.5]
         # A bent foil's shape, curvature and spring energy go into the file.
         assert {"deflection", "curvature", "bending_energy"} <= set(ds.data_vars)

@@ -75,7 +75,7 @@ def test_a_sweep_on_a_dask_cluster(tmp_path, monkeypatch):
         if cluster is not None:
             cluster.close()
     ds, again, later = ns["ds"], ns["again"], ns["later"]
-    assert ds.sizes == {"lambda": 2, "pi_k": 2}
+    assert ds.sizes == {"lambda_": 2, "pi_k": 2}
     assert (ds["status"] == "done").all()
     assert ns["same"] is True and bool((later["Ct"] == ds["Ct"]).all())
     assert len(list((tmp_path / "out" / "quick_sweep").glob("case-*.nc"))) == 4
@@ -88,7 +88,7 @@ def test_a_sweep_on_a_dask_cluster(tmp_path, monkeypatch):
         "foil.panels": 40, "solver.steps_per_cycle": 20, "solver.max_cycles": 2,
         "solver.min_cycles": 1, "hinge[0].position": 0.6, "hinge[0].pi_k": 0.5})
     here = flexfin.simulate(case, progress=False).metrics
-    there = ds.sel(**{"lambda": 0.6, "pi_k": 0.5})
+    there = ds.sel(lambda_=0.6, pi_k=0.5)  # axis "lambda" (open_sweep names it lambda_)
     for key in ("Ct", "Cp", "Cp_actuator", "A_star"):
         assert float(there[key]) == pytest.approx(here[key], rel=1e-9, abs=1e-12), key
 

@@ -18,6 +18,7 @@ __all__ = [
     "LinearRangeWarning",
     "NotPeriodicWarning",
     "format_value",
+    "not_periodic_message",
 ]
 
 
@@ -211,3 +212,11 @@ class LinearRangeWarning(FlexfinWarning):
 class NotPeriodicWarning(FlexfinWarning):
     """A run that reached ``solver.max_cycles`` before it became periodic:
     its metrics are of the last cycle, not of the periodic state."""
+
+
+def not_periodic_message(max_cycles: int, tolerance: float) -> str:
+    """The one line that a :class:`NotPeriodicWarning` and ``flexfin run``
+    give for a run that reached ``max_cycles`` unsettled."""
+    return (f"not periodic: the run reached max_cycles = {max_cycles} before Ct and Cp "
+            f"changed by less than periodic_tolerance = {tolerance:g} from one cycle to the "
+            "next; the metrics are of its last cycle")

@@ -26,7 +26,12 @@ from flexfin.cli.common import (
     write_figure,
     write_result,
 )
-from flexfin.errors import NotPeriodicWarning, RunInterrupted, SimulationError
+from flexfin.errors import (
+    NotPeriodicWarning,
+    RunInterrupted,
+    SimulationError,
+    not_periodic_message,
+)
 
 
 @app.command()
@@ -59,7 +64,7 @@ def run(
         from flexfin.cli.fast_start import defer_dask_probe
 
         defer_dask_probe()
-    from flexfin.simulation.loop import not_periodic_message, simulate
+    from flexfin.simulation.loop import simulate
 
     try:
         # None lets the solver show a progress bar only on a terminal.
@@ -86,7 +91,8 @@ def run(
     summary, undefined = printed_summary(result.summary())
     messages = [f"{key}: {why}" for key, why in undefined.items()]
     if result.info.get("periodic") is False:
-        messages.append(not_periodic_message(the_case))
+        messages.append(not_periodic_message(the_case.solver.max_cycles,
+                                             the_case.solver.periodic_tolerance))
         if not quiet:
             typer.echo(f"warning: {messages[-1]}", err=True)
     drag_warning = discretization_warning(result)

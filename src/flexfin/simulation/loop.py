@@ -20,7 +20,12 @@ from threadpoolctl import threadpool_limits
 
 from flexfin.coupling.added_mass import added_mass
 from flexfin.coupling.schemes import Coupler
-from flexfin.errors import NotPeriodicWarning, RunInterrupted, SimulationError
+from flexfin.errors import (
+    NotPeriodicWarning,
+    RunInterrupted,
+    SimulationError,
+    not_periodic_message,
+)
 from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.near_wake import FrozenWake
@@ -595,13 +600,7 @@ def simulate(case, progress: bool | None = None,
     if result.info.get("periodic") is False:
         import warnings
 
-        warnings.warn(NotPeriodicWarning(not_periodic_message(case)), stacklevel=2)
+        warnings.warn(NotPeriodicWarning(not_periodic_message(
+            case.solver.max_cycles, case.solver.periodic_tolerance)), stacklevel=2)
     return result
 
-
-def not_periodic_message(case) -> str:
-    """Why the metrics of a run that ended at max_cycles unsettled are of its last cycle."""
-    solver = case.solver
-    return (f"not periodic: the run reached max_cycles = {solver.max_cycles} before Ct and Cp "
-            f"changed by less than periodic_tolerance = {solver.periodic_tolerance:g} from one "
-            "cycle to the next; the metrics are of its last cycle")

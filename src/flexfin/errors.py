@@ -14,7 +14,11 @@ __all__ = [
     "CaseError",
     "SimulationError",
     "ConvergenceError",
+    "FlexfinWarning",
+    "LinearRangeWarning",
+    "NotPeriodicWarning",
     "format_value",
+    "not_periodic_message",
 ]
 
 
@@ -192,3 +196,27 @@ class RunInterrupted(KeyboardInterrupt):
     def __init__(self, step: int, time: float, partial=None):
         self.step, self.time, self.partial = step, time, partial
         super().__init__(f"run interrupted after {step} steps (t = {time:.6g} s)")
+
+
+class FlexfinWarning(UserWarning):
+    """Base class of the warnings flexfin issues (``warnings.warn``): a
+    result that was computed but should be read with care."""
+
+
+class LinearRangeWarning(FlexfinWarning):
+    """A linear (small-amplitude) result outside the range where it meets
+    the time-domain solver within the tolerance of docs/linear.md
+    ("Range of validity"), or with a hinge amplitude no plate could reach."""
+
+
+class NotPeriodicWarning(FlexfinWarning):
+    """A run that reached ``solver.max_cycles`` before it became periodic:
+    its metrics are of the last cycle, not of the periodic state."""
+
+
+def not_periodic_message(max_cycles: int, tolerance: float) -> str:
+    """The one line that a :class:`NotPeriodicWarning` and ``flexfin run``
+    give for a run that reached ``max_cycles`` unsettled."""
+    return (f"not periodic: the run reached max_cycles = {max_cycles} before Ct and Cp "
+            f"changed by less than periodic_tolerance = {tolerance:g} from one cycle to the "
+            "next; the metrics are of its last cycle")

@@ -20,7 +20,12 @@ from threadpoolctl import threadpool_limits
 
 from flexfin.coupling.added_mass import added_mass
 from flexfin.coupling.schemes import Coupler
-from flexfin.errors import RunInterrupted, SimulationError
+from flexfin.errors import (
+    NotPeriodicWarning,
+    RunInterrupted,
+    SimulationError,
+    not_periodic_message,
+)
 from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.near_wake import FrozenWake
@@ -579,7 +584,11 @@ class DeferredResult(Result):
 def simulate(case, progress: bool | None = None,
              observer: Callable[[Step], None] | None = None) -> Result:
     """Run one case (a :class:`flexfin.case.Case`) and return its Result
-    (``progress`` and ``observer`` as for :meth:`Simulation.run`)."""
+    (``progress`` and ``observer`` as for :meth:`Simulation.run`).
+
+    A run that reached ``solver.max_cycles`` before it became periodic
+    (``result.info["periodic"]`` False) also issues a
+    :class:`flexfin.errors.NotPeriodicWarning` (:func:`not_periodic_message`)."""
     try:
         simulation = Simulation(case)
     except _NUMERICAL_ERRORS as exc:
@@ -587,4 +596,11 @@ def simulate(case, progress: bool | None = None,
             raise
         raise SimulationError(f"{str(exc)[:200]} ({type(exc).__name__})", step=0, time=0.0,
                               quantity=_failed_quantity(exc, "set-up")) from None
-    return simulation.run(progress, observer)
+    result = simulation.run(progress, observer)
+    if result.info.get("periodic") is False:
+        import warnings
+
+        warnings.warn(NotPeriodicWarning(not_periodic_message(
+            case.solver.max_cycles, case.solver.periodic_tolerance)), stacklevel=2)
+    return result
+

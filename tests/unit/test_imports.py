@@ -50,10 +50,11 @@ def _is_module(name: str, known: dict[str, Path]) -> bool:
     return name in known
 
 
-def imports_of(path: Path, known: dict[str, Path]) -> set[str]:
-    """The flexfin modules ``path`` imports anywhere in its source."""
+def imports_of(path: Path, known: dict[str, Path], this: str | None = None) -> set[str]:
+    """The flexfin modules ``path`` (the module ``this``, by default the
+    one its place in the package names) imports anywhere in its source."""
     tree = ast.parse(path.read_text(), filename=str(path))
-    this = module_name(path)
+    this = module_name(path) if this is None else this
     package = this if path.name == "__init__.py" else this.rpartition(".")[0]
     found: set[str] = set()
     for node in ast.walk(tree):
@@ -115,15 +116,14 @@ def floor_of(module: str) -> int | None:
     return FLOORS.get(parts[1]) if len(parts) > 1 else None
 
 
-def test_the_walk_reads_function_level_imports():
-    """The reader sees imports inside functions (a lazy import is an import)."""
-    source = "def f():\n    from flexfin.case import load_case\n"
-    probe = PACKAGE / "case" / "__probe_imports__.py"
-    try:
-        probe.write_text(source)
-        assert "flexfin.case" in imports_of(probe, dict(modules()))
-    finally:
-        probe.unlink()
+def test_the_walk_reads_function_level_imports(tmp_path):
+    """The reader sees imports inside functions (a lazy import is an
+    import), relative ones included."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("def f():\n    from flexfin.case import load_case\n"
+                     "    from ..fluid import wake\n")
+    found = imports_of(probe, modules(), this="flexfin.case.probe")
+    assert {"flexfin.case", "flexfin.fluid.wake"} <= found
 
 
 def test_no_import_circle():

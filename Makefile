@@ -29,11 +29,12 @@ $(STAMP): pyproject.toml | $(BIN)/python
 run: $(STAMP)
 	$(BIN)/flexfin run examples/baseline.toml -o out/baseline.nc --figure out/baseline.png
 
+# One test process per core (pytest-xdist): the suite's runs are independent.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -m ""
+	$(BIN)/python -m pytest -q -n auto -m ""
 
 # The documentation site, into site/ (tests/unit/test_docs.py builds it too).
 docs: $(STAMP)

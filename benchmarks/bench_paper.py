@@ -122,13 +122,14 @@ def _warm_fmm() -> None:
     cache, ~27 s of compiling from a cold one)."""
     import numpy as np
 
-    from flexfin.kernels import fmm
+    from flexfin.kernels import fmm, fmm_expansions, fmm_self
 
     for n in (64, 2000):  # 2000^2 pairs: the two-thread walks too
         pts = np.random.default_rng(0).normal(size=(n, 2))
-        fmm.vortex_self_fmm(pts, pts[:, 0].copy(), 0.01, fmm.FMM_TOL)
-        fmm.vortex_velocity_fmm(pts, pts, pts[:, 0].copy(), 0.0, fmm.FMM_TOL)
-        fmm.doublet_potential_fmm(pts, pts, pts[::-1].copy(), pts[:, 0].copy(), fmm.FMM_TOL)
+        fmm_self.vortex_self_fmm(pts, pts[:, 0].copy(), 0.01, fmm_expansions.FMM_TOL)
+        fmm.vortex_velocity_fmm(pts, pts, pts[:, 0].copy(), 0.0, fmm_expansions.FMM_TOL)
+        fmm.doublet_potential_fmm(pts, pts, pts[::-1].copy(), pts[:, 0].copy(),
+                                  fmm_expansions.FMM_TOL)
 
 
 def _count_parts(sim) -> dict:
@@ -209,7 +210,7 @@ def compare_sums(args) -> int:
     """Exact wake sums against the FMM, alternating rounds in one process."""
     import statistics
 
-    from flexfin.kernels import dispatch, fmm
+    from flexfin.kernels import dispatch, fmm_expansions
     from flexfin.simulation.loop import Simulation
 
     case = paper_case(args.case, args.coupling, args.cycles, args.panels, args.steps)
@@ -239,7 +240,7 @@ def compare_sums(args) -> int:
     med = {label: (statistics.median(r[0] for r in rs), statistics.median(r[1] for r in rs))
            for label, rs in runs.items()}
     out = {"case": args.case, "panels": args.panels, "steps_per_cycle": args.steps,
-           "cycles": args.cycles, "rounds": args.rounds, "fmm_tol": fmm.FMM_TOL,
+           "cycles": args.cycles, "rounds": args.rounds, "fmm_tol": fmm_expansions.FMM_TOL,
            "switches": shipped,
            "wall_s": {k: v[0] for k, v in med.items()}, "cpu_s": {k: v[1] for k, v in med.items()},
            "wall_ratio_fmm_over_exact": med["fmm"][0] / med["exact"][0],

@@ -37,7 +37,7 @@ single-threaded figures.
 newest 6400 nodes (or all), the wall time of the sums of a step with 1 and
 2 numba threads (``numba.set_num_threads``, alternating, medians): the
 roll-up's self FMM and the body's terms apart and in one parallel region
-(``fmm.rollup_velocity_fmm_in_order``), the self FMM alone, and the
+(``fmm_self.rollup_velocity_fmm_in_order``), the self FMM alone, and the
 wake's potential and gradient on the 700 collocation points in one pass.
 Wall times, so only on an idle machine.
 """
@@ -210,7 +210,7 @@ def thread_timings(wake, repeats: int) -> None:
     """Wall ms of each sum of a step with 1 and 2 threads (module docstring)."""
     import numba
 
-    from flexfin.kernels import fmm
+    from flexfin.kernels import fmm, fmm_self
 
     n_nodes = np.load(wake)["x"].size
     positions, gamma = real_wake(wake, min(6400, n_nodes))
@@ -226,10 +226,10 @@ def thread_timings(wake, repeats: int) -> None:
     sums = {
         "roll-up: self FMM + body terms, apart": lambda: (
             kernels.body_velocity_sum(positions, b1, b2, sigma, g_body),
-            fmm.vortex_self_fmm_in_order(positions, gamma, CORE, tol, nodes_order)),
-        "roll-up: one parallel region": lambda: fmm.rollup_velocity_fmm_in_order(
+            fmm_self.vortex_self_fmm_in_order(positions, gamma, CORE, tol, nodes_order)),
+        "roll-up: one parallel region": lambda: fmm_self.rollup_velocity_fmm_in_order(
             positions, gamma, CORE, tol, nodes_order, b1, b2, sigma, g_body),
-        "self FMM alone": lambda: fmm.vortex_self_fmm_in_order(positions, gamma, CORE, tol,
+        "self FMM alone": lambda: fmm_self.vortex_self_fmm_in_order(positions, gamma, CORE, tol,
                                                                nodes_order),
         "wake potential + gradient on the body":
             lambda: fmm.doublet_potential_gradient_fmm_in_order(colloc, q1, q2, mu, tol,

@@ -1,6 +1,6 @@
-"""The fast multipole sums (kernels/fmm.py) against the exact sums.
+"""The fast multipole sums (kernels/fmm.py, fmm_self.py) against the exact sums.
 
-Stated bound (fmm module docstring): at every target
+Stated bound (fmm_expansions module docstring): at every target
 
     |F_fmm(z) - F_exact(z)| <= 2 tol sum_j |c_j| w_j / |z - z_j|   (+ rounding),
 
@@ -18,7 +18,15 @@ import pytest
 
 from flexfin import kernels
 from flexfin.case import case_from_dict
-from flexfin.kernels import dispatch, fmm, tree
+from flexfin.kernels import dispatch, tree
+from flexfin.kernels.fmm_expansions import (
+    _FMM_LEAF,
+    _P_MAX,
+    FMM_TOL,
+    _m2l,
+    _m2l_matrix,
+    _shift_local,
+)
 from flexfin.simulation.loop import simulate
 
 TWO_PI = 2.0 * np.pi
@@ -155,7 +163,7 @@ def _thin_body_colloc(chord):
 def test_a_real_rolled_up_wake(rolled_up_wake):
     case, nodes, mu, gamma = rolled_up_wake
     core = 0.05 * case.foil.chord
-    tol = fmm.FMM_TOL
+    tol = FMM_TOL
     exact = kernels.vortex_self_velocity(nodes, gamma, core)
     fast = kernels.vortex_self_fmm(nodes, gamma, core, tol)
     _assert_within_bound(fast, exact, _vortex_scale(nodes, nodes, gamma), tol)
@@ -176,7 +184,7 @@ def test_the_sums_switch_to_the_fmm_by_size(monkeypatch):
     g = rng.normal(size=300)
     q1, q2 = pos[1:], pos[:-1]
     targets = rng.normal(size=(50, 2))
-    tol = fmm.FMM_TOL
+    tol = FMM_TOL
     assert np.array_equal(kernels.vortex_self_sum(pos, g, 0.05), kernels.vortex_self_velocity(pos, g, 0.05))
     monkeypatch.setattr(dispatch, "SELF_FMM_NODES", 300)
     monkeypatch.setattr(dispatch, "VORTEX_FMM_PAIRS", 50 * 300)
@@ -222,24 +230,24 @@ def test_series_pieces_m2l_and_the_local_shift():
     local polynomial is exact (the two approximation-free steps)."""
     p = 20
     zs, zt, zj = 0.0 + 0.0j, 3.0 + 1.0j, 0.2 - 0.1j
-    a = np.array([zj ** k for k in range(fmm._P_MAX)], dtype=complex)  # 1/(z - zj) about zs
-    local = np.zeros(fmm._P_MAX, dtype=complex)
-    work = np.empty((2, fmm._P_MAX))
+    a = np.array([zj ** k for k in range(_P_MAX)], dtype=complex)  # 1/(z - zj) about zs
+    local = np.zeros(_P_MAX, dtype=complex)
+    work = np.empty((2, _P_MAX))
     d = zt - zs
-    fmm._m2l(a, d.real, d.imag, p, fmm._m2l_matrix(fmm._P_MAX), work, local)
+    _m2l(a, d.real, d.imag, p, _m2l_matrix(_P_MAX), work, local)
     exact = np.array([-1.0 / (zj - zt) ** (l + 1) for l in range(p)])
     np.testing.assert_allclose(local[:p], exact, rtol=1e-9, atol=0)
     b = np.random.default_rng(2).normal(size=p) + 0j
     delta = 0.3 - 0.2j
     out = np.zeros(p, dtype=complex)
-    fmm._shift_local(b, delta.real, delta.imag, p, out)
+    _shift_local(b, delta.real, delta.imag, p, out)
     u = 0.1 + 0.05j
     assert abs(np.polyval(out[::-1], u) - np.polyval(b[::-1], u + delta)) < 1e-13
 
 
 def test_the_kd_order_splits_at_medians():
     nodes = _spiral_sheet(3000)
-    order = tree._spatial_order(nodes[:, 0].copy(), nodes[:, 1].copy(), fmm._FMM_LEAF)
+    order = tree._spatial_order(nodes[:, 0].copy(), nodes[:, 1].copy(), _FMM_LEAF)
     assert np.array_equal(np.sort(order), np.arange(3000))
     x = nodes[order, 0]  # the first split: the wider side (x) at its median
     assert np.max(x[:1500]) <= np.min(x[1500:])
@@ -269,9 +277,9 @@ def _end_vortex_velocity(targets, q1, q2, mu):
 
 
 def _assert_gradient_within_bound(fast, exact, bound, sizes, tol):
-    """4 tol sum_j |mu_j| l_j / (2 pi |z - z_j|^2) at every target (fmm
-    docstring, "The gradient"), and the largest difference relative to the
-    largest value under tol."""
+    """4 tol sum_j |mu_j| l_j / (2 pi |z - z_j|^2) at every target
+    (fmm_expansions docstring, "The gradient"), and the largest difference
+    relative to the largest value under tol."""
     diff = np.hypot(*(fast - exact).T)
     limit = 4.0 * tol * bound + ROUNDING * (sizes + np.max(np.abs(exact)))
     assert np.all(diff <= limit), np.max(diff / limit)
@@ -326,7 +334,7 @@ def test_the_frozen_wake_sums_of_a_real_rolled_up_wake(rolled_up_wake):
     case, nodes, mu, gamma = rolled_up_wake
     colloc = _thin_body_colloc(case.foil.chord)
     q1, q2 = nodes[1:], nodes[:-1]
-    tol = fmm.FMM_TOL
+    tol = FMM_TOL
     order = kernels.kd_order(0.5 * (q1 + q2))
     phi, grad = kernels.doublet_potential_gradient_fmm_in_order(colloc, q1, q2, mu, tol, order)
     _assert_within_bound(phi, kernels.doublet_potential_tree(colloc, q1, q2, mu),
@@ -348,7 +356,7 @@ def test_the_frozen_wake_sum_switches_to_the_fmm_by_size(monkeypatch):
     assert np.array_equal(grad, _end_vortex_velocity(targets, q1, q2, mu))
     monkeypatch.setattr(dispatch, "DOUBLET_FMM_PAIRS", 50 * 300)
     phi, grad = kernels.doublet_potential_gradient_sum(targets, q1, q2, mu)
-    fast = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
+    fast = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, FMM_TOL)
     assert np.array_equal(phi, fast[0]) and np.array_equal(grad, fast[1])
 
 
@@ -365,7 +373,7 @@ def test_the_rollup_in_one_parallel_region_gives_the_two_sums_bit_for_bit(monkey
     sigma, body_gamma = rng.normal(size=119), 1e-3 * rng.normal(size=119)
     order = kernels.kd_order(positions)
     apart = (kernels.body_velocity_sum(positions, q1, q2, sigma, body_gamma),
-             kernels.vortex_self_fmm_in_order(positions, gamma, 1e-3, fmm.FMM_TOL, order))
+             kernels.vortex_self_fmm_in_order(positions, gamma, 1e-3, FMM_TOL, order))
     threads = numba.get_num_threads()
     try:
         for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):

@@ -14,7 +14,8 @@ import pytest
 import flexfin.fluid.rollup as rollup
 from flexfin import kernels
 from flexfin.case import load_case
-from flexfin.kernels import dispatch, fmm, vortices
+from flexfin.kernels import dispatch, fmm_self, vortices
+from flexfin.kernels.fmm_expansions import FMM_TOL
 from flexfin.simulation.loop import Simulation
 
 TWO_PI = 2.0 * np.pi
@@ -42,11 +43,11 @@ def test_the_serial_self_sums_match_the_parallel_ones(monkeypatch):
     exact = kernels.vortex_self_velocity(positions, gamma, core)
     serial = vortices.vortex_self_velocity_serial(positions, gamma, core)
     assert np.max(np.abs(serial - exact)) <= ROUNDING * np.max(np.abs(exact))
-    fast = fmm.vortex_self_fmm_serial(positions, gamma, core, fmm.FMM_TOL)
-    limit = _bound(positions, positions, gamma, fmm.FMM_TOL) + ROUNDING * np.max(np.abs(exact))
+    fast = fmm_self.vortex_self_fmm_serial(positions, gamma, core, FMM_TOL)
+    limit = _bound(positions, positions, gamma, FMM_TOL) + ROUNDING * np.max(np.abs(exact))
     assert np.all(np.hypot(*(fast - exact).T) <= limit)
     # the two FMMs walk differently (one share against two): within the bound of each other
-    shared = fmm.vortex_self_fmm(positions, gamma, core, fmm.FMM_TOL)
+    shared = fmm_self.vortex_self_fmm(positions, gamma, core, FMM_TOL)
     assert np.all(np.hypot(*(fast - shared).T) <= 2.0 * limit)
     # the switch: the FMM from SELF_FMM_NODES vortices, the direct sum below
     assert np.array_equal(kernels.vortex_self_sum_serial(positions, gamma, core), fast)

@@ -403,7 +403,8 @@ class PanelMethod:
         far_mu = np.where(near, 0.0, mu)
         # The potential and its gradient (the far panels' end vortices) in
         # one pass: the gradient's far field is the derivative of the
-        # potential's local series (kernels.fmm, "The gradient").
+        # potential's local series (kernels.fmm_expansions, "The
+        # gradient").
         order = wake.free_panel_order if panels is None else None
         potential, gradient = kernels.doublet_potential_gradient_sum(colloc, q1, q2, far_mu, order)
         potential = potential + cut_correction(colloc, q1, q2, far_mu)

@@ -63,10 +63,16 @@ Modules
 ``tree``: the trees of clusters and the tree walks of panel sums;
 ``vortices``: sums of desingularized point vortices (direct; a wake on
 itself taking each pair once; by a tree of clusters, exact, as a reference);
-``fmm``: the fast multipole method for all of these sums, with a stated
-error bound (``FMM_TOL``, relative to the sum of the terms' sizes), a wake
-panels' potential and gradient in one pass, and entry points that take the
-k-d order of their sources from the caller (``*_in_order``, ``kd_order``);
+``fmm_expansions``: the fast multipole method's series (multipole, local,
+their shifts) and the error bound of a far pair (``FMM_TOL``, relative to
+the sum of the terms' sizes);
+``fmm``: the fast multipole sums of sources at targets apart from them
+(vortices, source panels, a wake panels' potential and gradient in one
+pass), the k-d order of the sources (``kd_order``) and entry points that
+take it from the caller (``*_in_order``);
+``fmm_self``: the fast multipole sum of a wake's vortices on themselves,
+and the roll-up's two sums (the wake on itself, the body on the wake) in
+one parallel region;
 ``dispatch``: the public sums, which pick the exact or the fast method by
 the call's size (switches measured on real wakes).
 
@@ -112,18 +118,20 @@ from flexfin.kernels.dispatch import (  # noqa: E402
                      vortex_velocity_sum,
 )
 from flexfin.kernels.fmm import (  # noqa: E402
-                     FMM_TOL,
                      doublet_potential_fmm,
                      doublet_potential_fmm_in_order,
                      doublet_potential_gradient_fmm,
                      doublet_potential_gradient_fmm_in_order,
                      kd_order,
-                     rollup_velocity_fmm_in_order,
                      source_velocity_fmm,
-                     vortex_self_fmm,
-                     vortex_self_fmm_in_order,
                      vortex_velocity_fmm,
                      vortex_velocity_fmm_in_order,
+)
+from flexfin.kernels.fmm_expansions import FMM_TOL  # noqa: E402
+from flexfin.kernels.fmm_self import (  # noqa: E402
+                     rollup_velocity_fmm_in_order,
+                     vortex_self_fmm,
+                     vortex_self_fmm_in_order,
 )
 from flexfin.kernels.panels import (  # noqa: E402
                      TWO_PI,

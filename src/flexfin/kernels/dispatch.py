@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexfin.kernels import fmm
+from flexfin.kernels import fmm, fmm_self
+from flexfin.kernels.fmm_expansions import FMM_TOL
 from flexfin.kernels.tree import body_velocity_tree, doublet_potential_tree, source_velocity_tree
 from flexfin.kernels.vortices import (
     vortex_self_velocity,
@@ -73,9 +74,9 @@ def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
     the vortices in ``order`` where one is given."""
     if targets.shape[0] * positions.shape[0] >= VORTEX_FMM_PAIRS:
         if order is None:
-            return fmm.vortex_velocity_fmm(targets, positions, gamma, core_radius, fmm.FMM_TOL)
+            return fmm.vortex_velocity_fmm(targets, positions, gamma, core_radius, FMM_TOL)
         return fmm.vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius,
-                                                fmm.FMM_TOL, _order_of(order))
+                                                FMM_TOL, _order_of(order))
     return vortex_velocity_direct(targets, positions, gamma, core_radius)
 
 
@@ -83,12 +84,12 @@ def vortex_self_sum(positions, gamma, core_radius, order=None):
     """(M, 2) velocity [m/s] at each of M vortices (Rankine core of radius
     ``core_radius`` [m]) induced by all of them: a wake's roll-up.
     :func:`vortex_self_velocity` (each pair once) below ``SELF_FMM_NODES``
-    vortices, the FMM (:func:`fmm.vortex_self_fmm`) from there on, with
+    vortices, the FMM (:func:`fmm_self.vortex_self_fmm`) from there on, with
     the vortices in ``order`` where one is given."""
     if positions.shape[0] >= SELF_FMM_NODES:
         if order is None:
-            return fmm.vortex_self_fmm(positions, gamma, core_radius, fmm.FMM_TOL)
-        return fmm.vortex_self_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
+            return fmm_self.vortex_self_fmm(positions, gamma, core_radius, FMM_TOL)
+        return fmm_self.vortex_self_fmm_in_order(positions, gamma, core_radius, FMM_TOL,
                                             _order_of(order))
     return vortex_self_velocity(positions, gamma, core_radius)
 
@@ -100,7 +101,7 @@ def vortex_self_sum_serial(positions, gamma, core_radius):
     parallel region.  For the roll-up's sum that a second Python thread
     runs while the solver works (``flexfin.fluid.rollup``)."""
     if positions.shape[0] >= SELF_FMM_NODES:
-        return fmm.vortex_self_fmm_serial(positions, gamma, core_radius, fmm.FMM_TOL)
+        return fmm_self.vortex_self_fmm_serial(positions, gamma, core_radius, FMM_TOL)
     return vortex_self_velocity_serial(positions, gamma, core_radius)
 
 
@@ -112,8 +113,8 @@ def doublet_potential_sum(targets, q1, q2, mu, order=None):
     panels in ``order`` where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
         if order is None:
-            return fmm.doublet_potential_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
-        return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL,
+            return fmm.doublet_potential_fmm(targets, q1, q2, mu, FMM_TOL)
+        return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
                                                   _order_of(order))
     return doublet_potential_tree(targets, q1, q2, mu)
 
@@ -128,8 +129,8 @@ def doublet_potential_gradient_sum(targets, q1, q2, mu, order=None):
     where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
         if order is None:
-            return fmm.doublet_potential_gradient_fmm(targets, q1, q2, mu, fmm.FMM_TOL)
-        return fmm.doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, fmm.FMM_TOL,
+            return fmm.doublet_potential_gradient_fmm(targets, q1, q2, mu, FMM_TOL)
+        return fmm.doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
                                                            _order_of(order))
     ends = np.concatenate([q2, q1])
     return (doublet_potential_tree(targets, q1, q2, mu),
@@ -142,7 +143,7 @@ def source_velocity_sum(targets, q1, q2, sigma):
     (:func:`tree.source_velocity_tree`, summed to rounding) below
     ``SOURCE_FMM_PAIRS`` pairs, the FMM beyond."""
     if targets.shape[0] * q1.shape[0] >= SOURCE_FMM_PAIRS:
-        return fmm.source_velocity_fmm(targets, q1, q2, sigma, fmm.FMM_TOL)
+        return fmm.source_velocity_fmm(targets, q1, q2, sigma, FMM_TOL)
     return source_velocity_tree(targets, q1, q2, sigma)
 
 
@@ -152,10 +153,11 @@ def rollup_sums(positions, gamma, core_radius, order, q1, q2, sigma, body_gamma)
     core ``core_radius``, k-d ``order``): :func:`body_velocity_sum` of the
     body's source panels (q1, q2, ``sigma``) and end vortices
     ``body_gamma``, and :func:`vortex_self_sum`.  From ``SELF_FMM_NODES``
-    both in one parallel region (:func:`fmm.rollup_velocity_fmm_in_order`,
+    both in one parallel region (:func:`fmm_self.rollup_velocity_fmm_in_order`,
     the same numbers, two threads shared by the two sums), else apart."""
     if positions.shape[0] >= SELF_FMM_NODES and q1.shape[0] > 0:
-        wake, body = fmm.rollup_velocity_fmm_in_order(positions, gamma, core_radius, fmm.FMM_TOL,
+        wake, body = fmm_self.rollup_velocity_fmm_in_order(positions, gamma, core_radius,
+                                                           FMM_TOL,
                                                       _order_of(order), q1, q2, sigma,
                                                       body_gamma, BODY_SERIES_TOL)
         return body, wake

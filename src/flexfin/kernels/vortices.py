@@ -181,7 +181,7 @@ def vortex_self_velocity(positions, gamma, core_radius):
 def vortex_self_velocity_serial(positions, gamma, core_radius):
     """:func:`vortex_self_velocity` in the calling thread alone and without
     the GIL (each pair once, the rows in one pass; no parallel region: for
-    a second Python thread, see ``fmm.vortex_self_fmm_serial``)."""
+    a second Python thread, see ``fmm_self.vortex_self_fmm_serial``)."""
     n = positions.shape[0]
     n_blocks = (n + _BLOCK - 1) // _BLOCK
     acc = np.zeros((n, 2))

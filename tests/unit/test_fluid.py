@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexfin.fluid.panel_method import PanelMethod, PotentialHistory, surface_derivative
+from flexfin.fluid.panel_method import PanelMethod
+from flexfin.fluid.surface_flow import PotentialHistory, surface_derivative
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil

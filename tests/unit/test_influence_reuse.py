@@ -107,7 +107,7 @@ def test_near_wake_panels_are_those_with_an_end_within_reach():
 def test_a_steps_first_solve_starts_from_the_potentials_extrapolated_in_time():
     """PotentialHistory.extrapolated: exact for a quadratic history once three
     steps exist (then linear, then constant); d mu/dt still from two."""
-    from flexfin.fluid.panel_method import PotentialHistory
+    from flexfin.fluid.surface_flow import PotentialHistory
 
     dt = 0.01
     history = PotentialHistory(dt)

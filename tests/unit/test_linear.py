@@ -11,7 +11,7 @@ import xarray as xr
 
 from flexfin.case import case_from_dict
 from flexfin.errors import CaseError
-from flexfin.fluid.panel_method import surface_derivative
+from flexfin.fluid.surface_flow import surface_derivative
 from flexfin.linear import NotLinearizableError, build_model, check_linearizable, solve_linear
 from flexfin.linear.maps import linear_map, linear_metrics
 from flexfin.linear.modal import coupled_modes, first_coupled_mode, modes

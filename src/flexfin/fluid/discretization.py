@@ -100,7 +100,8 @@ def steady_drag_coefficient(section: str, thickness: float, panels: int,
     symmetric at zero incidence, so the Kutta condition sheds nothing and
     the steady wake (one panel, 10^4 chords long) carries no strength.
     """
-    from flexfin.fluid.panel_method import PanelMethod, PotentialHistory
+    from flexfin.fluid.panel_method import PanelMethod
+    from flexfin.fluid.surface_flow import PotentialHistory
     from flexfin.fluid.wake import Wake
     from flexfin.foil.body import body_state, make_layout
     from flexfin.foil.geometry import build_foil

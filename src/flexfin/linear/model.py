@@ -24,7 +24,7 @@ Sensitivities
 -------------
 Each geometric derivative d(.)/dg_j is a central difference of the
 time-domain solver's own functions (``body.body_state``,
-``kernels.panel_potential_matrices``, ``fluid.surface_derivative``,
+``kernels.panel_potential_matrices``, ``fluid.surface_flow.surface_derivative``,
 ``body.generalized_forces``) with a step of ``FD_STEP`` (1e-6 rad or
 1e-6 c): the truncation error is O(step^2) ~ 1e-12, the rounding error
 ~ 1e-16 / step ~ 1e-10 relative.  This keeps the linear model the exact
@@ -46,7 +46,7 @@ import scipy.sparse as sp
 from flexfin import kernels
 from flexfin.errors import CaseError
 from flexfin.fluid.discretization import panel_count
-from flexfin.fluid.panel_method import surface_derivative
+from flexfin.fluid.surface_flow import surface_derivative
 from flexfin.foil.body import BodyLayout, BodyState, body_state, generalized_forces, make_layout
 from flexfin.foil.geometry import FoilGeometry, build_foil
 from flexfin.linear.structure import LinearStructure, linear_structure
@@ -317,7 +317,7 @@ def body_at(layout: BodyLayout, g: np.ndarray) -> BodyState:
 
 
 def surface_derivative_matrix(length: np.ndarray) -> sp.csr_matrix:
-    """The linear operator of :func:`flexfin.fluid.panel_method.surface_derivative` as a
+    """The linear operator of :func:`flexfin.fluid.surface_flow.surface_derivative` as a
     sparse matrix, from three applications of the function itself.
 
     Row i's stencil is three consecutive columns ({i-1, i, i+1}; {0, 1, 2}

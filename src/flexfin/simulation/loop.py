@@ -24,8 +24,9 @@ from flexfin.errors import RunInterrupted, SimulationError
 from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.near_wake import FrozenWake
-from flexfin.fluid.panel_method import PanelMethod, PotentialHistory, trailing_edge_slip
+from flexfin.fluid.panel_method import PanelMethod
 from flexfin.fluid.rollup import SelfSumAhead
+from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
 from flexfin.foil.geometry import build_foil

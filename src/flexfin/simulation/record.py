@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexfin.fluid.panel_method import FluidSolution
+from flexfin.fluid.surface_flow import FluidSolution
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState
 from flexfin.foil.kinematics import Pose
@@ -55,7 +55,7 @@ class Step:
     n, t : step index and time t = n dt [s].
     body : the body at t (:class:`flexfin.foil.body.BodyState`).
     pose : the driven element's pose at t (:class:`flexfin.foil.kinematics.Pose`).
-    solution : the flow at t (:class:`flexfin.fluid.panel_method.FluidSolution`).
+    solution : the flow at t (:class:`flexfin.fluid.surface_flow.FluidSolution`).
     wake : the run's wake, with the Kutta panel of this step (strength set);
         the same object every step, rolled up after the call: copy what
         you keep.

@@ -23,3 +23,13 @@ def tiny_case(tmp_path) -> Path:
     path = tmp_path / "tiny.toml"
     path.write_text(TINY_CASE)
     return path
+
+
+@pytest.fixture
+def fake_log(tmp_path, monkeypatch) -> Path:
+    """The file where the sweep tests' stand-in solver
+    (``sweep_stand_in.fake_runner``) logs each case's frequency, in every
+    process."""
+    path = tmp_path / "calls.log"
+    monkeypatch.setenv("FLEXFIN_FAKE_LOG", str(path))
+    return path

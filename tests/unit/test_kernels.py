@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from kernel_references import (  # noqa: E402 (tests/unit is on the path)
+from kernel_references import (  # (tests/unit is on the path)
     EXTENDED,
     FAR,
     REF_TWO_PI,

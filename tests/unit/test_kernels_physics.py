@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from kernel_references import (  # noqa: E402 (tests/unit is on the path)
+from kernel_references import (  # (tests/unit is on the path)
     EXTENDED,
     TOL,
     TWO_PI,

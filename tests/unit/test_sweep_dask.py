@@ -22,7 +22,8 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from flexfin.sweep import METRIC_KEYS, open_sweep, plan_sweep, run_sweep  # noqa: E402
+from flexfin.results.result import METRIC_KEYS  # noqa: E402
+from flexfin.sweep import open_sweep, plan_sweep, run_sweep  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 
@@ -149,7 +150,7 @@ def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path
 
 
 def test_a_failing_case_on_the_cluster_is_recorded_and_the_others_finish(cluster, tmp_path):
-    from test_sweep import FAIL_SIMULATION, fake_runner, freq_sweep
+    from sweep_stand_in import FAIL_SIMULATION, fake_runner, freq_sweep
 
     spec = freq_sweep([1.0, FAIL_SIMULATION, 2.0])
     ds = run_sweep(spec, tmp_path / "out", scheduler=cluster.file, runner=fake_runner)
@@ -181,7 +182,7 @@ SLOW_S = 1.5
 
 def slow_runner(case):
     """fake_runner's result (and its log line) after SLOW_S seconds."""
-    from test_sweep import fake_runner
+    from sweep_stand_in import fake_runner
 
     result = fake_runner(case)
     time.sleep(SLOW_S)
@@ -196,7 +197,7 @@ def _calls(log: str, values) -> int:
 def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster, tmp_path):
     import threading
 
-    from test_sweep import freq_sweep
+    from sweep_stand_in import freq_sweep
 
     values = [2.1, 2.2, 2.3, 2.4]
     log = cluster.env["FLEXFIN_FAKE_LOG"]
@@ -225,7 +226,7 @@ def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster
 
 
 def test_a_case_that_kills_every_worker_is_recorded_and_rerun_next_time(cluster, tmp_path):
-    from test_sweep import KILL_WORKER, fake_runner, freq_sweep
+    from sweep_stand_in import KILL_WORKER, fake_runner, freq_sweep
 
     # Alone: a case queued on a worker that dies is a suspect too.
     spec = freq_sweep([KILL_WORKER], name="killer")

@@ -2,7 +2,7 @@
 scheduler address that is not a scheduler, output folders that hold other
 files, a ``.lock`` symlink, a full disk and a read-only folder.
 
-The stand-in solver of test_sweep.py runs the cases, except where the
+The stand-in solver of sweep_stand_in.py runs the cases, except where the
 command line runs real (tiny) cases. A full disk is a 2 MiB tmpfs mounted
 by the test: that needs root and a kernel that lets it mount; the tests
 are skipped otherwise.
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_sweep import fake_runner, freq_sweep  # noqa: E402 (tests/unit is on the path)
+from sweep_stand_in import fake_runner, freq_sweep  # (tests/unit is on the path)
 
 from flexfin.sweep import SweepError, plan_sweep, run_sweep
 

@@ -345,7 +345,7 @@ def _log_inplace(x, work, n):
         ln m = 2 atanh s = 2 (s + s^3/3 + ... + s^19/19) + O(s^21),
 
     the remainder under 1e-17 |ln m|; ln x = e ln 2 + ln m with ln 2 in
-    two parts.  Within 2.2e-16 relative of libm's log (tests/unit/test_kernels.py)."""
+    two parts.  Within 2.2e-16 relative of libm's log (tests/unit/test_kernels_loops.py)."""
     bits = x[:n].view(np.int64)
     mant = x[:n]
     for k in range(n):

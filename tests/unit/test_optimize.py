@@ -265,7 +265,7 @@ def test_cli_runs_and_reports_the_optimum(tmp_path):
     result = CliRunner().invoke(app, ["optimize", str(path), "-o", str(tmp_path / "o"),
                                       "--no-figures"])
     assert result.exit_code == 0, result.output
-    assert "best (linear): hinge0_pi_k = " in result.output
+    assert "best design (linear model):" in result.output and "hinge0_pi_k = " in result.output
     assert (tmp_path / "o" / "best.toml").is_file()
 
 

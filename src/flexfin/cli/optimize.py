@@ -62,7 +62,7 @@ def optimize(
             fail(str(err), EXIT_CASE)
     _say_warnings(caught)
     if not quiet:
-        _report(json.loads(ds.attrs["summary_json"]), folder)
+        _report(json.loads(ds.attrs["summary_json"]), folder, ds.attrs.get("budget_split"))
 
 
 def _say_warnings(caught) -> None:
@@ -74,24 +74,9 @@ def _say_warnings(caught) -> None:
             seen.add(text)
 
 
-def _report(info: dict, folder: Path) -> None:
-    """A few lines: the optimum, the confirmations, where the files are."""
-    best = info.get("best") or {}
-    values = ", ".join(f"{k} = {v:.4g}" for k, v in best.get("variables", {}).items())
-    metrics = best.get("metrics", {})
-    shown = ", ".join(f"{k} = {metrics[k]:.4g}" for k in
-                      dict.fromkeys(info["goal"] + ["Ct", "eta_actuator", "A_star"])
-                      if metrics.get(k) is not None)
-    counts = info["evaluations"]
-    typer.echo(f"optimize {info['name']}: best ({best.get('model')}): {values}: {shown}",
-               err=True)
-    for pair in info.get("confirmations", [])[:10]:
-        diff = pair["relative_difference_linear_minus_nonlinear"]
-        text = ", ".join(f"{k} {v:+.0%}" for k, v in diff.items() if v is not None)
-        typer.echo(f"  confirmed {', '.join(f'{k} = {v:.3g}' for k, v in pair['variables'].items())}: "
-                   f"linear - nonlinear: {text or pair.get('nonlinear_error', '')}", err=True)
-    if info.get("front"):
-        typer.echo(f"  Pareto front: {len(info['front'])} designs (front.json)", err=True)
-    typer.echo(f"  {counts['total']} evaluations (run: {counts['run']}, reused: "
-               f"{counts['reused']}) in {counts['wall_time_s']:.1f} s -> {folder}/best.toml",
-               err=True)
+def _report(info: dict, folder: Path, split: str | None = None) -> None:
+    """The summary in words (flexfin.optimize.report)."""
+    from flexfin.optimize.report import summary_lines
+
+    for line in summary_lines(info, folder, split):
+        typer.echo(line, err=True)

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from flexfin.optimize.budget import Budget, plan_budget
 from flexfin.optimize.evaluate import EvaluationStore, Evaluator
 from flexfin.optimize.output import (
     check_folder,
@@ -21,6 +22,7 @@ from flexfin.optimize.output import (
     write_outputs,
 )
 from flexfin.optimize.problem import Problem, build_problem, passive_mass_ratio
+from flexfin.optimize.progress import SearchProgress
 from flexfin.optimize.search import run_search
 from flexfin.optimize.spec import OptimizeError, OptimizeSpec, parse_spec, read_optimize_file
 
@@ -91,6 +93,8 @@ def optimize(spec: str | os.PathLike | Mapping[str, Any] | OptimizeSpec,
     out_dir : the output folder (new, empty, or this optimization's: a rerun
         resumes from its journal). None: a temporary folder, removed after.
     workers, scheduler : where nonlinear evaluations run (as run_sweep).
+    progress : a bar on stderr (designs of the budget, the best so far, the
+        time left); None: only when stderr is a terminal.
     figures : write front.png and deflection.png.
 
     The Dataset has dim ``evaluation`` (every evaluation in order: the
@@ -101,6 +105,7 @@ def optimize(spec: str | os.PathLike | Mapping[str, Any] | OptimizeSpec,
     search: no design met the constraints, with the closest one).
     """
     problem, text = load_problem(spec, base_dir)
+    plan_budget(problem)  # a budget too small for one population: refused before any work
     notes = _efficiency_warnings(problem)
     for note in notes:
         warnings.warn(note, OptimizeWarning, stacklevel=2)
@@ -138,9 +143,14 @@ def _optimize_into(problem: Problem, text: str, folder: Path, notes: list[str], 
                 remove_temp_files(folder / "cases")
             write_manifest(folder, problem, text)
             store = EvaluationStore(folder)
+            budget = Budget(plan_budget(problem))
+            monitor = SearchProgress(budget, progress, desc=problem.name)
             evaluator = Evaluator(problem, store, workers=workers, client=client,
-                                  progress=bool(progress))
-            outcome = run_search(problem, evaluator)
+                                  progress=bool(progress), budget=budget, monitor=monitor)
+            try:
+                outcome = run_search(problem, evaluator)
+            finally:
+                monitor.close()
             counts = {"run": evaluator.ran, "reused": evaluator.reused,
                       "seconds": {k: round(v, 3) for k, v in evaluator.seconds.items()},
                       "total": len(outcome.records),
@@ -150,7 +160,7 @@ def _optimize_into(problem: Problem, text: str, folder: Path, notes: list[str], 
                      "goal": json.dumps(list(problem.goal)),
                      "constraints": json.dumps([str(c) for c in problem.constraints]),
                      "summary_json": json.dumps(info), "best_json": json.dumps(info["best"]),
-                     "folder": str(folder)}
+                     "budget_split": budget.plan.describe(), "folder": str(folder)}
             dataset = history_dataset(problem, outcome, attrs)
             write_outputs(folder, problem, outcome, info, dataset)
             if figures:

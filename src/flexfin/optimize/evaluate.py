@@ -114,12 +114,16 @@ class Evaluator:
     store; counts what it ran and what it reused."""
 
     def __init__(self, problem, store: EvaluationStore, *, workers: int | None = None,
-                 client=None, progress: bool = False):
+                 client=None, progress: bool = False, budget=None, monitor=None):
         self.problem = problem
         self.store = store
         self.workers = workers
         self.client = client
         self.progress = progress
+        # budget: a flexfin.optimize.budget.Budget (None: no limit), charged
+        # before a batch runs; monitor: the SearchProgress bar (or None)
+        self.budget = budget
+        self.monitor = monitor
         self.ran = {"linear": 0, "nonlinear": 0}
         self.reused = {"linear": 0, "nonlinear": 0}
         self.seconds = {"linear": 0.0, "nonlinear": 0.0}
@@ -127,9 +131,15 @@ class Evaluator:
     # -- one batch -----------------------------------------------------
     def evaluate(self, designs: Sequence[Mapping[str, float | int]], model: str) -> list[Evaluation]:
         """The evaluations of ``designs`` (variable name -> value) by
-        ``model``, in order; new ones are run (nonlinear ones in parallel)."""
+        ``model``, in order; new ones are run (nonlinear ones in parallel).
+
+        Every design asked counts against the budget (BudgetSpent, nothing
+        run, when the batch would exceed it), whether run or read back.
+        """
         from flexfin.sweep.plan import case_id
 
+        if self.budget is not None:
+            self.budget.charge(model, len(designs))
         start = time.perf_counter()
         out: list[Evaluation | tuple[str, dict]] = []
         todo: dict[str, tuple[dict, Any]] = {}
@@ -158,7 +168,10 @@ class Evaluator:
         result = [ev if isinstance(ev, Evaluation)
                   else dataclasses.replace(fresh[ev[0]], values=ev[1])
                   for ev in out]
-        self.seconds[model] += time.perf_counter() - start
+        seconds = time.perf_counter() - start
+        self.seconds[model] += seconds
+        if self.monitor is not None:
+            self.monitor.evaluated(model, len(designs), seconds, len(fresh))
         return result
 
     # -- the linear model: in this process, ~15 ms a design ------------
@@ -198,7 +211,9 @@ class Evaluator:
                                      "sweep_updates_json": json.dumps(
                                          self.problem.updates(values))}))
         if tasks:
-            bar = Progress(len(tasks), 0, self.progress, desc=f"{self.problem.name} nonlinear")
+            # under the optimization's bar, each finished case moves it
+            bar = self.monitor.case_bar() if self.monitor is not None else \
+                Progress(len(tasks), 0, self.progress, desc=f"{self.problem.name} nonlinear")
             try:
                 run_tasks(tasks, bar, client=self.client, workers=self.workers)
             finally:

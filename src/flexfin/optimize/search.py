@@ -29,6 +29,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from flexfin.optimize.budget import (
+    BudgetPlan,
+    BudgetSpent,
+    generations,
+    plan_budget,
+    population_size,
+)
 from flexfin.optimize.evaluate import Evaluation, Evaluator
 from flexfin.optimize.problem import Problem
 from flexfin.optimize.spec import Constraint
@@ -85,25 +92,20 @@ def energy(ev: Evaluation, goal: str, sense: int, constraints: Sequence[Constrai
     return -sense * ev.metrics[goal]
 
 
-def population_size(problem: Problem) -> tuple[int, int]:
-    """(scipy's popsize multiplier, designs per generation): the file's
-    ``population`` or max(10, 5 n) designs for n variables."""
-    n = len(problem.variables)
-    wanted = problem.spec.optimizer.population or max(10, 5 * n)
-    multiplier = max(1, math.ceil(wanted / n))
-    return multiplier, multiplier * n
-
-
 def _differential_evolution(problem: Problem, evaluator: Evaluator, model: str, goal: str,
                             sense: int, constraints: Sequence[Constraint], budget: int,
                             seed: int, run: int, records: list[Record],
                             scale: Correction | None = None) -> None:
-    """One seeded DE run of at most ``budget`` evaluations; appends its records."""
+    """One seeded DE run of at most ``budget`` evaluations (scipy makes
+    size (1 + maxiter) of them; a batch that would pass the evaluator's
+    budget stops the run); appends its records."""
     from scipy.optimize import differential_evolution
 
     multiplier, size = population_size(problem)
+    maxiter = generations(budget, size)
+    if maxiter < 0:
+        return  # not one population left (plan_budget refuses such a file)
     bounds = [v.search_bounds for v in problem.variables]
-    generations = max(1, budget // size - 1)
     integrality = [v.integer for v in problem.variables]
     state = {"generation": 0}
 
@@ -118,11 +120,14 @@ def _differential_evolution(problem: Problem, evaluator: Evaluator, model: str, 
         state["generation"] += 1
         return out
 
-    differential_evolution(_never_called, bounds, workers=batch, updating="deferred",
-                           seed=seed, maxiter=generations, popsize=multiplier, polish=False,
-                           init="latinhypercube", tol=1e-4, mutation=(0.5, 1.0),
-                           recombination=0.7, integrality=integrality if any(integrality)
-                           else None)
+    try:
+        differential_evolution(_never_called, bounds, workers=batch, updating="deferred",
+                               seed=seed, maxiter=maxiter, popsize=multiplier, polish=False,
+                               init="latinhypercube", tol=1e-4, mutation=(0.5, 1.0),
+                               recombination=0.7, integrality=integrality if any(integrality)
+                               else None)
+    except BudgetSpent:
+        pass  # the budget is a hard limit: the run ends with what it has
 
 
 def _never_called(x):  # DE calls our batch function instead (workers=batch)
@@ -183,8 +188,7 @@ def _epsilon_runs(problem: Problem, evaluator: Evaluator, records: list[Record],
     opt = problem.spec.optimizer
     model = problem.search_model
     (g1, g2), (s1, s2) = problem.goal, problem.senses
-    runs = opt.pareto_points + 2
-    share = max(_min_budget(problem), opt.budget // runs)
+    share = _plan(problem, evaluator).run_share
     cons = problem.constraints
     r0 = first_run
     _differential_evolution(problem, evaluator, model, g1, s1, cons, share, opt.seed, r0,
@@ -205,8 +209,16 @@ def _epsilon_runs(problem: Problem, evaluator: Evaluator, records: list[Record],
                                 opt.seed + 2 + j, r0 + 2 + j, records, scale)
 
 
-def _min_budget(problem: Problem) -> int:
-    return 2 * population_size(problem)[1]
+def _plan(problem: Problem, evaluator: Evaluator) -> BudgetPlan:
+    return evaluator.budget.plan if evaluator.budget is not None else plan_budget(problem)
+
+
+def _within(evaluator: Evaluator, model: str, items: list) -> list:
+    """The first items the budget of ``model`` still allows (all of them by
+    construction of the plan; the guard keeps the limit hard)."""
+    if evaluator.budget is None:
+        return items
+    return items[:max(0, evaluator.budget.remaining(model))]
 
 
 def _distinct(records: Sequence[Record], problem: Problem, count: int) -> list[Record]:
@@ -233,6 +245,7 @@ def _distinct(records: Sequence[Record], problem: Problem, count: int) -> list[R
 def _confirm(problem: Problem, evaluator: Evaluator, candidates: Sequence[Record],
              records: list[Record]) -> list[tuple[Record, Record]]:
     """Run the candidates with the time-domain solver (one parallel batch)."""
+    candidates = _within(evaluator, "nonlinear", list(candidates))
     evaluations = evaluator.evaluate([r.evaluation.values for r in candidates], "nonlinear")
     pairs = []
     for r, ev in zip(candidates, evaluations):
@@ -328,7 +341,7 @@ def _with_stencil(problem: Problem, evaluator: Evaluator, candidates: list[Recor
     stencil design evaluated by the linear model first (a pair needs both)."""
     if problem.pareto or not candidates:
         return candidates
-    designs = _stencil(problem, candidates[0])
+    designs = _within(evaluator, "linear", _stencil(problem, candidates[0]))
     evaluations = evaluator.evaluate(designs, "linear")
     have = {r.evaluation.id for r in candidates} | done
     extra = []
@@ -427,8 +440,9 @@ def _search_round(problem: Problem, evaluator: Evaluator, records: list[Record],
         _epsilon_runs(problem, evaluator, records, scale, first_run)
     else:
         _differential_evolution(problem, evaluator, problem.search_model, problem.goal[0],
-                                problem.senses[0], problem.constraints, opt.budget,
-                                opt.seed, first_run, records, scale)
+                                problem.senses[0], problem.constraints,
+                                _plan(problem, evaluator).run_share, opt.seed, first_run,
+                                records, scale)
 
 
 def _factors_at(scale: Correction | None, best: Record | None) -> dict[str, float]:
@@ -441,8 +455,9 @@ def _factors_at(scale: Correction | None, best: Record | None) -> dict[str, floa
 def run_search(problem: Problem, evaluator: Evaluator) -> SearchOutcome:
     """Search; for linear-then-nonlinear, confirm the best candidates with
     the time-domain solver, then ``refine`` more rounds of linear search with
-    the linear metrics corrected by what the confirmations measured."""
-    records: list[Record] = []
+    the linear metrics corrected by what the confirmations measured; at
+    most ``budget`` evaluations in all (flexfin.optimize.budget)."""
+    records: list[Record] = _Reported(problem, evaluator.monitor)
     opt = problem.spec.optimizer
     staged = problem.model == "linear-then-nonlinear"
     rounds = 1 + (opt.refine if staged else 0)
@@ -479,6 +494,47 @@ def run_search(problem: Problem, evaluator: Evaluator) -> SearchOutcome:
     if not feasible:
         done_ = [r for r in final if math.isfinite(r.violation)]
         closest = min(done_, key=lambda r: r.violation, default=None)
-    return SearchOutcome(records=records, best=best, front=front, confirmations=confirmations,
+    return SearchOutcome(records=list(records), best=best, front=front, confirmations=confirmations,
                          feasible=bool(feasible), closest=closest,
                          corrections=_factors_at(scale, best))
+
+
+class _Reported(list):
+    """The records list, telling the progress bar the best design so far
+    as records are added (every phase appends here, so none is missed):
+    for one goal the best feasible value per model, for a Pareto pair the
+    best of each goal over the feasible designs."""
+
+    def __init__(self, problem: Problem, monitor):
+        super().__init__()
+        self.problem = problem
+        self.monitor = monitor
+        self.top: dict[tuple[str, str], float] = {}   # (model, goal) -> best value
+
+    def append(self, record: Record) -> None:
+        super().append(record)
+        self._note(record)
+
+    def extend(self, records) -> None:
+        for record in records:
+            self.append(record)
+
+    def _note(self, record: Record) -> None:
+        if self.monitor is None or not record.feasible:
+            return
+        ev, changed = record.evaluation, False
+        for goal, sense in zip(self.problem.goal, self.problem.senses):
+            value = ev.metrics.get(goal)
+            key = (ev.model, goal)
+            if value is not None and (key not in self.top or sense * value > sense * self.top[key]):
+                self.top[key] = value
+                changed = True
+        if changed:
+            self.monitor.set_best(self._text())
+
+    def _text(self) -> str:
+        model = "nonlinear" if any(m == "nonlinear" for m, _g in self.top) else "linear"
+        name = "time-domain" if model == "nonlinear" else "linear"
+        values = ", ".join(f"{g} {self.top[(model, g)]:.4g}" for g in self.problem.goal
+                           if (model, g) in self.top)
+        return f"best {values} ({name})"

@@ -37,7 +37,9 @@ def spec(objective, **optimizer):
             "variable": [{"name": "lambda", "key": "hinge[0].position", "min": 0.0, "max": 0.8},
                          {"name": "pi_k", "key": "hinge[0].pi_k", "min": 0.05, "max": 1.0}],
             "objective": objective,
-            "optimizer": {"model": "linear-then-nonlinear", "budget": 200, "seed": 1,
+            # budget 840 = 4 rounds x 200 linear + 12 stencil + at most 28
+            # time-domain runs (docs/optimize.md, "Budget"): 200 a round
+            "optimizer": {"model": "linear-then-nonlinear", "budget": 840, "seed": 1,
                           "confirm": 4, "refine": 3} | optimizer}
 
 

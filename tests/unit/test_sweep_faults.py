@@ -335,11 +335,11 @@ def test_a_worker_that_finishes_after_its_sweep_stopped_leaves_no_case_file(tmp_
     released the folder's lock. What it writes then (a result, a failure)
     goes only to a temporary name of that run: a resume does not take the
     case as done (nor as failed), removes the file and runs the case."""
-    from test_sweep import FAIL_SIMULATION
-
     from flexfin.sweep import _tasks
     from flexfin.sweep.executors import run_case_on_dask
     from flexfin.sweep.store import cases_to_run
+
+    from test_sweep import FAIL_SIMULATION
 
     log = tmp_path / "calls.log"
     monkeypatch.setenv("FLEXFIN_FAKE_LOG", str(log))

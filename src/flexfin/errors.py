@@ -108,7 +108,10 @@ class CaseError(FlexfinError):
         if self.path:
             return (f"case error: {clip(self.path)} = {format_value(self.value)}: "
                     f"{reason}")
-        where = clip(self.file) if self.file is not None else format_value(self.value)
+        # A file's path is shown whole up to a long bound: it is the user's
+        # own, and where it is clipped the message names no file at all.
+        where = (clip(self.file, 4 * VALUE_WIDTH) if self.file is not None
+                 else format_value(self.value))
         return f"case error: {where}: {reason}"
 
     def __reduce__(self):

@@ -68,9 +68,10 @@ def test_full_mode_runs_every_evidence_sweep_with_the_files_own_resolution(tmp_p
                 return ds.assign_coords(resolution=res).transpose("model", "foil", "resolution"), None
             if study == "wake_sensitivity_lambda":
                 a = np.array([[1.7 - 5 * (p - c) ** 2 for p in SCAN] for c in (0.26, 0.23)])
-                return xr.Dataset({"A_star": (("lambda", "pi_k"), a),
-                                   "status": (("lambda", "pi_k"), np.full(a.shape, "done"))},
-                                  coords={"lambda": [0.4, 0.8], "pi_k": SCAN}), None
+                # As open_sweep names it: the axis "lambda" is the dimension lambda_.
+                return xr.Dataset({"A_star": (("lambda_", "pi_k"), a),
+                                   "status": (("lambda_", "pi_k"), np.full(a.shape, "done"))},
+                                  coords={"lambda_": [0.4, 0.8], "pi_k": SCAN}), None
             return sweep({"default": (0.186, 0.245)}), None
 
     paper = SimpleNamespace(cfg=SimpleNamespace(resolution={}, tag="", examples=None),

@@ -307,7 +307,7 @@ def test_a_killed_scheduler_stops_the_sweep_in_one_line_and_late_writes_are_not_
 
 def gated_runner(case):
     """fake_runner's result once the file $FLEXFIN_GATE exists (at most 60 s)."""
-    from test_sweep import fake_runner
+    from sweep_stand_in import fake_runner
 
     result = fake_runner(case)
     gate = Path(os.environ["FLEXFIN_GATE"])
@@ -325,7 +325,7 @@ def test_a_case_finished_after_the_scheduler_died_and_the_lock_was_released_is_n
     runs the case and removes that file."""
     import threading
 
-    from test_sweep import freq_sweep
+    from sweep_stand_in import freq_sweep
 
     from flexfin.sweep import SchedulerError
     from flexfin.sweep.store import folder_lock

@@ -339,7 +339,7 @@ def test_a_worker_that_finishes_after_its_sweep_stopped_leaves_no_case_file(tmp_
     from flexfin.sweep.executors import run_case_on_dask
     from flexfin.sweep.store import cases_to_run
 
-    from test_sweep import FAIL_SIMULATION
+    from sweep_stand_in import FAIL_SIMULATION
 
     log = tmp_path / "calls.log"
     monkeypatch.setenv("FLEXFIN_FAKE_LOG", str(log))

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from flexfin.sweep.dataset import open_sweep
+from flexfin.sweep.dataset import open_sweep, python_name
 from flexfin.sweep.errors import SweepError
 
 ONE_DIMS = ("lambda", "pi_k")
@@ -74,7 +74,9 @@ def read_sweep(folder: Path, dims: Sequence[str], label: str) -> Sweep | None:
     if not (Path(folder) / "cases.json").is_file():
         return None
     try:
-        ds = open_sweep(folder).transpose(*dims)
+        # The Dataset names an axis called like a Python keyword with "_".
+        ds = open_sweep(folder).rename({python_name(d): d for d in dims
+                                        if python_name(d) != d}).transpose(*dims)
     except SweepError as err:
         raise SystemExit(f"error: {label}: {err}") from None
     except ValueError:  # transpose: not this study's axes

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from flexfin.plots.common import _LABELS
+
 __all__ = ["paper_designs", "plot_front", "plot_deflection", "cycle_shapes"]
 
 PAPER_LAMBDAS = (0.0, 0.2, 0.4, 0.6, 0.8)
@@ -63,9 +65,9 @@ def plot_front(path: Path, history, front_ids: list[str], best_id: str | None,
                 continue
             ok = sel & history.feasible.values
             ax.scatter(history.Ct.values[sel & ~ok], history[efficiency].values[sel & ~ok],
-                       s=6, c="0.8", marker=marker, label=f"{model}, infeasible")
+                       s=6, c="0.8", marker=marker, label=f"{model} model, infeasible")
             ax.scatter(history.Ct.values[ok], history[efficiency].values[ok], s=8, c="0.45",
-                       marker=marker, label=f"{model}, feasible")
+                       marker=marker, label=f"{model} model, feasible")
         ids = list(history.case_id.values)
         if front_ids:
             idx = [ids.index(i) for i in front_ids if i in ids]
@@ -87,8 +89,8 @@ def plot_front(path: Path, history, front_ids: list[str], best_id: str | None,
     ct = ct[np.isfinite(ct) & (ct > 0)]
     if ct.size and ct.max() > 20 * ct.min():  # fronts spanning decades of thrust
         ax.set_xscale("log")
-    ax.set_xlabel("Ct")
-    ax.set_ylabel(efficiency)
+    ax.set_xlabel(_LABELS["Ct"])
+    ax.set_ylabel(_LABELS.get(efficiency, efficiency))
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
@@ -139,37 +141,53 @@ def nonlinear_bending(run_file: Path, case, phases: int = 12):
 
 
 def plot_deflection(path: Path, case, title: str, run_file: Path | None = None) -> None:
-    """The optimum over a cycle: its chord line by the linear model (left);
-    its bending (right), from the time-domain run when there is one."""
+    """The optimum over a cycle, each panel titled with its model: (a) its
+    chord line in the lab frame, y/c (pitch, heave and bending), by the
+    linear model; (b) its bending, the deflection w/c from the driven
+    element's line, by the linear model; (c) the same w/c from the
+    time-domain run when there is one, on (b)'s scale. One colour per
+    phase t/T of the cycle (the colour bar)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
 
     ends, y, bend = cycle_shapes(case)
     measured = nonlinear_bending(run_file, case) if run_file is not None else None
-    fig, (a, b) = plt.subplots(1, 2, figsize=(9.0, 3.6))
-    colours = plt.cm.twilight(np.linspace(0, 1, len(y), endpoint=False))
-    for yi, col in zip(y, colours):
+    n = 2 if measured is None else 3
+    fig, axes = plt.subplots(1, n, figsize=(4.0 * n + 1.2, 3.8), layout="constrained")
+    cmap = plt.cm.twilight  # cyclic: the phase 1 meets the phase 0
+    colours = cmap(np.linspace(0, 1, len(y), endpoint=False))
+    a, b = axes[0], axes[1]
+    for yi, bi, col in zip(y, bend, colours):
         a.plot(ends, yi, "-o", c=col, ms=2, lw=1)
-    if measured is None:
-        for bi, col in zip(bend, colours):
-            b.plot(ends, bi, "-o", c=col, ms=2, lw=1)
-        b.set_title("bending (linear model):\ndeflection from the driven element's line",
-                    fontsize=8)
-    else:
+        b.plot(ends, bi, "-o", c=col, ms=2, lw=1)
+    a.set_title("(a) linear model: chord line, lab frame\n(pitch + heave + bending)", fontsize=8)
+    b.set_title("(b) linear model: bending, deflection\nfrom the driven element's line",
+                fontsize=8)
+    a.set_ylabel("$y/c$")
+    b.set_ylabel("$w/c$")
+    if measured is not None:
+        c = axes[2]
         for wi, col in zip(measured[1], colours):
-            b.plot(measured[0], wi, "-", c=col, lw=1)
-        b.set_title("bending (time-domain run, last cycle):\ndeflection from the driven "
+            c.plot(measured[0], wi, "-", c=col, lw=1)
+        c.set_title("(c) time-domain run, last cycle: bending,\ndeflection from the driven "
                     "element's line", fontsize=8)
-    a.set_title("chord line over a cycle (linear model, lab frame)", fontsize=8)
-    for ax in (a, b):
-        ax.set_xlabel("x/c")
+        c.set_ylabel("$w/c$")
+        # (b) and (c) are the same quantity: one scale, so that their sizes compare.
+        low = min(b.get_ylim()[0], c.get_ylim()[0])
+        high = max(b.get_ylim()[1], c.get_ylim()[1])
+        b.set_ylim(low, high)
+        c.set_ylim(low, high)
+    for ax in axes:
+        ax.set_xlabel("$x/c$")
         ax.grid(alpha=0.3)
-    a.set_ylabel("y/c")
-    b.set_ylabel("w/c")
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    phases = ScalarMappable(norm=Normalize(0.0, 1.0), cmap=cmap)
+    fig.colorbar(phases, ax=list(axes), pad=0.01, label="phase $t/T$ in the cycle")
+    note = "; (b) and (c) on one $w/c$ scale" if measured is not None else ""
+    fig.suptitle(f"{title}{note}", fontsize=9)
     save_png(fig, path)
     plt.close(fig)
 

@@ -101,7 +101,7 @@ def _flexible_part_label(case: Mapping[str, Any]) -> str:
         return "rigid"
 
     def one(h):
-        how = f"Π_k = {h['pi_k']:.3g}" if "pi_k" in h else f"k = {h.get('stiffness', '?')} N m/rad"
+        how = rf"$\Pi_k$ = {h['pi_k']:.3g}" if "pi_k" in h else f"k = {h.get('stiffness', '?')} N m/rad"
         return f"x/c = {h.get('position', 0.0):g} ({how})"
 
     word = "hinge" if len(hinges) == 1 else "hinges"
@@ -150,17 +150,39 @@ def _new_axes(ax, size=(8, 4)):
     return fig.subplots()
 
 
+# Every figure names a quantity by the same typeset symbol (mathtext),
+# never by its variable name: axis labels, legends and colour bars.
 _LABELS = {
     "A_star": "$A^*$",
     "Ct": "$C_t$",
     "Cp": "$C_p$",
     "eta": r"$\eta$",
+    "eta_actuator": r"$\eta_{\mathrm{actuator}}$",
     "Ct_prime": "$C_t'$",
     "Cp_prime": "$C_p'$",
+    "Cp_actuator": r"$C_{p,\mathrm{actuator}}$",
+    "pi_k": r"$\Pi_k$",
+    "pi_eff": r"$\Pi_{\mathrm{eff}} = f / f_1$",
 }
 
 
 _PI_K = r"$\Pi_k$"
+
+# The colour of a wake vortex: its strength made dimensionless by the
+# free stream and the chord, Gamma / (U c), like the figures' x/c, y/c.
+GAMMA_LABEL = r"vortex strength $\Gamma / (U c)$"
+GAMMA_LABEL_DIMENSIONAL = r"vortex strength $\Gamma$ (m$^2$/s)"
+
+
+def gamma_scale(speed, chord) -> float | None:
+    """U c (m^2/s), the scale that makes a vortex strength Gamma
+    dimensionless, or None when the speed or chord is unknown or not
+    positive (then Gamma is drawn in m^2/s)."""
+    try:
+        scale = float(speed) * float(chord)
+    except (TypeError, ValueError):
+        return None
+    return scale if math.isfinite(scale) and scale > 0 else None
 
 
 def _new_figure(nrows: int, ncols: int, size: tuple[float, float]):

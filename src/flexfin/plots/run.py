@@ -15,12 +15,14 @@ from matplotlib.figure import Figure
 
 from flexfin.plots.common import (
     _LABELS,
-    _PI_K,
+    GAMMA_LABEL,
+    GAMMA_LABEL_DIMENSIONAL,
     _dataset_case_label,
     _lambda_colors,
     _metric_title,
     _new_axes,
     _save,
+    gamma_scale,
     wake_node_strength,
 )
 from flexfin.results.result import period as results_period
@@ -41,9 +43,10 @@ def _sheet_with_gaps(x: np.ndarray, y: np.ndarray, factor: float = 3.0):
 
 def plot_wake(result, ax=None, *, colorbar: bool = True):
     """The final foil (filled outline) and its wake: the free vortices as
-    dots coloured by their counterclockwise strength Gamma (m^2/s) and
-    sized by |Gamma|, the node line drawn only where it is a sheet.
-    Lengths in chords. Returns the Axes (a new figure's when ``ax`` is None).
+    dots coloured by their counterclockwise strength Gamma / (U c)
+    (dimensionless, like the lengths in chords; Gamma in m^2/s when the
+    dataset lacks the speed U) and sized by |Gamma|, the node line drawn
+    only where it is a sheet. Returns the Axes (a new figure's when ``ax`` is None).
 
     Uses ``result.dataset`` (or a Dataset): ``body_x``, ``body_y``,
     ``wake_x``, ``wake_y`` (m), ``wake_mu`` (m^2/s), ``attrs["chord"]``.
@@ -61,14 +64,16 @@ def plot_wake(result, ax=None, *, colorbar: bool = True):
             # The trailing-edge node's vortex cancels the body's TE vorticity
             # (Kutta condition): it is no free vortex, so it is not drawn.
             gamma = wake_node_strength(ds["wake_mu"].values)[:-1]
-            _vortex_dots(ax, x[:-1], y[:-1], gamma, colorbar)
+            scale = gamma_scale(ds.attrs.get("speed"), chord)
+            label = GAMMA_LABEL if scale else GAMMA_LABEL_DIMENSIONAL
+            _vortex_dots(ax, x[:-1], y[:-1], gamma / (scale or 1.0), colorbar, label)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("$x/c$")
     ax.set_ylabel("$y/c$")
     return ax
 
 
-def _vortex_dots(ax, x, y, gamma, colorbar: bool) -> None:
+def _vortex_dots(ax, x, y, gamma, colorbar: bool, label: str) -> None:
     # A few strong vortices in a rolled-up wake would wash out the colours
     # of all others: saturate colour and size at the 98th percentile.
     limit = float(np.percentile(np.abs(gamma), 98)) if gamma.size else 0.0
@@ -78,7 +83,7 @@ def _vortex_dots(ax, x, y, gamma, colorbar: bool) -> None:
                         linewidths=0, zorder=2)
     if colorbar:
         ax.figure.colorbar(points, ax=ax, shrink=0.8, pad=0.02, extend="both",
-                           label=r"vortex strength $\Gamma$ (m$^2$/s)")
+                           label=label)
 
 
 def plot_histories(result, ax=None):
@@ -223,16 +228,17 @@ def plot_sweep(ds, metric: str, x: str | None = None, ax=None):
     if others:
         other = others[0]
         colors = _lambda_colors(ds[other].values)
+        name = _LABELS.get(other, other)
         for i, value in enumerate(ds[other].values):
             ax.plot(ds[x].values, da.sel({other: value}).values, "o-", markersize=3,
-                    color=colors[i], label=f"{other} = {value:.4g}" if isinstance(
-                        value, (float, np.floating)) else f"{other} = {value}")
+                    color=colors[i], label=f"{name} = {value:.4g}" if isinstance(
+                        value, (float, np.floating)) else f"{name} = {value}")
         ax.legend(fontsize=8)
     else:
         ax.plot(ds[x].values, da.values, "o-", markersize=3)
     units = da.attrs.get("units", "")
     label = _LABELS.get(metric, metric)
     ax.set_ylabel(f"{label} ({units})" if units not in ("", "1") else label)
-    ax.set_xlabel(_PI_K if x == "pi_k" else x)
+    ax.set_xlabel(_LABELS.get(x, x))
     ax.grid(True, alpha=0.3)
     return ax

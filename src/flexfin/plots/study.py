@@ -137,15 +137,16 @@ def plot_one_hinge(data: dict, path=None) -> Figure:
             x, y = _with_rigid(data["pi_k"], _actuator_efficiency(data, i),
                                _actuator_efficiency(rigid) if rigid else None)
             axes[1][1].plot(x, y, "--", color=colors[i], linewidth=1.0)
-        axes[1][1].set_ylabel(r"$\eta$ (solid), $\eta_{actuator}$ (dashed)")
+        axes[1][1].set_ylabel(r"$\eta$ (solid), $\eta_{\mathrm{actuator}}$ (dashed)")
     axes[0][0].legend(fontsize=8)
     _suptitle(fig, "One flexible hinge at $x/c = \\lambda$", data)
     return _save(fig, path)
 
 
-def _contour_map(ax, fig, pi_k, lambdas, values, eta, title):
+def _contour_map(ax, fig, pi_k, lambdas, values, eta, title, label=None):
     """Filled contours of ``values`` in the (Pi_k, lambda) plane, dotted
-    eta contours on top; needs at least 2 x 2 points."""
+    eta contours on top, ``label`` on the colour bar; needs at least 2 x 2
+    points."""
     pi_k = np.asarray(pi_k, dtype=float)
     lambdas = np.asarray(lambdas, dtype=float)
     z = np.ma.masked_invalid(np.asarray(values, dtype=float))
@@ -155,7 +156,7 @@ def _contour_map(ax, fig, pi_k, lambdas, values, eta, title):
         ax.set_title(title)
         return
     filled = ax.contourf(pi_k, lambdas, z, levels=12, cmap="viridis")
-    fig.colorbar(filled, ax=ax, shrink=0.9)
+    fig.colorbar(filled, ax=ax, shrink=0.9, label=label)
     e = np.ma.masked_invalid(np.asarray(eta, dtype=float))
     if e.count() >= 4 and np.ptp(e.compressed()) > 0:
         lines = ax.contour(pi_k, lambdas, e, levels=6, colors="white", linestyles="dotted",
@@ -221,7 +222,7 @@ def plot_one_hinge_prime(data: dict, path=None) -> Figure:
         x, z = with_rigid_column(key)
         _, e = with_rigid_column("eta")
         _contour_map(ax, fig, x, lambdas, z, e,
-                     f"{_LABELS[key]} (dotted: $\\eta$)")
+                     f"{_LABELS[key]} (dotted: $\\eta$)", _LABELS[key])
         _panel_tag(ax, tag)
     _suptitle(fig, "One flexible hinge: thrust and power scaled by the TE amplitude", data)
     return _save(fig, path)
@@ -264,8 +265,8 @@ def plot_two_hinges(data: dict, path=None) -> Figure:
         x, y = _with_rigid(data["pi_k"], _actuator_efficiency(data),
                            _actuator_efficiency(rigid) if rigid else None)
         axes[1][1].plot(x, y, "--", color="black", linewidth=1.5,
-                        label=r"two hinges, $\eta_{actuator}$")
-        axes[1][1].set_ylabel(r"$\eta$ (solid), $\eta_{actuator}$ (dashed)")
+                        label=r"two hinges, $\eta_{\mathrm{actuator}}$")
+        axes[1][1].set_ylabel(r"$\eta$ (solid), $\eta_{\mathrm{actuator}}$ (dashed)")
         axes[1][1].legend(fontsize=7)
     axes[0][0].legend(fontsize=7)
     _suptitle(fig, f"Two flexible hinges at $x/c$ = {where}, equal $\\Pi_k$", data)

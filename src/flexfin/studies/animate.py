@@ -185,12 +185,18 @@ class _Renderer:
     """One figure whose artists are updated frame by frame."""
 
     def __init__(self, frames: list[Frame], chord: float, period: float | None,
-                 height=4.8, dpi=100, title: str = ""):
+                 height=4.8, dpi=100, title: str = "", speed: float | None = None):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.colors import Normalize
         from matplotlib.figure import Figure
 
-        self.frames, self.chord, self.period, self.title = frames, chord, period, title
+        from flexfin.plots.common import GAMMA_LABEL, GAMMA_LABEL_DIMENSIONAL, gamma_scale
+
+        self.frames, self.chord, self.period = frames, chord, period
+        # Colours: Gamma / (U c), dimensionless like the axes (m^2/s when U
+        # is unknown).
+        self.gamma_scale = gamma_scale(speed, chord) or 1.0
+        gamma_label = GAMMA_LABEL if gamma_scale(speed, chord) else GAMMA_LABEL_DIMENSIONAL
         # Fixed limits and colour scale over all frames; the figure's shape
         # follows the extent of the wake (at most 12 chords are shown).
         xs = np.concatenate([np.r_[f.body[:, 0], f.wake[:, 0]] for f in frames]) / chord
@@ -210,7 +216,7 @@ class _Renderer:
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel("$x/c$")
         ax.set_ylabel("$y/c$")
-        free = [f.gamma[:-1] for f in frames if f.gamma.size > 1]
+        free = [f.gamma[:-1] / self.gamma_scale for f in frames if f.gamma.size > 1]
         gam = np.abs(np.concatenate(free)) if free else np.zeros(1)
         limit = float(np.percentile(gam, 98)) if gam.size else 0.0
         norm = Normalize(-limit, limit) if limit > 0 else Normalize(-1.0, 1.0)
@@ -226,10 +232,15 @@ class _Renderer:
         self.chord_line, = ax.plot([], [], "-o", color="tab:orange", linewidth=1.0,
                                    markersize=2.5, zorder=4)
         self.fig.colorbar(self.points, ax=ax, shrink=0.8, pad=0.02, extend="both",
-                          label=r"vortex strength $\Gamma$ (m$^2$/s)")
+                          label=gamma_label)
         self.body = ax.fill(frames[0].body[:, 0] / chord, frames[0].body[:, 1] / chord,
                             color="0.25", edgecolor="black", linewidth=0.6, zorder=3)[0]
-        self.label = ax.set_title("")
+        # The case's name and metrics stay (wrapped to the figure's width:
+        # a long line would be cut at its edges); the axes' title gives the
+        # frame's time.
+        if title:
+            _fit_suptitle(self.fig, self.canvas, title, fontsize=10)
+        self.label = ax.set_title("", fontsize=10)
 
     def draw(self, i: int) -> np.ndarray:
         f, c = self.frames[i], self.chord
@@ -239,15 +250,15 @@ class _Renderer:
         self.line.set_data(*_sheet_with_gaps(f.wake[:, 0] / c, f.wake[:, 1] / c))
         # The TE node's vortex is no free vortex (Kutta condition): not drawn.
         pts = f.wake[:-1] / c if f.wake.shape[0] > 1 else np.empty((0, 2))
-        gamma = f.gamma[:-1] if f.gamma.size > 1 else np.empty(0)
+        gamma = f.gamma[:-1] / self.gamma_scale if f.gamma.size > 1 else np.empty(0)
         self.points.set_offsets(pts)
         self.points.set_array(gamma)
         self.points.set_sizes(2.0 + 14.0 * np.clip(np.abs(gamma) / self.limit, 0.0, 1.0))
-        when = f"t/T = {f.time / self.period:.3f}" if self.period else f"t = {f.time:.4g} s"
+        when = f"$t/T$ = {f.time / self.period:.3f}" if self.period else f"$t$ = {f.time:.4g} s"
         deflection = self._draw_chord(f) if self.flexible else math.nan
         if math.isfinite(deflection):
-            when += f",  TE deflection w/c = {deflection / c:+.3f}"
-        self.label.set_text(f"{self.title}   {when}".strip())
+            when += f",  TE deflection $w/c$ = {deflection / c:+.3f}"
+        self.label.set_text(when)
         self.canvas.draw()
         rgba = np.asarray(self.canvas.buffer_rgba())
         h, w = rgba.shape[:2]
@@ -270,6 +281,20 @@ class _Renderer:
         self.driven_line.set_data([p[0, 0] / c, tip[0] / c], [p[0, 1] / c, tip[1] / c])
         te = p[-1] - p[0]
         return float(unit[0] * te[1] - unit[1] * te[0])
+
+
+def _fit_suptitle(fig, canvas, text: str, fontsize: float = 10) -> None:
+    """``text`` as the figure's title, its lines wrapped at word breaks
+    until the widest fits within 96 % of the figure's width."""
+    import textwrap
+
+    title = fig.suptitle(text, fontsize=fontsize)
+    limit = 0.96 * fig.bbox.width
+    renderer = canvas.get_renderer()
+    width = max(len(line) for line in text.splitlines())
+    while title.get_window_extent(renderer).width > limit and width > 20:
+        width = int(width * 0.85)
+        title.set_text("\n".join(textwrap.fill(line, width) for line in text.splitlines()))
 
 
 def _write_mp4(renderer: _Renderer, n: int, path: Path, fps: float) -> None:
@@ -304,8 +329,11 @@ def _write_gif(renderer: _Renderer, n: int, path: Path, fps: float) -> None:
 
 
 def render(frames: list[Frame], path, *, chord: float, period: float | None = None,
-           fps: float = 30.0, title: str = "", log=None) -> Path:
+           fps: float = 30.0, title: str = "", log=None, speed: float | None = None) -> Path:
     """Write the frames as MP4 (ffmpeg) or GIF; return the file written.
+
+    ``speed``: the free stream U (m/s); given, the vortices are coloured by
+    Gamma / (U c), else by Gamma in m^2/s.
 
     A ``.gif`` path gives a GIF. Otherwise an MP4 is tried; if ffmpeg fails,
     a GIF is written beside it (same name, ``.gif``) and ``log`` is told why.
@@ -314,7 +342,7 @@ def render(frames: list[Frame], path, *, chord: float, period: float | None = No
         raise ValueError("no frames to render")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    renderer = _Renderer(frames, chord, period, title=title)
+    renderer = _Renderer(frames, chord, period, title=title, speed=speed)
     n = len(frames)
     if path.suffix.lower() == ".gif":
         _write_gif(renderer, n, path, fps)
@@ -338,6 +366,7 @@ def render_run(result, frames: list[Frame], path, *, name: str, fps: float = 30.
     ds, metrics = result.dataset, result.metrics
     title = name
     if metrics.get("Ct") is not None and math.isfinite(metrics.get("Ct", math.nan)):
-        title = f"{name}: Ct = {metrics['Ct']:.3g}, eta = {metrics.get('eta', math.nan):.3g}"
+        title = (f"{name}: $C_t$ = {metrics['Ct']:.3g}, "
+                 rf"$\eta$ = {metrics.get('eta', math.nan):.3g}")
     return render(frames, path, chord=float(ds.attrs.get("chord", 1.0)), period=period(ds),
-                  fps=fps, title=title, log=log)
+                  fps=fps, title=title, log=log, speed=ds.attrs.get("speed"))

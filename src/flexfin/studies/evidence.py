@@ -225,8 +225,10 @@ def _below(v, limit):
 def plot_wake_evidence(data: Mapping[str, Any], path: Path, mark: str | None = None) -> None:
     """Two panels, one bar per model: (a) the rigid foil's eta with the
     paper's implied bound (< 0.10); (b) the lambda = 0 resonant Pi_k with the
-    paper's 0.3.  A model whose case failed has no bar; ``mark``: a coarse
-    mode's stamp (:func:`flexfin.plots.mark_figure`)."""
+    paper's 0.3.  A model whose value is unknown (its case failed, or the
+    A* peak is not bracketed: quick mode runs one Pi_k) has no bar and a
+    note in its place; ``mark``: a coarse mode's stamp
+    (:func:`flexfin.plots.mark_figure`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -237,26 +239,48 @@ def plot_wake_evidence(data: Mapping[str, Any], path: Path, mark: str | None = N
     eta = [_nan(r.get("rigid", {}).get("eta")) for r in rows]
     res = [_nan(r.get("resonant_pi_k")) for r in rows]
     y = np.arange(len(models))
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 0.45 * len(models) + 1.8), sharey=True)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 0.45 * len(models) + 2.2), sharey=True)
     ax1.barh(y, eta, color="tab:blue")
-    ax1.axvline(PAPER_RIGID_ETA_BELOW, color="k", ls="--", label="paper (implied): < 0.10")
-    ax1.set_xlabel("rigid foil eta")
+    ax1.axvline(PAPER_RIGID_ETA_BELOW, color="k", ls="--", label=r"paper (implied): $< 0.10$")
+    ax1.set_xlabel(r"rigid foil $\eta$")
     ax1.set_yticks(y, models)
     ax1.invert_yaxis()
     ax1.legend(loc="lower right", fontsize=8)
+    _missing_notes(ax1, eta, "no value (case not done)")
+    ax1.set_title("(a)", loc="left", fontsize=10, fontweight="bold")
     ax2.barh(y, res, color="tab:orange")
     ax2.axvline(PAPER_RESONANCE_PI_K, color="k", ls="--", label="paper: 0.3")
     finite = [v for v in res if np.isfinite(v)]
     if finite:
         ax2.set_xlim(min(0.2, min(finite) - 0.02), max(0.32, max(finite) + 0.02))
-    ax2.set_xlabel("resonant Pi_k, lambda = 0 (peak of A*)")
+    else:
+        ax2.set_xlim(0.2, 0.4)
+    ax2.set_xlabel(r"resonant $\Pi_k$ at $\lambda = 0$ (peak of $A^*$)")
     ax2.legend(loc="lower right", fontsize=8)
-    fig.suptitle("Wake-model choices at the paper's 5 deg (teardrop t/c 0.1, f c/U 2.87)",
+    ax2.set_title("(b)", loc="left", fontsize=10, fontweight="bold")
+    if finite:
+        _missing_notes(ax2, res, r"no bracketed $A^*$ peak")
+    else:
+        # Quick mode runs the lambda = 0 foil at one Pi_k only: no peak to find.
+        ax2.text(0.5, 0.5, r"no model's $A^*$ peak is bracketed: a peak needs"
+                 "\n" r"3 or more $\Pi_k$ at $\lambda = 0$ (quick mode runs one)",
+                 transform=ax2.transAxes, ha="center", va="center", fontsize=8,
+                 color="0.25", bbox={"facecolor": "white", "edgecolor": "0.7"})
+    fig.suptitle(r"Wake-model choices at the paper's 5 deg (teardrop $t/c$ = 0.1, $f c/U$ = 2.87)",
                  fontsize=10)
     fig.tight_layout()
     from flexfin.plots import write_study_figure
 
     write_study_figure(fig, path, mark)
+
+
+def _missing_notes(ax, values, note: str) -> None:
+    """A grey note at each bar whose value is unknown (NaN): an empty row
+    says why it is empty."""
+    for i, v in enumerate(values):
+        if not np.isfinite(v):
+            ax.text(0.01, i, note, transform=ax.get_yaxis_transform(), va="center",
+                    ha="left", fontsize=7, color="0.4", style="italic")
 
 
 def _nan(v):

@@ -227,7 +227,7 @@ def _spread(values) -> float | None:
 # Figure
 # --------------------------------------------------------------------------
 
-_LABELS = {"A_star": "A*", "Ct": "Ct", "eta_actuator": "eta_actuator"}
+_LABELS = {"A_star": "$A^*$", "Ct": "$C_t$", "eta_actuator": r"$\eta_{\mathrm{actuator}}$"}
 
 
 def plot_graded_profiles(data: Mapping[str, Any], path: Path, mark: str | None = None) -> None:
@@ -264,8 +264,8 @@ def plot_graded_profiles(data: Mapping[str, Any], path: Path, mark: str | None =
         # Plain numbers at round S (the log axis' minor labels overlap).
         axes[0, j].set_xticks([20, 50, 100, 200, 400], ["20", "50", "100", "200", "400"])
         axes[0, j].xaxis.set_minor_formatter(NullFormatter())
-        axes[0, j].set_xlabel("S = EI(0) / (rho U^2 c^3)")
-        axes[1, j].set_xlabel("Pi_eff = f / f1")
+        axes[0, j].set_xlabel(r"$S = EI(0) / (\rho U^2 c^3)$")
+        axes[1, j].set_xlabel(r"$\Pi_{\mathrm{eff}} = f / f_1$")
         axes[1, j].axvline(1.0, color="k", lw=0.6, ls=":")
         for i in range(2):
             axes[i, j].set_ylabel(_LABELS[key])
@@ -275,8 +275,9 @@ def plot_graded_profiles(data: Mapping[str, Any], path: Path, mark: str | None =
     peaked = f"{data['collapse']['profiles_peaked']} of {len(lines)} profiles"
     what = ("time domain, 5 deg" if points is None
             else "lines: linear model at the file's panels; squares: time domain (coarse)")
-    fig.suptitle(f"Graded EI(x): {data.get('case', '')}\n({what}); the A* peaks' spread "
-                 f"({peaked}): in S x{_fmt(s_spread)}, in Pi_eff x{_fmt(spread)}",
+    fig.suptitle(f"Graded EI(x): {data.get('case', '')}\n({what}); the $A^*$ peaks' spread "
+                 rf"({peaked}): in $S$ $\times${_fmt(s_spread)}, "
+                 rf"in $\Pi_{{\mathrm{{eff}}}}$ $\times${_fmt(spread)}",
                  fontsize=10)
     fig.tight_layout()
     from flexfin.plots import write_study_figure

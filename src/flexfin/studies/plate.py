@@ -47,7 +47,7 @@ TIME_DOMAIN_CASES = (("pitch", 100.0, 8, 0.0, 1.0), ("pitch", 300.0, 8, 0.0, 1.0
 #: 8 cycles (10 for the damped plate below resonance).
 TIME_DOMAIN_SOLVER = {"steps_per_cycle": 200, "max_cycles": 8, "min_cycles": 8,
                       "coupling": "iqn"}
-_LABELS = {"Ct": "Ct", "Cp": "Cp (the paper's)", "A_star": "A*"}
+_LABELS = {"Ct": "$C_t$", "Cp": "$C_p$ (the paper's)", "A_star": "$A^*$"}
 
 
 def plate_case(motion: str, S: float, hinges: int = 32, damping: float = 0.0,
@@ -158,12 +158,12 @@ def plot_plate_theory(data: dict[str, Any], path: Path, mark: str | None = None)
                 ax.set_yscale("log")
             else:  # the paper's Cp changes sign below resonance: symmetric log
                 ax.set_yscale("symlog", linthresh=0.5 * float(min(abs(y[0]), abs(y[-1]))))
-            ax.set_xlabel("S = EI / (rho U^2 c^3)")
+            ax.set_xlabel(r"$S = EI / (\rho U^2 c^3)$")
             ax.set_ylabel(f"{_LABELS[key]} ({motion})")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"Thin uniform plate (teardrop t/c = {data['thickness']}, {data['panels']} panels, "
-                 f"mass_ratio {data['mass_ratio']}) at k = {data['k']}: pitch (top) and heave "
-                 "(bottom) at the LE\n0.1 deg / h0/c = 0.002 (Ct, Cp scale with the "
+                 f"mass ratio {data['mass_ratio']}) at $k$ = {data['k']}: pitch (top) and heave "
+                 "(bottom) at the LE\n0.1 deg / $h_0/c$ = 0.002 ($C_t$, $C_p$ scale with the "
                  "amplitude squared)", fontsize=10)
     fig.tight_layout()
     write_study_figure(fig, path, mark)

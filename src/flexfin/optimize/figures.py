@@ -101,8 +101,11 @@ def plot_front(path: Path, history, front_ids: list[str], best_id: str | None,
 
 def cycle_shapes(case, phases: int = 12):
     """The chord line of ``case`` over one cycle by the linear model:
-    (x/c on the element ends, y/c at each phase (phases, points), the
-    deflection from the driven element's line (phases, points))."""
+    (x/c on the element ends, y/c at each phase t/T = i / phases
+    (phases, points), the deflection w/c from the driven element's line
+    (phases, points)), in the time domain's frame and sign (at 0.5 deg
+    pitch the TE's y/c and w/c follow the run's ``te_y`` and
+    ``deflection``: tests/unit/test_figure_conventions.py)."""
     from flexfin.linear import solve_linear
 
     result = solve_linear(case)
@@ -113,10 +116,14 @@ def cycle_shapes(case, phases: int = 12):
     theta = (g[1:][None, :] * rot).real                     # (phases, elements)
     c = case.foil.chord
     lengths = np.diff(ends)
-    # first order: y = y_LE - sum of element angle x length (the pose's sign)
-    y = (g[0] * rot).real / c - np.concatenate(
+    # First order of the time-domain pose (docs/linear.md, Coordinates): a
+    # counterclockwise angle lifts the points behind, so
+    # y = y_LE + sum of element angle x length, and the driven element's
+    # line is y_LE + theta_0 x; w = y - that line, positive counterclockwise
+    # as the run's stored deflection.
+    y = (g[0] * rot).real / c + np.concatenate(
         [np.zeros((phases, 1)), np.cumsum(theta * lengths, axis=1)], axis=1)
-    rigid = (g[0] * rot).real / c - theta[:, :1] * ends[None, :]
+    rigid = (g[0] * rot).real / c + theta[:, :1] * ends[None, :]
     return ends, y, y - rigid
 
 

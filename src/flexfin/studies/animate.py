@@ -231,6 +231,10 @@ class _Renderer:
         self.driven_line, = ax.plot([], [], "--", color="tab:orange", linewidth=0.8, zorder=4)
         self.chord_line, = ax.plot([], [], "-o", color="tab:orange", linewidth=1.0,
                                    markersize=2.5, zorder=4)
+        if self.flexible:
+            self.chord_line.set_label("bent chord line (dots: hinges)")
+            self.driven_line.set_label("driven element's line, extended")
+            ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
         self.fig.colorbar(self.points, ax=ax, shrink=0.8, pad=0.02, extend="both",
                           label=gamma_label)
         self.body = ax.fill(frames[0].body[:, 0] / chord, frames[0].body[:, 1] / chord,

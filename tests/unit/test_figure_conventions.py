@@ -161,3 +161,16 @@ def test_the_optimum_figure_keys_its_phases_and_names_each_model(bent, tmp_path,
     assert "linear model" in panels[1].get_title() and "time-domain" in panels[2].get_title()
     assert panels[1].get_ylim() == panels[2].get_ylim()  # one w/c scale
     assert colorbar_labels(fig) == ["phase $t/T$ in the cycle"]
+
+
+def test_the_coarse_mark_leaves_the_title_readable(bent):
+    """A long case title is wrapped clear of the red corner mark."""
+    _, result = bent
+    fig = plots.plot_result(result, title="a very long case line, " * 8)
+    plots.mark_figure(fig, "quick (coarse)")
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    mark = next(t for t in fig.texts if t.get_text() == "quick (coarse)")
+    title = fig._suptitle.get_window_extent(renderer)
+    box = mark.get_bbox_patch().get_window_extent(renderer)
+    assert title.x0 > box.x1 and title.x1 < fig.bbox.width

@@ -47,11 +47,43 @@ def _save(fig: Figure, path) -> Figure:
 def mark_figure(fig: Figure, text: str) -> Figure:
     """Stamp ``text`` (e.g. "quick (coarse)") in red in the figure's top
     left corner, so that a figure from a coarse run is never taken for a
-    converged one."""
-    fig.text(0.005, 0.995, text, ha="left", va="top", color="tab:red", fontsize=11,
-             fontweight="bold", bbox={"facecolor": "white", "edgecolor": "tab:red",
-                                      "boxstyle": "round,pad=0.25"}, zorder=10)
+    converged one; the figure's title is wrapped clear of it."""
+    mark = fig.text(0.005, 0.995, text, ha="left", va="top", color="tab:red", fontsize=11,
+                    fontweight="bold", bbox={"facecolor": "white", "edgecolor": "tab:red",
+                                             "boxstyle": "round,pad=0.25"}, zorder=10)
+    if fig._suptitle is not None and fig._suptitle.get_text():
+        renderer = _renderer(fig)
+        # The title is centred: it clears the mark when its half width
+        # stays inside the half figure less the mark's width.
+        margin = mark.get_window_extent(renderer).width + 0.02 * fig.bbox.width
+        before = fig._suptitle.get_text()
+        title = fit_suptitle(fig, before, fig.bbox.width - 2.0 * margin,
+                             fontsize=fig._suptitle.get_fontsize())
+        if title.get_text() != before and fig.get_layout_engine() is None:
+            fig.tight_layout()  # laid out once before: again, for the taller title
     return fig
+
+
+def _renderer(fig: Figure):
+    canvas = fig.canvas if hasattr(fig.canvas, "get_renderer") else FigureCanvasAgg(fig)
+    return canvas.get_renderer()
+
+
+def fit_suptitle(fig: Figure, text: str, width: float | None = None, fontsize: float = 10):
+    """``text`` as the figure's title, its lines wrapped at word breaks
+    until the widest fits in ``width`` pixels (default 96 % of the figure's
+    width): constrained layout never narrows a title, and a line wider than
+    the figure is cut at both edges. Returns the title's Text."""
+    import textwrap
+
+    limit = 0.96 * fig.bbox.width if width is None else width
+    title = fig.suptitle(text, fontsize=fontsize)
+    renderer = _renderer(fig)
+    chars = max(len(line) for line in text.splitlines()) if text else 0
+    while title.get_window_extent(renderer).width > limit and chars > 20:
+        chars = int(chars * 0.85)
+        title.set_text("\n".join(textwrap.fill(line, chars) for line in text.splitlines()))
+    return title
 
 
 def write_study_figure(fig: Figure, path, mark: str | None = None, dpi: int = 120) -> Path:
@@ -125,8 +157,8 @@ def _dataset_case_label(ds) -> str:
             values = json.loads(str(ds.attrs["sweep_values_json"]))
         except ValueError:
             values = {}
-        point = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                          for k, v in values.items())
+        point = ", ".join(f"{_LABELS.get(k, k)} = {v:.4g}" if isinstance(v, float)
+                          else f"{_LABELS.get(k, k)} = {v}" for k, v in values.items())
         name = ds.attrs.get("sweep_name", "sweep")
         label = f"{label}\n{name}: {point}" if label else f"{name}: {point}"
     return label

@@ -190,7 +190,12 @@ class _Renderer:
         from matplotlib.colors import Normalize
         from matplotlib.figure import Figure
 
-        from flexfin.plots.common import GAMMA_LABEL, GAMMA_LABEL_DIMENSIONAL, gamma_scale
+        from flexfin.plots.common import (
+            GAMMA_LABEL,
+            GAMMA_LABEL_DIMENSIONAL,
+            fit_suptitle,
+            gamma_scale,
+        )
 
         self.frames, self.chord, self.period = frames, chord, period
         # Colours: Gamma / (U c), dimensionless like the axes (m^2/s when U
@@ -243,7 +248,7 @@ class _Renderer:
         # a long line would be cut at its edges); the axes' title gives the
         # frame's time.
         if title:
-            _fit_suptitle(self.fig, self.canvas, title, fontsize=10)
+            fit_suptitle(self.fig, title, fontsize=10)
         self.label = ax.set_title("", fontsize=10)
 
     def draw(self, i: int) -> np.ndarray:
@@ -285,20 +290,6 @@ class _Renderer:
         self.driven_line.set_data([p[0, 0] / c, tip[0] / c], [p[0, 1] / c, tip[1] / c])
         te = p[-1] - p[0]
         return float(unit[0] * te[1] - unit[1] * te[0])
-
-
-def _fit_suptitle(fig, canvas, text: str, fontsize: float = 10) -> None:
-    """``text`` as the figure's title, its lines wrapped at word breaks
-    until the widest fits within 96 % of the figure's width."""
-    import textwrap
-
-    title = fig.suptitle(text, fontsize=fontsize)
-    limit = 0.96 * fig.bbox.width
-    renderer = canvas.get_renderer()
-    width = max(len(line) for line in text.splitlines())
-    while title.get_window_extent(renderer).width > limit and width > 20:
-        width = int(width * 0.85)
-        title.set_text("\n".join(textwrap.fill(line, width) for line in text.splitlines()))
 
 
 def _write_mp4(renderer: _Renderer, n: int, path: Path, fps: float) -> None:

@@ -47,11 +47,43 @@ def _save(fig: Figure, path) -> Figure:
 def mark_figure(fig: Figure, text: str) -> Figure:
     """Stamp ``text`` (e.g. "quick (coarse)") in red in the figure's top
     left corner, so that a figure from a coarse run is never taken for a
-    converged one."""
-    fig.text(0.005, 0.995, text, ha="left", va="top", color="tab:red", fontsize=11,
-             fontweight="bold", bbox={"facecolor": "white", "edgecolor": "tab:red",
-                                      "boxstyle": "round,pad=0.25"}, zorder=10)
+    converged one; the figure's title is wrapped clear of it."""
+    mark = fig.text(0.005, 0.995, text, ha="left", va="top", color="tab:red", fontsize=11,
+                    fontweight="bold", bbox={"facecolor": "white", "edgecolor": "tab:red",
+                                             "boxstyle": "round,pad=0.25"}, zorder=10)
+    if fig._suptitle is not None and fig._suptitle.get_text():
+        renderer = _renderer(fig)
+        # The title is centred: it clears the mark when its half width
+        # stays inside the half figure less the mark's width.
+        margin = mark.get_window_extent(renderer).width + 0.02 * fig.bbox.width
+        before = fig._suptitle.get_text()
+        title = fit_suptitle(fig, before, fig.bbox.width - 2.0 * margin,
+                             fontsize=fig._suptitle.get_fontsize())
+        if title.get_text() != before and fig.get_layout_engine() is None:
+            fig.tight_layout()  # laid out once before: again, for the taller title
     return fig
+
+
+def _renderer(fig: Figure):
+    canvas = fig.canvas if hasattr(fig.canvas, "get_renderer") else FigureCanvasAgg(fig)
+    return canvas.get_renderer()
+
+
+def fit_suptitle(fig: Figure, text: str, width: float | None = None, fontsize: float = 10):
+    """``text`` as the figure's title, its lines wrapped at word breaks
+    until the widest fits in ``width`` pixels (default 96 % of the figure's
+    width): constrained layout never narrows a title, and a line wider than
+    the figure is cut at both edges. Returns the title's Text."""
+    import textwrap
+
+    limit = 0.96 * fig.bbox.width if width is None else width
+    title = fig.suptitle(text, fontsize=fontsize)
+    renderer = _renderer(fig)
+    chars = max(len(line) for line in text.splitlines()) if text else 0
+    while title.get_window_extent(renderer).width > limit and chars > 20:
+        chars = int(chars * 0.85)
+        title.set_text("\n".join(textwrap.fill(line, chars) for line in text.splitlines()))
+    return title
 
 
 def write_study_figure(fig: Figure, path, mark: str | None = None, dpi: int = 120) -> Path:
@@ -101,7 +133,7 @@ def _flexible_part_label(case: Mapping[str, Any]) -> str:
         return "rigid"
 
     def one(h):
-        how = f"Π_k = {h['pi_k']:.3g}" if "pi_k" in h else f"k = {h.get('stiffness', '?')} N m/rad"
+        how = rf"$\Pi_k$ = {h['pi_k']:.3g}" if "pi_k" in h else f"k = {h.get('stiffness', '?')} N m/rad"
         return f"x/c = {h.get('position', 0.0):g} ({how})"
 
     word = "hinge" if len(hinges) == 1 else "hinges"
@@ -125,8 +157,8 @@ def _dataset_case_label(ds) -> str:
             values = json.loads(str(ds.attrs["sweep_values_json"]))
         except ValueError:
             values = {}
-        point = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                          for k, v in values.items())
+        point = ", ".join(f"{_LABELS.get(k, k)} = {v:.4g}" if isinstance(v, float)
+                          else f"{_LABELS.get(k, k)} = {v}" for k, v in values.items())
         name = ds.attrs.get("sweep_name", "sweep")
         label = f"{label}\n{name}: {point}" if label else f"{name}: {point}"
     return label
@@ -150,17 +182,39 @@ def _new_axes(ax, size=(8, 4)):
     return fig.subplots()
 
 
+# Every figure names a quantity by the same typeset symbol (mathtext),
+# never by its variable name: axis labels, legends and colour bars.
 _LABELS = {
     "A_star": "$A^*$",
     "Ct": "$C_t$",
     "Cp": "$C_p$",
     "eta": r"$\eta$",
+    "eta_actuator": r"$\eta_{\mathrm{actuator}}$",
     "Ct_prime": "$C_t'$",
     "Cp_prime": "$C_p'$",
+    "Cp_actuator": r"$C_{p,\mathrm{actuator}}$",
+    "pi_k": r"$\Pi_k$",
+    "pi_eff": r"$\Pi_{\mathrm{eff}} = f / f_1$",
 }
 
 
 _PI_K = r"$\Pi_k$"
+
+# The colour of a wake vortex: its strength made dimensionless by the
+# free stream and the chord, Gamma / (U c), like the figures' x/c, y/c.
+GAMMA_LABEL = r"vortex strength $\Gamma / (U c)$"
+GAMMA_LABEL_DIMENSIONAL = r"vortex strength $\Gamma$ (m$^2$/s)"
+
+
+def gamma_scale(speed, chord) -> float | None:
+    """U c (m^2/s), the scale that makes a vortex strength Gamma
+    dimensionless, or None when the speed or chord is unknown or not
+    positive (then Gamma is drawn in m^2/s)."""
+    try:
+        scale = float(speed) * float(chord)
+    except (TypeError, ValueError):
+        return None
+    return scale if math.isfinite(scale) and scale > 0 else None
 
 
 def _new_figure(nrows: int, ncols: int, size: tuple[float, float]):

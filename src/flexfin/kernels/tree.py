@@ -230,7 +230,6 @@ def _source_velocity_at(px, py, q1, q2, sigma, tx, ty, gamma, tree, need, series
     return vx / TWO_PI + far.real, vy / TWO_PI - far.imag
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def source_velocity_tree(targets, q1, q2, sigma):
     """(P, 2) velocity [m/s] induced at each target by source panels of
     strengths ``sigma`` [m/s]: the exact constant-strength panel formula,
@@ -239,7 +238,6 @@ def source_velocity_tree(targets, q1, q2, sigma):
     return _panels_and_vortices_tree(targets, q1, q2, sigma, np.empty(0))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def body_velocity_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL, threads=2):
     """(P, 2) velocity [m/s] at each target of source panels (strengths
     ``sigma`` [m/s]) plus point vortices of circulation ``gamma`` [m^2/s]
@@ -285,20 +283,38 @@ def _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     return tx, ty, tree, need, series
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _panels_and_vortices_tree(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL, threads=2):
     """The tree walk of :func:`body_velocity_tree`; ``gamma`` empty: the
-    source panels alone; ``threads`` < 2: in the calling thread alone."""
+    source panels alone; ``threads`` < 2: in the calling thread alone.
+    The choice of walk is made here, in Python, so that a run whose sums
+    stay below ``_PARALLEL_BODY_PAIRS`` never compiles the parallel one
+    (measured: 3.7 s of a 35-s first compile); both give the same numbers."""
     n_t = targets.shape[0]
     n_p = q1.shape[0]
     if n_p == 0 or n_t == 0:
         return np.zeros((n_t, 2))
-    out = np.empty((n_t, 2))
-    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
     if threads < 2 or n_t * n_p < _PARALLEL_BODY_PAIRS:
-        _walk_targets(0, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
-    else:
-        _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
+        return _walk_tree_serial(targets, q1, q2, sigma, gamma, float(tol))
+    return _walk_tree_in_two(targets, q1, q2, sigma, gamma, float(tol))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _walk_tree_serial(targets, q1, q2, sigma, gamma, tol):
+    """:func:`_panels_and_vortices_tree` in the calling thread (at least
+    one panel and one target)."""
+    out = np.empty((targets.shape[0], 2))
+    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
+    _walk_targets(0, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _walk_tree_in_two(targets, q1, q2, sigma, gamma, tol):
+    """:func:`_panels_and_vortices_tree` in two threads (at least one panel
+    and one target)."""
+    out = np.empty((targets.shape[0], 2))
+    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
+    _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
     return out
 
 

@@ -14,7 +14,7 @@ errors), 3 a simulation that stopped (:class:`~flexfin.errors.SimulationError`),
 checked before the work starts (:mod:`flexfin.cli.outputs`).
 """
 
-from flexfin.cli import examples, linear, optimize, run, studies, sweep  # noqa: E402,F401  (they register their commands)
+from flexfin.cli import examples, linear, optimize, run, studies, sweep, warmup  # noqa: E402,F401  (they register their commands)
 from flexfin.cli.app import app
 
 __all__ = ["app", "main"]

@@ -1,0 +1,94 @@
+"""``flexfin warmup``: compile (and cache) the kernels that a rigid and a
+flexible run need, and the one-line notice a run prints while numba
+compiles them for the first time.
+
+Numba compiles flexfin's kernels at their first call and keeps them in its
+on-disk cache (``kernels/jit_cache.py``); the first run of an install
+therefore spends most of its time compiling (measured on a 2-core machine
+under load: 31 s of compiling in a 33-s first rigid run, 3.7 s for the same
+run warm).  ``make install`` calls this command so that the first run a
+user makes finds the cache built.  The kernels are compiled by running the
+bundled rigid and one-hinge examples for three cycles: enough vortices
+(450) that the runs cross the sizes at which the direct sums switch to
+their two-thread kernels, so that the full examples compile nothing more.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from flexfin.cli.app import app
+
+# The examples whose kernels are compiled, and the cycles each is run for.
+WARMUP_CASES = ("baseline.toml", "one_hinge.toml")
+WARMUP_CYCLES = 3
+# The notice's estimate of a first compile [s] (measured: 31-35 s for the
+# rigid example on a loaded 2-core machine, 40 s for the one-hinge one).
+COMPILE_SECONDS = 40
+
+
+def kernels_cached() -> bool:
+    """True when numba's cache holds the kernel every run calls first (the
+    body's tree walk), read from numba's own index path: a cheap test of a
+    warm cache (a file's presence).  True as well when numba's private
+    cache attributes are not there to ask (then no notice is printed)."""
+    try:
+        from flexfin.kernels.tree import _walk_tree_serial
+
+        return Path(_walk_tree_serial._cache._cache_file._index_path).exists()
+    except (AttributeError, ImportError, OSError, TypeError):
+        return True
+
+
+def compile_notice() -> str | None:
+    """The line to print on stderr before a run whose kernels are not yet
+    compiled, or None when the cache is warm."""
+    if kernels_cached():
+        return None
+    return (f"compiling flexfin's kernels once (about {COMPILE_SECONDS} s on 2 cores; "
+            "cached for later runs, `flexfin warmup` does it ahead) ...")
+
+
+def warm_kernels(echo=None) -> float:
+    """Run each of :data:`WARMUP_CASES` for :data:`WARMUP_CYCLES` cycles
+    (no output); returns the wall time [s].  ``echo`` (a callable taking a
+    line) reports each case."""
+    from flexfin.case import load_case
+    from flexfin.errors import NotPeriodicWarning
+    from flexfin.simulation.loop import simulate
+    from flexfin.studies.runner import examples_dir
+
+    start = time.perf_counter()
+    for name in WARMUP_CASES:
+        case = load_case(examples_dir() / name).with_updates(
+            {"solver.min_cycles": WARMUP_CYCLES, "solver.max_cycles": WARMUP_CYCLES})
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotPeriodicWarning)
+            simulate(case, progress=False)
+        if echo is not None:
+            echo(f"  {name}: {time.perf_counter() - t0:.1f} s")
+    return time.perf_counter() - start
+
+
+@app.command()
+def warmup(
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing.")] = False,
+) -> None:
+    """Compile and cache the kernels of a rigid and a flexible run (once
+    after an install: the first run then starts at once; a warm cache
+    takes a few seconds)."""
+    echo = None if quiet else (lambda line: typer.echo(line, err=True))
+    if echo is not None:
+        cold = not kernels_cached()
+        echo("compiling flexfin's kernels (about "
+             f"{COMPILE_SECONDS} s on 2 cores) ..." if cold else
+             "flexfin's kernels are cached; checking them ...")
+    seconds = warm_kernels(echo)
+    if echo is not None:
+        echo(f"kernels ready ({seconds:.1f} s)")

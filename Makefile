@@ -22,8 +22,11 @@ $(BIN)/python:
 	  $(PYTHON) -m pip --python $(BIN)/python install pip; }
 
 # The stamp records an install against the current pyproject.toml.
+# `flexfin warmup` compiles numba's kernels for the examples once, here,
+# so that the first run starts at once (a warm cache takes a few seconds).
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -e '.[test,docs,cluster]'
+	$(BIN)/flexfin warmup
 	touch $@
 
 run: $(STAMP)

@@ -8,13 +8,17 @@ therefore spends most of its time compiling (measured on a 2-core machine
 under load: 31 s of compiling in a 33-s first rigid run, 3.7 s for the same
 run warm).  ``make install`` calls this command so that the first run a
 user makes finds the cache built.  The kernels are compiled by running the
-bundled rigid and one-hinge examples for three cycles: enough vortices
-(450) that the runs cross the sizes at which the direct sums switch to
-their two-thread kernels, so that the full examples compile nothing more.
+bundled rigid and one-hinge examples for three cycles (enough vortices,
+450, that the runs cross the sizes at which the direct sums switch to
+their two-thread kernels), and, in a second process meanwhile, the FMM
+that the one-hinge example reaches in its ninth cycle: the full examples
+then compile nothing more.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -64,6 +68,10 @@ def warm_kernels(echo=None) -> float:
     from flexfin.studies.runner import examples_dir
 
     start = time.perf_counter()
+    # The second core compiles the late kernel meanwhile (its own cache file).
+    late = subprocess.Popen([sys.executable, "-c",
+                             "from flexfin.cli.warmup import warm_late_kernels; "
+                             "warm_late_kernels()"])
     for name in WARMUP_CASES:
         case = load_case(examples_dir() / name).with_updates(
             {"solver.min_cycles": WARMUP_CYCLES, "solver.max_cycles": WARMUP_CYCLES})
@@ -73,7 +81,29 @@ def warm_kernels(echo=None) -> float:
             simulate(case, progress=False)
         if echo is not None:
             echo(f"  {name}: {time.perf_counter() - t0:.1f} s")
+    if late.wait() != 0 and echo is not None:
+        echo("  the wake's gradient FMM was not compiled: a run compiles it when it needs it")
+    elif echo is not None:
+        echo(f"  the wake's gradient FMM: done at {time.perf_counter() - start:.1f} s")
     return time.perf_counter() - start
+
+
+def warm_late_kernels() -> None:
+    """Compile the kernel that the examples reach only late: the wake's
+    potential and gradient on the body by the FMM, from
+    ``dispatch.DOUBLET_FMM_PAIRS`` (target, panel) pairs (the one-hinge
+    example's ninth cycle; measured: a 38-s compile of its own).  Called
+    with a few panels of the run's argument types (the specialization
+    compiled is the one a run uses)."""
+    import numpy as np
+
+    from flexfin.kernels import fmm
+    from flexfin.kernels.dispatch import FMM_TOL
+
+    q1 = np.column_stack([np.linspace(0.0, 1.0, 8), np.zeros(8)])
+    q2 = q1 + np.array([0.1, 0.0])
+    targets = np.column_stack([np.linspace(0.0, 1.0, 5), np.full(5, 0.3)])
+    fmm.doublet_potential_gradient_fmm(targets, q1, q2, np.ones(8), FMM_TOL)
 
 
 @app.command()

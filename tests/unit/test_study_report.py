@@ -215,7 +215,7 @@ def test_the_log_gives_each_sweeps_wall_and_the_running_one(tmp_path):
 
 def test_docs_regions_replace_only_their_own_text():
     text = ("# R\n\n## Two hinges\n\nold two\n\n## The paper's claims\n\n| claim |\n\n"
-            "### The paper's whole study at its resolution (item 5)\n\nold body\nmore\n\n"
+            "### The paper's whole study at its resolution (measured)\n\nold body\nmore\n\n"
             "## Sweeps\n\nkeep\n")
     once = replace_region(text, RESULTS_START, RESULTS_END, "new A", CLAIMS_HEADING,
                              before=True)

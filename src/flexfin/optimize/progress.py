@@ -15,15 +15,9 @@ from collections.abc import Mapping
 from typing import Any
 
 from flexfin.optimize.budget import Budget
+from flexfin.sweep.progress import clock
 
 __all__ = ["SearchProgress"]
-
-
-def _clock(seconds: float) -> str:
-    seconds = int(round(seconds))
-    h, rest = divmod(seconds, 3600)
-    m, s = divmod(rest, 60)
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
 
 
 class SearchProgress:
@@ -58,7 +52,7 @@ class SearchProgress:
                 known += self.seconds[model] / self.timed[model] * left
             else:
                 untimed.append(f"{left} {'time-domain runs' if model == 'nonlinear' else 'linear'}")
-        text = f"<= {_clock(known)}"
+        text = f"<= {clock(known)}"
         return text + "".join(f" + {u}" for u in untimed)
 
     def _postfix(self) -> None:

@@ -11,7 +11,8 @@ from typing import Any
 __all__ = ["Progress"]
 
 
-def _clock(seconds: float) -> str:
+def clock(seconds: float) -> str:
+    """``seconds`` as mm:ss, or h:mm:ss from an hour."""
     seconds = int(round(seconds))
     h, rest = divmod(seconds, 3600)
     m, s = divmod(rest, 60)
@@ -45,7 +46,7 @@ class Progress:
         finished = self.done + self.failed
         if finished:
             rate = (time.monotonic() - self.start) / finished
-            eta = _clock(rate * (self.total - finished))
+            eta = clock(rate * (self.total - finished))
         else:
             eta = "?"
         parts = [f"running={self.running}", f"failed={self.failed}"]

@@ -57,11 +57,15 @@ def _load() -> str:
 
 def paper_run(args: list[str], src: str | None = None) -> dict:
     """One bench_paper.py run in a fresh process (with the package of the
-    folder ``src`` where given); its JSON object."""
+    folder ``src`` where given, and that version's own bench_paper.py beside
+    it when it has one: its modules may lie elsewhere); its JSON object."""
     env = dict(os.environ)
+    script = ROOT / "benchmarks" / "bench_paper.py"
     if src is not None:
         env["PYTHONPATH"] = str(Path(src).resolve())
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_paper.py"), *args],
+        theirs = Path(src).resolve().parent / "benchmarks" / "bench_paper.py"
+        script = theirs if theirs.is_file() else script
+    out = subprocess.run([sys.executable, str(script), *args],
                          capture_output=True, text=True, check=True, cwd=ROOT, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 

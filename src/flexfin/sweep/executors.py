@@ -65,10 +65,39 @@ def _run_inline(tasks: Sequence[Task], progress: Progress) -> None:
         _finished(progress, run_case_task(task))
 
 
+@contextlib.contextmanager
+def _interrupts_deferred():
+    """Hold Ctrl-C and SIGTERM back while the pool spawns a worker: an
+    interrupt in the middle of writing a new worker's start-up data leaves
+    that worker printing a traceback (EOFError) after the sweep has said
+    'interrupted'. The interrupt is raised, once, when the block ends."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in handlers:
+        signal.signal(sig, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        if caught:
+            raise KeyboardInterrupt
+
+
 def _terminate(pool) -> None:
-    """Stop the pool's workers and wait (a little) until they are gone, so
-    that the temporary files they leave can be removed."""
+    """Stop the pool's workers and wait (a little) until they and the pool's
+    manager thread are gone, so that the temporary files the workers leave
+    can be removed, and so that the interpreter's exit does not wake a
+    manager thread that is closing its pipe (a traceback from
+    concurrent.futures after 'interrupted')."""
     procs = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)  # shutdown forgets it
     for proc in procs:
         with contextlib.suppress(Exception):
             proc.terminate()
@@ -77,6 +106,9 @@ def _terminate(pool) -> None:
     for proc in procs:
         with contextlib.suppress(Exception):
             proc.join(max(0.0, deadline - time.monotonic()))
+    if manager is not None:
+        with contextlib.suppress(Exception):
+            manager.join(max(0.1, deadline - time.monotonic()))
 
 
 def _run_pool(tasks: Sequence[Task], workers: int, progress: Progress) -> None:
@@ -101,7 +133,8 @@ def _run_pool(tasks: Sequence[Task], workers: int, progress: Progress) -> None:
     pool = new_pool()
     try:
         while queue or suspects or inflight:
-            _submit(pool, queue, suspects, inflight, workers)
+            with _interrupts_deferred():
+                _submit(pool, queue, suspects, inflight, workers)
             progress.tick(len(inflight))
             done, _ = cf.wait(list(inflight), timeout=0.5, return_when=cf.FIRST_COMPLETED)
             if _collect(done, inflight, suspects, progress):  # the pool broke

@@ -217,7 +217,7 @@ def make_inputs(n_panels, n_wake):
     case = case_from_dict({"foil": {"panels": n_panels},
                            "solver": {"steps_per_cycle": 150, "max_cycles": 6, "min_cycles": 6}})
     sim = Simulation(case)
-    t = 2.0 / sim.motion.frequency
+    t = 2.0 / sim.frequency
     body, _ = sim.body_at(t)
     u = sim.fluid.freestream
     k = np.arange(n_wake)[::-1]  # oldest node first, the trailing edge last

@@ -46,7 +46,7 @@ def run_with_energy(case):
         # consistent with a stale actuator load and hide it.
         th = np.concatenate([[step.pose.angle], step.chain.th[1:]])
         dth = np.concatenate([[step.pose.rate], step.chain.dth[1:]])
-        energy.append(sim.chain.energy(th, dth, step.pose.le_vel))
+        energy.append(sim.body.chain.energy(th, dth, step.pose.le_vel))
 
     result = sim.run(progress=False, observer=observer)
     return result, np.array(energy), sim.dt

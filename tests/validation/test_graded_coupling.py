@@ -69,20 +69,20 @@ def test_added_mass_matches_finite_differences_of_the_flow_solve(monkeypatch):
     def probe(self, n, t, wake, history, prev):
         if n == 20:
             dt, np_ = self.dt, self.n_passive
-            x0 = self._predict(prev)
+            x0 = self.body.predict(prev, self.dt)
             th, dth = x0[:np_], x0[np_:] / dt
             body, pose = self._place(t, wake, (th, dth))
-            seen["lin"] = added_mass(self.fluid, self.layout, body, wake)
+            seen["lin"] = added_mass(self.fluid, self.body.layout, body, wake)
             frozen = self.fluid.frozen_wake(body.colloc, wake)
 
             def load(rates):
                 b, _, sol = self._flow_at(t, wake, history, (th, rates), pose, frozen)
-                return generalized_forces(b, self.layout, sol.panel_force)[0]
+                return generalized_forces(b, self.body.layout, sol.panel_force)[0]
 
             base, eps = load(dth), 1e-4
             jac = np.column_stack([(load(dth + eps * e) - base) / eps for e in np.eye(np_)])
             seen["fd"] = -jac / (1.5 / dt)
-            seen["inertia"] = self.chain.mass_matrix(np.zeros(np_ + 1))
+            seen["inertia"] = self.body.chain.mass_matrix(np.zeros(np_ + 1))
         return original(self, n, t, wake, history, prev)
 
     monkeypatch.setattr(Simulation, "_solve_coupled", probe)
@@ -214,14 +214,14 @@ def test_unit_rate_normal_speeds_are_the_bodys_own_kinematics():
     from flexfin.foil.body import body_state
 
     sim = Simulation(beam_case())
-    n_el = sim.geometry.n_elements
+    n_el = sim.body.geometry.n_elements
     angles = 0.05 + 0.1 * np.sin(np.arange(n_el))
-    body = body_state(sim.layout, np.array([0.01, -0.02]), np.zeros(2), angles, np.zeros(n_el))
-    sigma = unit_rate_normal_speeds(sim.layout, body)
+    body = body_state(sim.body.layout, np.array([0.01, -0.02]), np.zeros(2), angles, np.zeros(n_el))
+    sigma = unit_rate_normal_speeds(sim.body.layout, body)
     for j in range(1, n_el):
         rates = np.zeros(n_el)
         rates[j] = 1.0
-        moved = body_state(sim.layout, body.chain_points[0], np.zeros(2), angles, rates)
+        moved = body_state(sim.body.layout, body.chain_points[0], np.zeros(2), angles, rates)
         expected = np.einsum("ij,ij->i", body.normal, moved.panel_vel)
         assert np.allclose(sigma[:, j - 1], expected, rtol=0, atol=1e-14)
 
@@ -243,7 +243,7 @@ def test_frozen_wake_follows_the_kutta_panel_next_to_a_fast_trailing_edge(monkey
     def probe(self, n, t, wake, history, prev):
         if n == 57:
             np_ = self.n_passive
-            x0 = self._predict(prev)
+            x0 = self.body.predict(prev, self.dt)
             th, dth = x0[:np_], x0[np_:] / self.dt
             body0, pose = self._place(t, wake, (th, dth))
             frozen = self.fluid.frozen_wake(body0.colloc, wake)
@@ -307,7 +307,7 @@ def run_with_energy(case):
 
     def observer(step):
         if step.n % spc == 0:
-            energy[step.n] = sim.chain.energy(step.chain.th, step.chain.dth, step.pose.le_vel)
+            energy[step.n] = sim.body.chain.energy(step.chain.th, step.chain.dth, step.pose.le_vel)
 
     result = sim.run(progress=False, observer=observer)
     end = result.info["steps"] - spc

@@ -29,7 +29,7 @@ def moore_case(S, k, panels=600, steps=300):
         "solver": {"steps_per_cycle": steps, "max_cycles": 10, "min_cycles": 4,
                    "coupling": "iqn"}})
     sim = Simulation(case)
-    chain = sim.chain
+    chain = sim.body.chain
     ref = theory.moore_spring(chord=CHORD, speed=SPEED, frequency=f, heave_amplitude=heave,
                               stiffness=stiffness, mass=chain.mass[1],
                               inertia_le=chain.inertia[1], static_moment=chain.static[1],
@@ -39,7 +39,7 @@ def moore_case(S, k, panels=600, steps=300):
 
 def resonance_k(S):
     sim, _ = moore_case(S, 1.0, panels=40, steps=20)
-    chain = sim.chain
+    chain = sim.body.chain
     fn = theory.natural_frequency_in_fluid(chord=CHORD, speed=SPEED, stiffness=chain.stiffness[1],
                                            mass=chain.mass[1], inertia_le=chain.inertia[1],
                                            density=RHO)

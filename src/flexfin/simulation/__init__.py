@@ -1,6 +1,7 @@
 """The one time loop: kinematics, coupled flow and structure, record, shed
 and roll up the wake, until periodic; the record and the progress bar.
 
-Modules: ``loop`` (Simulation, simulate), ``record`` (time histories of a
-run), ``progress`` (the step bar).
+Modules: ``loop`` (Simulation, simulate), ``body_model`` (one body of a
+run: its fixed parts and placement), ``record`` (time histories of a run),
+``progress`` (the step bar).
 """

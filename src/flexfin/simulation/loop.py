@@ -26,30 +26,27 @@ from flexfin.errors import (
     SimulationError,
     not_periodic_message,
 )
-from flexfin.fluid.discretization import panel_count, panel_error_estimates, steady_drag_coefficient
+from flexfin.fluid.discretization import panel_error_estimates, steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.near_wake import FrozenWake
 from flexfin.fluid.panel_method import PanelMethod
 from flexfin.fluid.rollup import SelfSumAhead
 from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
 from flexfin.fluid.wake import Wake
-from flexfin.foil.body import BodyState, body_state, generalized_forces, make_layout
-from flexfin.foil.geometry import build_foil
-from flexfin.foil.kinematics import Pose, motion_of, rigid_te_amplitude
+from flexfin.foil.body import BodyState, generalized_forces
+from flexfin.foil.kinematics import Pose, rigid_te_amplitude
 from flexfin.results.metrics import coefficients, corrected_thrust, cycle_mean, periodic
 from flexfin.results.result import Result, history_dataset
+from flexfin.simulation.body_model import BodyModel
 from flexfin.simulation.progress import step_bar
 from flexfin.simulation.record import Record, Step
 from flexfin.structure.chain import (
     FOLD_LIMIT_DEG,
     ChainState,
-    actuator_load,
     advance_chain,
-    damping_power,
     folding_note,
     initial_chain_state,
     largest_hinge_deflection,
-    make_chain,
     rigid_chain_state,
 )
 
@@ -102,13 +99,14 @@ class Simulation:
     def __init__(self, case):
         self.case = case
         foil, solver = case.foil, case.solver
-        hinges = tuple(h.position for h in case.hinges)
-        self.geometry = build_foil(foil.chord, foil.section, foil.thickness, panel_count(case), hinges)
-        self.layout = make_layout(self.geometry, solver.collocation_shift)
-        self.motion = motion_of(case)
+        # The run's bodies, each one's fixed parts (body_model.py); one today.
+        self.bodies: tuple[BodyModel, ...] = (BodyModel.of_case(case),)
+        body = self.body
+        # The cycle that sets the time step (and the metrics' cycles).
+        self.frequency = body.motion.frequency
         self.speed = case.fluid.speed
         self.density = case.fluid.density
-        self.dt = 1.0 / (self.motion.frequency * solver.steps_per_cycle)
+        self.dt = 1.0 / (self.frequency * solver.steps_per_cycle)
         self.steps_per_cycle = solver.steps_per_cycle
         self.max_steps = solver.max_cycles * solver.steps_per_cycle
         self.core_radius = solver.core_radius * foil.chord
@@ -116,19 +114,10 @@ class Simulation:
         self.kutta_direction = solver.kutta_direction
         self.kutta_at_slip_speed = solver.kutta_length == "slip"
         self.prescribed_wake = solver.wake == "prescribed"
-        self.fluid = PanelMethod(self.geometry, density=self.density, speed=self.speed,
+        self.fluid = PanelMethod(body.geometry, density=self.density, speed=self.speed,
                                  kutta_condition=solver.kutta)
-        self.chain = make_chain(case, self.geometry)
-        self.n_passive = self.chain.n_passive
-        # A [beam]'s chain of two or more elements carries the fluid's added
-        # mass in the structure (docs/coupling.md); [[hinge]] cases, and
-        # a beam of one hinge (the hinged foil it stands for, bit for bit),
-        # keep the paper's scheme, where it converges in 2-3 evaluations and
-        # its results are settled (measured with the partition: one- and
-        # two-hinge examples within 0.2 %, but the Pi_k = 0.01 hinge's Ct
-        # drifting by +0.4 % per two cycles where the plain scheme holds it
-        # within 0.3 % of the rigid foil's).
-        self.partitioned = case.beam is not None and self.n_passive >= 2
+        self.n_passive = body.n_passive
+        self.partitioned = body.partitioned
         self.coupler = Coupler(scheme=solver.coupling, tolerance=solver.fsi_tolerance,
                                max_iterations=solver.fsi_max_iterations,
                                relaxation=solver.relaxation, partitioned=self.partitioned,
@@ -136,19 +125,16 @@ class Simulation:
         # The next coupled step, begun at the end of the last one (_start_coupled_step).
         self._started: _StartedStep | None = None
 
+    @property
+    def body(self) -> BodyModel:
+        """The run's one body (where the loop still holds one:
+        docs/architecture.md)."""
+        return self.bodies[0]
+
     # ---- one step --------------------------------------------------------
     def body_at(self, t: float, passive=None, pose=None) -> tuple[BodyState, Pose]:
-        """Body at time t; passive = (angles, rates) of elements 1.. or None
-        for a chain moving rigidly with the driven element; ``pose``: the
-        driven element's pose at t, if already known."""
-        pose = self.motion.pose(t) if pose is None else pose
-        n_el = self.geometry.n_elements
-        if passive is None:
-            angles, rates = np.full(n_el, pose.angle), np.full(n_el, pose.rate)
-        else:
-            angles = np.concatenate([[pose.angle], passive[0]])
-            rates = np.concatenate([[pose.rate], passive[1]])
-        return body_state(self.layout, pose.le, pose.le_vel, angles, rates), pose
+        """The body at time t (:meth:`BodyModel.at`)."""
+        return self.body.at(t, passive, pose)
 
     def _place(self, t: float, wake: Wake, passive=None, pose=None) -> tuple[BodyState, Pose]:
         """:meth:`body_at`, with the wake's trailing-edge node (and Kutta
@@ -182,7 +168,7 @@ class Simulation:
         """A foil without hinges at t: the flow, and the chain in the driven
         element's state at t (its actuator's load depends on it)."""
         body, pose, sol = self._flow_at(t, wake, history)
-        return body, pose, sol, rigid_chain_state(self.chain, pose), 1
+        return body, pose, sol, rigid_chain_state(self.body.chain, pose), 1
 
     def _solve_coupled(self, n, t, wake, history, chain_state):
         """One strongly coupled step: the hinge angles at t, the flow and the
@@ -197,7 +183,8 @@ class Simulation:
         misses."""
         prev = chain_state
         dt = self.dt
-        np_ = self.n_passive
+        model = self.body
+        np_ = model.n_passive
         # The free wake is frozen for the step, Taylor-updated as the body
         # moves during the iterations (its panels next to the body summed
         # exactly at each, PanelMethod.frozen_wake).
@@ -222,20 +209,20 @@ class Simulation:
             # only, cannot see; their aliasing grew (measured: a 4-hinge plate's
             # step-to-step second difference 2x per cycle at N_s = 10 or 100,
             # decaying at N_s = 1, docs/coupling.md).
-            driven = self.motion.driven_arrays(np.array([t - dt, t]))
+            driven = model.motion.driven_arrays(np.array([t - dt, t]))
             # The fluid's added mass at the predicted body, for the structure.
-            added = added_mass(self.fluid, self.layout, body0, wake)
+            added = added_mass(self.fluid, self.body.layout, body0, wake)
         else:
             substeps = self.case.solver.structural_substeps
-            driven = self.motion.driven_arrays(t - dt + dt * np.arange(substeps + 1) / substeps)
+            driven = model.motion.driven_arrays(t - dt + dt * np.arange(substeps + 1) / substeps)
             added = None
 
         def evaluate(x):
             th, dth = x[:np_], x[np_:] / dt
             body, _, sol = self._flow_at(t, wake, history, (th, dth), pose, frozen)
-            q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
-            acc_end = None if added is None else self._reference_acceleration(n, dth, prev)
-            new = advance_chain(self.chain, prev, driven, q, dt, added=added, acc_end=acc_end)
+            q, _, _ = generalized_forces(body, model.layout, sol.panel_force)
+            acc_end = None if added is None else model.reference_acceleration(n, dth, prev, dt)
+            new = advance_chain(model.chain, prev, driven, q, dt, added=added, acc_end=acc_end)
             r = np.concatenate([new.th[1:] - th, dt * (new.dth[1:] - dth)])
             return r, (body, pose, sol, new)
 
@@ -245,9 +232,9 @@ class Simulation:
 
     def _predicted_body(self, t: float, wake: Wake, prev: ChainState):
         """(x0, body, pose): a coupled step's predicted state
-        (:meth:`_predict`) and the body placed there at t, the wake
+        (:meth:`BodyModel.predict`) and the body placed there at t, the wake
         attached to it (:meth:`_place`)."""
-        x0 = self._predict(prev)
+        x0 = self.body.predict(prev, self.dt)
         np_ = self.n_passive
         body, pose = self._place(t, wake, (x0[:np_], x0[np_:] / self.dt))
         return x0, body, pose
@@ -275,36 +262,16 @@ class Simulation:
             ahead.run_ahead(self.fluid.update_block_rows, body0, share)
         self._started = _StartedStep(n=n, x0=x0, body=body0, pose=pose, frozen=frozen)
 
-    def _reference_acceleration(self, n: int, rates: np.ndarray, prev: ChainState) -> np.ndarray:
-        """A(x): the passive accelerations at step n as the fluid's pressure
-        sees them, the same backward difference of the rates as d mu/dt
-        (first order at step 1, then BDF2) [rad/s^2]."""
-        if n == 1 or prev.previous_rates is None:
-            return (rates - prev.dth[1:]) / self.dt
-        return (3.0 * rates - 4.0 * prev.dth[1:] + prev.previous_rates) / (2.0 * self.dt)
-
-    def _predict(self, prev: ChainState) -> np.ndarray:
-        """First guess of x = [Theta, dt Theta'] at the step's end: Taylor
-        from the last converged state (error O(dt^3)).
-
-        A guess corrected by the previous step's miss converges in fewer
-        iterations (2.2 against 2.8 per step, one hinge), but then every
-        step stops just under the tolerance with a residual of one sign,
-        and a stiff hinge (Pi_k = 0.01) accumulates that bias: its thrust
-        drifted by 1 % over ten cycles.  Not worth it."""
-        dt = self.dt
-        return np.concatenate([prev.th[1:] + dt * prev.dth[1:] + 0.5 * dt * dt * prev.ddth[1:],
-                               dt * (prev.dth[1:] + dt * prev.ddth[1:])])
-
     def _initial_chain(self, wake, history):
         """Straight chain moving with the driven element at t = 0; the first
         flow solve gives the loads that set the initial accelerations,
         (I + M_a) Theta'' = Q + M_a Theta''_rigid (:func:`initial_chain_state`,
         M_a from :func:`flexfin.coupling.added_mass.added_mass`)."""
         body, pose, sol = self._flow_at(0.0, wake, history)
-        q, _, _ = generalized_forces(body, self.layout, sol.panel_force)
-        added = added_mass(self.fluid, self.layout, body, wake) if self.partitioned else None
-        state = initial_chain_state(self.chain, pose, q, added)
+        model = self.body
+        q, _, _ = generalized_forces(body, model.layout, sol.panel_force)
+        added = added_mass(self.fluid, model.layout, body, wake) if self.partitioned else None
+        state = initial_chain_state(model.chain, pose, q, added)
         if added is not None:
             state = replace(state, reference_acc=state.ddth[1:].copy())
         return state, body, pose, sol
@@ -330,7 +297,7 @@ class Simulation:
     def _run(self, progress: bool | None, observer) -> Result:
         start = wallclock.perf_counter()
         try:
-            rec = Record.allocate(self.max_steps, self.geometry.n_elements)
+            rec = Record.allocate(self.max_steps, self.body.geometry.n_elements)
             history = PotentialHistory(self.dt)
             body, pose = self.body_at(0.0)
             # The wake's first free node: where the TE was one step before the
@@ -489,9 +456,8 @@ class Simulation:
         n, body, pose, sol, state = step.n, step.body, step.pose, step.solution, step.chain
         force = sol.force
         moment = sol.moment_about(body.mid, body.chain_points[0])
-        _, el_forces, el_moments = generalized_forces(body, self.layout, sol.panel_force)
-        f_act, tau_act = actuator_load(self.chain, state.th, state.dth, state.ddth,
-                                       pose.le_acc, el_forces, el_moments)
+        model = self.body
+        _, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
         rec.time[n] = step.t
         rec.theta[n] = body.angles
         rec.force[n] = force
@@ -499,8 +465,8 @@ class Simulation:
         # The paper's input power: fluid loads against the driven LE's motion.
         rec.power[n] = -(moment * pose.rate + force @ pose.le_vel)
         rec.power_fluid[n] = sol.power_into_fluid(body.panel_vel, body.length, body.normal)
-        rec.power_actuator[n] = float(f_act @ pose.le_vel + tau_act * pose.rate)
-        rec.power_damping[n] = damping_power(self.chain, state.dth)
+        rec.power_actuator[n] = model.actuator_power(state, pose, el_forces, el_moments)
+        rec.power_damping[n] = model.damping_power(state)
         rec.te[n] = body.te
         rec.bound_circulation[n] = -sol.mu_kutta
         rec.wake_circulation[n] = step.wake.free_circulation()
@@ -516,12 +482,13 @@ class Simulation:
                 power_actuator=rec.power_actuator, power_damping=rec.power_damping,
                 te_y=rec.te[:, 1],
                 steps_per_cycle=self.steps_per_cycle, density=self.density, speed=self.speed,
-                chord=case.foil.chord, frequency=self.motion.frequency,
-                rigid_amplitude=rigid_te_amplitude(self.motion, case.foil.chord))
+                chord=case.foil.chord, frequency=self.frequency,
+                rigid_amplitude=rigid_te_amplitude(self.body.motion, case.foil.chord))
         else:
             metrics = {}
-        drag = steady_drag_coefficient(case.foil.section, case.foil.thickness,
-                                       self.geometry.n_panels, case.solver.collocation_shift)
+        n_panels = self.body.geometry.n_panels
+        drag = steady_drag_coefficient(case.foil.section, case.foil.thickness, n_panels,
+                                       case.solver.collocation_shift)
         if metrics:
             metrics.update(corrected_thrust(metrics["Ct"], metrics["Cp"], drag))
         info = {"cycles": n / self.steps_per_cycle, "steps": n,
@@ -534,10 +501,10 @@ class Simulation:
                 "Cl_mean": (cycle_mean(rec.force[:, 1], self.steps_per_cycle)
                             / (0.5 * self.density * self.speed**2 * case.foil.chord)
                             if n >= self.steps_per_cycle else math.nan),
-                "panels": self.geometry.n_panels,
+                "panels": n_panels,
                 "Cd_discretization": drag,
                 # Relative discretization errors of Cp and Ct (discretization.py).
-                **panel_error_estimates(case, self.geometry.n_panels,
+                **panel_error_estimates(case, n_panels,
                                         metrics.get("Ct", math.nan), metrics.get("Cp", math.nan),
                                         drag),
                 "wall_time_s": wall_time}
@@ -545,11 +512,11 @@ class Simulation:
 
     def _dataset(self, rec: Record, body, wake) -> xr.Dataset:
         return history_dataset(rec, body, wake, {
-            "chord": self.case.foil.chord, "frequency": self.motion.frequency,
+            "chord": self.case.foil.chord, "frequency": self.frequency,
             "speed": self.speed, "density": self.density, "fluid_density": self.density,
-            "structure_density": self.case.foil.density, "steps_per_cycle": self.steps_per_cycle, "n_elements": self.geometry.n_elements,
-            "case_toml": self.case.to_toml()}, breakpoints=self.geometry.breakpoints,
-            stiffness=self.chain.stiffness[1:])
+            "structure_density": self.case.foil.density, "steps_per_cycle": self.steps_per_cycle,
+            "n_elements": self.body.geometry.n_elements, "case_toml": self.case.to_toml()},
+            breakpoints=self.body.geometry.breakpoints, stiffness=self.body.chain.stiffness[1:])
 
 
 class DeferredResult(Result):

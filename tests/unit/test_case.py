@@ -80,7 +80,8 @@ def test_derived_times_and_reduced_frequency():
 
 OUT_OF_RANGE = [
     ("fluid", "density", 0.0, "must be > 0 (kg/m^3)"),
-    ("fluid", "speed", -0.1, "must be > 0 (m/s)"),
+    ("fluid", "speed", -0.1, "must be >= 0 (m/s)"),
+    ("fluid", "speed", 0.0, "0 only for a free swimmer, [swim], starting from rest"),
     ("foil", "chord", -0.1, "must be > 0 (m)"),
     ("foil", "thickness", 0.0, "must be in (0, 0.5] (t/c)"),
     ("foil", "thickness", 0.51, "must be in (0, 0.5] (t/c)"),

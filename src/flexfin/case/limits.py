@@ -58,7 +58,7 @@ def check_limits(case: Any) -> None:
 def _check_flow(case) -> None:
     k = case.reduced_frequency
     low, high = REDUCED_FREQUENCY
-    if not low <= k <= high:
+    if case.fluid.speed > 0.0 and not low <= k <= high:  # (0: a swimmer from rest)
         raise _refuse("motion.frequency", case.motion.frequency,
                       f"the reduced frequency k = f c / U = {k:.3g} must be in {_range(low, high)} "
                       "(below, quasi-steady loads under the discretization error; above, a wake "
@@ -79,6 +79,8 @@ def _check_motion(case) -> None:
         raise _refuse("motion.heave_amplitude", m.heave_amplitude,
                       f"h0 / c = {h:.3g} must be 0 or in {_range(low, high)} (c = foil.chord = "
                       f"{chord:g} m)")
+    if case.fluid.speed == 0.0:  # a swimmer starting from rest: no Strouhal number yet
+        return
     arm = max(m.pivot, 1.0 - m.pivot) * math.sin(math.radians(m.pitch_amplitude_deg))
     strouhal = 2.0 * m.frequency * chord * (h + arm) / case.fluid.speed
     if strouhal > STROUHAL_MAX:
@@ -98,9 +100,12 @@ def _check_beam(case) -> None:
 
     beam, fluid = case.beam, case.fluid
     key, value = ("beam.S", beam.S) if beam.S is not None else ("beam.EI", beam.EI)
-    S = dimensionless_stiffness(beam.ei_start(fluid.density, fluid.speed, case.foil.chord),
-                                fluid.density, fluid.speed, case.foil.chord)
-    pi_k = equivalent_pi_k(S, case.reduced_frequency, beam.start)
+    if fluid.speed == 0.0:  # a swimmer starting from rest: no S, no Pi_k to judge yet
+        S = math.inf
+    else:
+        S = dimensionless_stiffness(beam.ei_start(fluid.density, fluid.speed, case.foil.chord),
+                                    fluid.density, fluid.speed, case.foil.chord)
+    pi_k = equivalent_pi_k(S, case.reduced_frequency, beam.start) if math.isfinite(S) else 1.0
     low, high = PI_K_LIMITS
     if not low <= pi_k <= high:
         raise _refuse(key, value, f"gives the equivalent Pi_k = {pi_k:.3g} (docs/cases.md, "

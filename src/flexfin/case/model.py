@@ -3,6 +3,7 @@ quantities, TOML out, updates) and reading one from a dict or a file."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from flexfin.case.beam import BeamConfig
 from flexfin.case.fields import _case_error, _Config, _refuse
 from flexfin.case.flexibility import pi_k_from_stiffness, stiffness_from_pi_k
 from flexfin.case.limits import check_limits
+from flexfin.case.swim import SwimConfig
 from flexfin.case.tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
 from flexfin.case.tomlmodel import read_toml
 from flexfin.case.updates import apply_updates, plain
@@ -37,6 +39,27 @@ class Case(_Config):
     hinge: list[HingeConfig] = Field(default_factory=list)
     beam: BeamConfig | None = None
     solver: SolverConfig = Field(default_factory=SolverConfig)
+    swim: SwimConfig | None = None
+
+    @model_validator(mode="after")
+    def _speed_fits_the_run(self) -> Case:
+        """A held foil needs a stream; a swimmer may start from rest, but a
+        [beam] given by S = EI / (rho U^2 c^3) then has no U to scale by, and
+        the laminar drag law needs a viscosity."""
+        if self.swim is None:
+            if self.fluid.speed < 1e-4:
+                raise _refuse("fluid.speed", self.fluid.speed,
+                              "must be in [0.0001, 1000] (m/s): an incompressible stream "
+                              "(0 only for a free swimmer, [swim], starting from rest)")
+            return self
+        if self.fluid.speed == 0.0 and self.beam is not None and self.beam.EI is None:
+            raise _refuse("beam.S", self.beam.S,
+                          "needs fluid.speed > 0 (S = EI / (rho U^2 c^3) at the start speed); "
+                          "a swimmer starting from rest gives beam.EI (N m^2 per unit span)")
+        if self.swim.drag == "laminar" and self.fluid.viscosity is None:
+            raise _refuse("fluid.viscosity", CaseError.MISSING,
+                          'required key with swim.drag = "laminar", must be > 0 (m^2/s)')
+        return self
 
     @model_validator(mode="after")
     def _beam_is_the_only_chain(self) -> Case:
@@ -133,7 +156,10 @@ class Case(_Config):
 
     @property
     def reduced_frequency(self) -> float:
-        """The paper's reduced frequency k = f c / U (not Theodorsen's pi f c / U)."""
+        """The paper's reduced frequency k = f c / U (not Theodorsen's pi f c / U);
+        inf for a swimmer starting from rest (``fluid.speed`` = 0)."""
+        if self.fluid.speed == 0.0:
+            return math.inf
         return self.motion.frequency * self.foil.chord / self.fluid.speed
 
     def _pi_k_args(self) -> dict[str, Any]:

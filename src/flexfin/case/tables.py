@@ -29,8 +29,14 @@ class FluidConfig(_Config):
     toml_key: ClassVar[str] = "fluid"
     density: float = _field(1000.0, gt=0, unit="kg/m^3", description="fluid density rho",
                             limits=(1e-3, 1e5), why="from a rarefied gas to beyond mercury")
-    speed: float = _field(0.1, gt=0, unit="m/s", description="free-stream speed U",
-                          limits=(1e-4, 1e3), why="an incompressible stream")
+    speed: float = _field(0.1, ge=0, unit="m/s",
+                          description="free-stream speed U (with [swim]: the speed at the start, "
+                          "0 for a start from rest)",
+                          limits=(0.0, 1e3), why="an incompressible stream")
+    viscosity: float | None = _field(None, gt=0, unit="m^2/s",
+                                     description="kinematic viscosity nu (the [swim] laminar "
+                                     "drag law and Re_swim)",
+                                     limits=(1e-8, 1.0), why="from a light gas to a syrup")
 
 
 class FoilConfig(_Config):

@@ -129,13 +129,14 @@ def thrust_scale(case) -> float:
     return max(abs(float(loads.Ct)), 0.05 * abs(float(loads.Cp)))
 
 
-def strouhal(case) -> float:
+def strouhal(case, speed: float | None = None) -> float:
     """St = f A / U of the case's prescribed motion, A the peak-to-peak
-    trailing-edge excursion of the same foil made rigid (dimensionless)."""
+    trailing-edge excursion of the same foil made rigid (dimensionless);
+    U = ``speed`` [m/s] if given (a free swimmer's), else ``fluid.speed``."""
     from flexfin.foil.kinematics import motion_of, rigid_te_amplitude
 
     amplitude = rigid_te_amplitude(motion_of(case), case.foil.chord)
-    return case.motion.frequency * amplitude / case.fluid.speed
+    return case.motion.frequency * amplitude / (case.fluid.speed if speed is None else speed)
 
 
 def cp_panel_error(thickness: float, st: float, panels: int, kutta: str = "explicit") -> float:
@@ -154,7 +155,7 @@ def cp_panel_error(thickness: float, st: float, panels: int, kutta: str = "expli
 
 
 def panel_error_estimates(case, panels: int, ct: float, cp: float,
-                          drag: float) -> dict[str, float]:
+                          drag: float, speed: float | None = None) -> dict[str, float]:
     """The run's estimated relative discretization errors (dimensionless
     magnitudes, fractions of the value):
 
@@ -166,8 +167,12 @@ def panel_error_estimates(case, panels: int, ct: float, cp: float,
       times the Cp error at 5 deg).
 
     Measured, not bounds: the flexible foil's trailing edge moves otherwise
-    than the rigid one of the table."""
-    cp_error = cp_panel_error(case.foil.thickness, strouhal(case), panels, case.solver.kutta)
+    than the rigid one of the table.  ``speed``: the U of St [m/s] (a free
+    swimmer's mean speed), else ``fluid.speed``."""
+    if speed is not None and not speed > 0.0:
+        return {"Cp_panel_error_estimate": math.nan, "Ct_panel_error_estimate": math.nan}
+    cp_error = cp_panel_error(case.foil.thickness, strouhal(case, speed), panels,
+                              case.solver.kutta)
     scale = max(abs(ct), 0.05 * abs(cp))
     ct_error = (abs(drag) / scale if scale > 0 else math.inf) + cp_error
     return {"Cp_panel_error_estimate": cp_error, "Ct_panel_error_estimate": ct_error}
@@ -180,6 +185,10 @@ def panel_count(case) -> int:
     do not fit)."""
     if case.foil.panels != "auto":
         return case.foil.panels
+    if case.fluid.speed == 0.0:
+        # A swimmer starting from rest: judged at k = f c / U = 1 (the speed
+        # it swims at is not known before the run).
+        case = case.with_updates({"fluid.speed": case.motion.frequency * case.foil.chord})
     panels = auto_panels(case)
     case.check_panels(panels)
     return panels

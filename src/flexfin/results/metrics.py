@@ -117,6 +117,52 @@ def corrected_thrust(ct: float, cp: float, drag: float) -> dict[str, float]:
     return {"Ct_corrected": ct_corrected, "eta_corrected": _ratio(ct_corrected, cp)}
 
 
+SWIM_KEYS = ("swim_speed", "swim_speed_ripple", "St_swim", "k_swim", "cost_of_transport",
+             "cost_of_transport_star", "Cd_body", "Cp_wake", "Cp_drag", "Re_swim")
+"""A free swimmer's metrics (:func:`swimming`), printed after the others."""
+
+
+def swimming(*, speed, drag, thrust, power_fluid, steps_per_cycle, density, chord, frequency,
+             amplitude, swimmer_mass, power_actuator_mean,
+             viscosity: float | None = None) -> dict[str, float]:
+    """A free swimmer's metrics over its last full cycle (docs/swimming.md).
+
+    With U_s the cycle mean of U(t) and q = rho U_s^2 c / 2:
+
+        swim_speed = U_s [m/s],  swim_speed_ripple = (max U - min U) / U_s,
+        St_swim = f A / U_s,  k_swim = f c / U_s,
+        cost_of_transport = P_act / (M U_s) [J / (kg m)],
+        cost_of_transport_star = P_act c / (M U_s^3) (its dimensionless form),
+        Cd_body = mean D / (q c),  Cp_drag = mean(D U) / (q U_s),
+        Cp_wake = mean(P_fluid - U T) / (q U_s): the power left in the
+            wake (the fluid's frame), so that Cp_actuator = Cp_wake + Cp_drag
+            (+ Cp_damping) when the swimmer's kinetic energy is periodic,
+        Re_swim = U_s c / nu (with a viscosity),
+
+    M = ``swimmer_mass``, the body's and the foil's together [kg/m];
+    ``power_actuator_mean`` [W/m]; ``speed``, ``drag``, ``thrust``,
+    ``power_fluid`` histories [m/s, N/m, N/m, W/m]."""
+    tail = slice(len(speed) - steps_per_cycle, len(speed))
+    u = float(np.mean(speed[tail]))
+    q = 0.5 * density * u * u * chord
+    ripple = float(np.ptp(speed[tail]))
+    wake = cycle_mean(power_fluid - speed * thrust, steps_per_cycle)
+    out = {
+        "swim_speed": u,
+        "swim_speed_ripple": _ratio(ripple, u),
+        "St_swim": _ratio(frequency * amplitude, u),
+        "k_swim": _ratio(frequency * chord, u),
+        "cost_of_transport": _ratio(power_actuator_mean, swimmer_mass * u),
+        "cost_of_transport_star": _ratio(power_actuator_mean * chord, swimmer_mass * u**3),
+        "Cd_body": _ratio(cycle_mean(drag, steps_per_cycle), q),
+        "Cp_wake": _ratio(wake, q * u),
+        "Cp_drag": _ratio(cycle_mean(drag * speed, steps_per_cycle), q * u),
+    }
+    if viscosity is not None:
+        out["Re_swim"] = u * chord / viscosity
+    return out
+
+
 def periodic(coefficients: dict[str, np.ndarray], steps_per_cycle: int, tolerance: float,
              amplitude: np.ndarray | None = None) -> bool:
     """True when the cycle means of every dimensionless coefficient, and

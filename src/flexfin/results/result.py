@@ -325,6 +325,8 @@ def _history_variables(rec) -> dict[str, tuple]:
         "wake_circulation": var(t, rec.wake_circulation, "m^2/s", "circulation of the shed wake"),
         "fsi_iterations": var(t, rec.fsi_iterations, "1",
                               "fluid-structure coupling iterations of the step"),
+        **({} if getattr(rec, "speed", None) is None else {
+            "U": var(t, rec.speed, "m/s", "swimming speed U(t) (the stream past the foil)")}),
     }
 
 

@@ -35,7 +35,13 @@ from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, generalized_forces
 from flexfin.foil.kinematics import Pose, rigid_te_amplitude
-from flexfin.results.metrics import coefficients, corrected_thrust, cycle_mean, periodic
+from flexfin.results.metrics import (
+    coefficients,
+    corrected_thrust,
+    cycle_mean,
+    periodic,
+    swimming,
+)
 from flexfin.results.result import Result, history_dataset
 from flexfin.simulation.body_model import BodyModel
 from flexfin.simulation.progress import step_bar
@@ -43,11 +49,19 @@ from flexfin.simulation.record import Record, Step
 from flexfin.structure.chain import (
     FOLD_LIMIT_DEG,
     ChainState,
+    actuator_load,
     advance_chain,
     folding_note,
     initial_chain_state,
     largest_hinge_deflection,
     rigid_chain_state,
+)
+from flexfin.structure.swimmer import (
+    SurgeState,
+    Swimmer,
+    predicted_speed,
+    surge_answer,
+    surge_rate,
 )
 
 if TYPE_CHECKING:
@@ -118,12 +132,24 @@ class Simulation:
                                  kutta_condition=solver.kutta)
         self.n_passive = body.n_passive
         self.partitioned = body.partitioned
+        # A free swimmer ([swim]): the speed U(t) joins each step's coupled
+        # unknowns, scaled by f c (structure/swimmer.py); None: U held.
+        self.swimmer = (Swimmer.of_case(case, float(np.sum(body.chain.mass)))
+                        if case.swim is not None else None)
+        self.speed_scale = self.frequency * foil.chord
+        self._surge: SurgeState | None = None
         self.coupler = Coupler(scheme=solver.coupling, tolerance=solver.fsi_tolerance,
                                max_iterations=solver.fsi_max_iterations,
-                               relaxation=solver.relaxation, partitioned=self.partitioned,
+                               relaxation=solver.relaxation,
+                               partitioned=self.partitioned or self.swims_rigidly,
                                reuse_steps=_REUSE_STEPS if self.partitioned else 8)
         # The next coupled step, begun at the end of the last one (_start_coupled_step).
         self._started: _StartedStep | None = None
+
+    @property
+    def swims_rigidly(self) -> bool:
+        """A free swimmer without hinges: its one coupled unknown is U."""
+        return self.swimmer is not None and self.n_passive == 0
 
     @property
     def body(self) -> BodyModel:
@@ -180,7 +206,13 @@ class Simulation:
         pressure sees in the iterate's rates (:meth:`_reference_acceleration`):
         the added-mass force acts at the structure's own acceleration, and
         the iteration only sees the part of the fluid's response that M_a
-        misses."""
+        misses.
+
+        A free swimmer's speed at t is one more unknown, x[-1] = U / (f c):
+        each evaluation solves the flow in the stream U, integrates the
+        chain with the inertial leading-edge acceleration a_LE - (dU/dt, 0)
+        and answers with the Newton update of the body's law
+        (:func:`flexfin.structure.swimmer.surge_answer`)."""
         prev = chain_state
         dt = self.dt
         model = self.body
@@ -217,18 +249,52 @@ class Simulation:
             driven = model.motion.driven_arrays(t - dt + dt * np.arange(substeps + 1) / substeps)
             added = None
 
+        surge = self._surge
+        swimmer = self.swimmer
+
         def evaluate(x):
-            th, dth = x[:np_], x[np_:] / dt
+            th, dth = x[:np_], x[np_:2 * np_] / dt
+            rate, pushed, step_driven = 0.0, pose, driven
+            if swimmer is not None:
+                speed = float(x[-1]) * self.speed_scale
+                rate = surge_rate(speed, surge, dt)
+                self.fluid.freestream = np.array([speed, 0.0])
+                pushed, step_driven = self._in_inertial_frame(pose, driven, surge.rate, rate)
             body, _, sol = self._flow_at(t, wake, history, (th, dth), pose, frozen)
-            q, _, _ = generalized_forces(body, model.layout, sol.panel_force)
-            acc_end = None if added is None else model.reference_acceleration(n, dth, prev, dt)
-            new = advance_chain(model.chain, prev, driven, q, dt, added=added, acc_end=acc_end)
-            r = np.concatenate([new.th[1:] - th, dt * (new.dth[1:] - dth)])
-            return r, (body, pose, sol, new)
+            q, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
+            if np_:
+                acc_end = None if added is None else model.reference_acceleration(n, dth, prev, dt)
+                new = advance_chain(model.chain, prev, step_driven, q, dt, added=added,
+                                    acc_end=acc_end)
+                r = np.concatenate([new.th[1:] - th, dt * (new.dth[1:] - dth)])
+            else:
+                new, r = rigid_chain_state(model.chain, pushed), np.zeros(0)
+            if swimmer is None:
+                return r, (body, pose, sol, new, None)
+            force, _ = actuator_load(model.chain, new.th, new.dth, new.ddth, pushed.le_acc,
+                                     el_forces, el_moments)
+            answer = surge_answer(swimmer, speed, float(force[0]), surge, dt)
+            r = np.append(r, (answer - speed) / self.speed_scale)
+            return r, (body, pose, sol, new, SurgeState(speed, surge.speed, rate))
 
         out = self.coupler.solve(evaluate, x0, step=n, time=t)
-        body, pose, sol, new = out.payload
+        body, pose, sol, new, surged = out.payload
+        if surged is not None:
+            self._surge = surged
+            self.fluid.freestream = np.array([surged.speed, 0.0])
         return body, pose, sol, new, out.iterations
+
+    @staticmethod
+    def _in_inertial_frame(pose: Pose, driven, rate_start: float, rate_end: float):
+        """The driven element's pose and the step's driven arrays with the
+        leading-edge acceleration of an inertial frame: a_LE - (dU/dt, 0),
+        dU/dt linear across the step from ``rate_start`` to ``rate_end``
+        (the moving frame accelerates at -dU/dt in x)."""
+        th, thd, thdd, acc = driven
+        acc = acc.copy()
+        acc[:, 0] -= np.linspace(rate_start, rate_end, acc.shape[0])
+        pushed = replace(pose, le_acc=pose.le_acc - np.array([rate_end, 0.0]))
+        return pushed, (th, thd, thdd, acc)
 
     def _predicted_body(self, t: float, wake: Wake, prev: ChainState):
         """(x0, body, pose): a coupled step's predicted state
@@ -237,6 +303,8 @@ class Simulation:
         x0 = self.body.predict(prev, self.dt)
         np_ = self.n_passive
         body, pose = self._place(t, wake, (x0[:np_], x0[np_:] / self.dt))
+        if self.swimmer is not None:
+            x0 = np.append(x0, predicted_speed(self._surge, self.dt) / self.speed_scale)
         return x0, body, pose
 
     def _start_coupled_step(self, n: int, wake: Wake, prev: ChainState,
@@ -297,7 +365,8 @@ class Simulation:
     def _run(self, progress: bool | None, observer) -> Result:
         start = wallclock.perf_counter()
         try:
-            rec = Record.allocate(self.max_steps, self.body.geometry.n_elements)
+            rec = Record.allocate(self.max_steps, self.body.geometry.n_elements,
+                                  swimming=self.swimmer is not None)
             history = PotentialHistory(self.dt)
             body, pose = self.body_at(0.0)
             # The wake's first free node: where the TE was one step before the
@@ -313,6 +382,8 @@ class Simulation:
         step = None
         ahead = SelfSumAhead(self.core_radius)
         self._started = None
+        self._surge = SurgeState(self.speed, None, 0.0) if self.swimmer is not None else None
+        self.fluid.freestream = np.array([self.speed, 0.0])
         try:
             for n in range(self.max_steps):
                 with self._numerics(n, "flow and structure", rec, n_done):
@@ -353,7 +424,7 @@ class Simulation:
         if last is None:
             state, body, pose, sol = self._initial_chain(wake, history)
             iterations = 1
-        elif self.n_passive == 0:
+        elif self.n_passive == 0 and self.swimmer is None:
             body, pose, sol, state, iterations = self._solve_rigid(t, wake, history)
         else:
             try:
@@ -387,7 +458,9 @@ class Simulation:
             vel = self.fluid.rollup_velocity(body, sol, wake, self.core_radius, fixed, from_body)
         else:
             vel = self.fluid.field_velocity(free, body, sol, wake, self.core_radius)
-        speed = trailing_edge_slip(sol, body) if self.kutta_at_slip_speed else self.speed
+        stream = float(self.fluid.freestream[0])
+        speed = (trailing_edge_slip(sol, body) if self.kutta_at_slip_speed or stream <= 0.0
+                 else stream)
         wake.convect(vel, self.release_fraction * speed * self.dt, self.dt)
 
     def _expected_steps(self) -> int:
@@ -401,10 +474,22 @@ class Simulation:
         cycles = n_done // self.steps_per_cycle
         if cycles < self.case.solver.min_cycles:
             return False
-        q = 0.5 * self.density * self.speed**2 * self.case.foil.chord
-        series = {"Ct": -rec.force[:n_done, 0] / q, "Cp": rec.power[:n_done] / (q * self.speed)}
+        speed = self._normalizing_speed(rec, n_done)
+        if not speed > 0.0:  # a swimmer at rest or going backwards is not periodic
+            return False
+        q = 0.5 * self.density * speed**2 * self.case.foil.chord
+        series = {"Ct": -rec.force[:n_done, 0] / q, "Cp": rec.power[:n_done] / (q * speed)}
+        if rec.speed is not None:  # a free swimmer: its speed must have settled too
+            series["U"] = rec.speed[:n_done] / speed
         return periodic(series, self.steps_per_cycle, self.case.solver.periodic_tolerance,
                         amplitude=rec.te[:n_done, 1] / self.case.foil.chord)
+
+    def _normalizing_speed(self, rec: Record, n_done: int) -> float:
+        """The speed the coefficients are normalized by [m/s]: U, or a free
+        swimmer's mean speed over its last full cycle."""
+        if rec.speed is None:
+            return self.speed
+        return cycle_mean(rec.speed[:n_done], self.steps_per_cycle)
 
     @contextlib.contextmanager
     def _numerics(self, n: int, phase: str, rec: Record, n_done: int):
@@ -432,8 +517,9 @@ class Simulation:
         problem = None
         if not np.isfinite(sol.mu).all():
             problem = ("surface potential", "is not finite (NaN or inf)")
-        elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self.speed:
-            problem = ("surface velocity", f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} U")
+        elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self._speed_reference():
+            problem = ("surface velocity", f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} "
+                       f"{'max(U, f c)' if self.swimmer is not None else 'U'}")
         elif not np.isfinite(sol.force).all():
             problem = ("fluid force", "is not finite (NaN or inf)")
         elif chain is not None and not (np.isfinite(chain.th).all()
@@ -452,12 +538,22 @@ class Simulation:
                                   message=f"{problem[0]} {problem[1]}; the run diverged{note}",
                                   partial=partial)
 
+    def _speed_reference(self) -> float:
+        """The speed that judges divergence [m/s]: U, or for a swimmer
+        max(U(t), f c) (it may start from rest)."""
+        if self.swimmer is None:
+            return self.speed
+        return max(abs(float(self.fluid.freestream[0])), self.speed_scale)
+
     def _record(self, rec: Record, step: Step) -> None:
         n, body, pose, sol, state = step.n, step.body, step.pose, step.solution, step.chain
         force = sol.force
         moment = sol.moment_about(body.mid, body.chain_points[0])
         model = self.body
         _, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
+        if self._surge is not None:  # the actuator works against the inertial frame's loads
+            rec.speed[n] = self._surge.speed
+            pose = replace(pose, le_acc=pose.le_acc - np.array([self._surge.rate, 0.0]))
         rec.time[n] = step.t
         rec.theta[n] = body.angles
         rec.force[n] = force
@@ -476,14 +572,17 @@ class Simulation:
     def _result(self, rec: Record, body, wake, wall_time) -> Result:
         n = rec.time.size
         case = self.case
+        speed = self._normalizing_speed(rec, n) if n >= self.steps_per_cycle else self.speed
         if n >= self.steps_per_cycle:
             metrics = coefficients(
                 thrust=-rec.force[:, 0], power=rec.power, power_fluid=rec.power_fluid,
                 power_actuator=rec.power_actuator, power_damping=rec.power_damping,
                 te_y=rec.te[:, 1],
-                steps_per_cycle=self.steps_per_cycle, density=self.density, speed=self.speed,
+                steps_per_cycle=self.steps_per_cycle, density=self.density, speed=speed,
                 chord=case.foil.chord, frequency=self.frequency,
                 rigid_amplitude=rigid_te_amplitude(self.body.motion, case.foil.chord))
+            if self.swimmer is not None:
+                metrics.update(self._swimming_metrics(rec, metrics["A"]))
         else:
             metrics = {}
         n_panels = self.body.geometry.n_panels
@@ -499,21 +598,38 @@ class Simulation:
                 # wake symmetric about the stroke, growing where it deflects
                 # (docs/studies/deflected_wake.md).
                 "Cl_mean": (cycle_mean(rec.force[:, 1], self.steps_per_cycle)
-                            / (0.5 * self.density * self.speed**2 * case.foil.chord)
+                            / (0.5 * self.density * speed**2 * case.foil.chord)
                             if n >= self.steps_per_cycle else math.nan),
                 "panels": n_panels,
                 "Cd_discretization": drag,
                 # Relative discretization errors of Cp and Ct (discretization.py).
                 **panel_error_estimates(case, n_panels,
                                         metrics.get("Ct", math.nan), metrics.get("Cp", math.nan),
-                                        drag),
+                                        drag, speed if self.swimmer is not None else None),
                 "wall_time_s": wall_time}
         return DeferredResult(metrics, info, lambda: self._dataset(rec, body, wake))
 
+    def _swimming_metrics(self, rec: Record, amplitude: float) -> dict[str, float]:
+        """The free swimmer's metrics (:func:`flexfin.results.metrics.swimming`)."""
+        sw = self.swimmer
+        drag = np.array([sw.drag(u) for u in rec.speed])
+        return swimming(speed=rec.speed, drag=drag, thrust=-rec.force[:, 0],
+                        power_fluid=rec.power_fluid, steps_per_cycle=self.steps_per_cycle,
+                        density=self.density, chord=self.case.foil.chord,
+                        frequency=self.frequency, amplitude=amplitude,
+                        swimmer_mass=sw.mass + sw.foil_mass,
+                        power_actuator_mean=cycle_mean(rec.power_actuator, self.steps_per_cycle),
+                        viscosity=self.case.fluid.viscosity)
+
     def _dataset(self, rec: Record, body, wake) -> xr.Dataset:
+        n = rec.time.size
+        swim = {} if self.swimmer is None else {
+            "start_speed": self.speed, "swimmer_mass": self.swimmer.mass,
+            "foil_mass": self.swimmer.foil_mass}
+        speed = self._normalizing_speed(rec, n) if n >= self.steps_per_cycle else self.speed
         return history_dataset(rec, body, wake, {
             "chord": self.case.foil.chord, "frequency": self.frequency,
-            "speed": self.speed, "density": self.density, "fluid_density": self.density,
+            "speed": speed, **swim, "density": self.density, "fluid_density": self.density,
             "structure_density": self.case.foil.density, "steps_per_cycle": self.steps_per_cycle,
             "n_elements": self.body.geometry.n_elements, "case_toml": self.case.to_toml()},
             breakpoints=self.body.geometry.breakpoints, stiffness=self.body.chain.stiffness[1:])

@@ -33,18 +33,21 @@ class Record:
     bound_circulation: np.ndarray
     wake_circulation: np.ndarray
     fsi_iterations: np.ndarray
+    # A free swimmer's speed U(t) [m/s] ([swim]); None where U is held.
+    speed: np.ndarray | None = None
 
     @classmethod
-    def allocate(cls, n_steps: int, n_elements: int) -> "Record":
+    def allocate(cls, n_steps: int, n_elements: int, swimming: bool = False) -> "Record":
         z = lambda *shape: np.full(shape, np.nan)  # noqa: E731
         return cls(time=z(n_steps), theta=z(n_steps, n_elements), force=z(n_steps, 2),
                    moment_le=z(n_steps), power=z(n_steps), power_fluid=z(n_steps),
                    power_actuator=z(n_steps), power_damping=z(n_steps), te=z(n_steps, 2),
                    bound_circulation=z(n_steps),
-                   wake_circulation=z(n_steps), fsi_iterations=np.zeros(n_steps, dtype=np.int64))
+                   wake_circulation=z(n_steps), fsi_iterations=np.zeros(n_steps, dtype=np.int64),
+                   speed=z(n_steps) if swimming else None)
 
     def trimmed(self, n: int) -> "Record":
-        return Record(**{k: v[:n] for k, v in self.__dict__.items()})
+        return Record(**{k: None if v is None else v[:n] for k, v in self.__dict__.items()})
 
 
 @dataclass(frozen=True)

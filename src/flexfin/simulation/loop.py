@@ -138,11 +138,18 @@ class Simulation:
                         if case.swim is not None else None)
         self.speed_scale = self.frequency * foil.chord
         self._surge: SurgeState | None = None
-        self.coupler = Coupler(scheme=solver.coupling, tolerance=solver.fsi_tolerance,
+        # A rigid swimmer's one unknown, U, has a contracting map (the Newton
+        # answer of structure/swimmer.py misses only the thrust's dT/dU and
+        # the added mass's error, ~1 % at m* = 0.5): IQN-ILS learns the rest
+        # from the last step's secant (measured evaluations per step: 3.8
+        # with the paper's Aitken scheme, 2.8 with IQN-ILS; m* = 0.5, 60 steps per cycle).
+        self.coupler = Coupler(scheme="iqn" if self.swims_rigidly else solver.coupling,
+                               tolerance=solver.fsi_tolerance,
                                max_iterations=solver.fsi_max_iterations,
                                relaxation=solver.relaxation,
                                partitioned=self.partitioned or self.swims_rigidly,
-                               reuse_steps=_REUSE_STEPS if self.partitioned else 8)
+                               reuse_steps=_REUSE_STEPS if self.partitioned or self.swims_rigidly
+                               else 8)
         # The next coupled step, begun at the end of the last one (_start_coupled_step).
         self._started: _StartedStep | None = None
 
@@ -275,7 +282,7 @@ class Simulation:
                                      el_forces, el_moments)
             answer = surge_answer(swimmer, speed, float(force[0]), surge, dt)
             r = np.append(r, (answer - speed) / self.speed_scale)
-            return r, (body, pose, sol, new, SurgeState(speed, surge.speed, rate))
+            return r, (body, pose, sol, new, SurgeState(speed, surge.speed, rate, surge.rate))
 
         out = self.coupler.solve(evaluate, x0, step=n, time=t)
         body, pose, sol, new, surged = out.payload

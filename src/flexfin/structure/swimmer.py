@@ -58,6 +58,16 @@ class Swimmer:
     wetted_length: float
     body_length: float
     viscosity: float | None
+    # The fluid's added mass in surge, estimated as an ellipse's of the
+    # section's chord and thickness, rho pi (t/2)^2 [kg/m]: only the Newton
+    # update's slope uses it (the pressure carries the true one).
+    surge_added_mass: float = 0.0
+
+    @property
+    def reaction_mass(self) -> float:
+        """m_r: how much F_x falls per unit dU/dt [kg/m], the foil's mass
+        and the estimate of the added mass in surge."""
+        return self.foil_mass + self.surge_added_mass
 
     @classmethod
     def of_case(cls, case, foil_mass: float) -> Swimmer:
@@ -66,7 +76,8 @@ class Swimmer:
                    density=fluid.density, drag_law=swim.drag,
                    drag_coefficient=swim.drag_coefficient or 0.0,
                    wetted_length=(swim.wetted_area_ratio or 0.0) * chord,
-                   body_length=swim.body_length or 0.0, viscosity=fluid.viscosity)
+                   body_length=swim.body_length or 0.0, viscosity=fluid.viscosity,
+                   surge_added_mass=fluid.density * math.pi * (0.5 * case.foil.thickness * chord)**2)
 
     def drag(self, speed: float) -> float:
         """D(U) [N/m], opposing the swimming direction (for U >= 0)."""
@@ -93,11 +104,13 @@ class Swimmer:
 @dataclass(frozen=True)
 class SurgeState:
     """The swimming speed at one step and the one before [m/s], and its
-    rate dU/dt [m/s^2] (the backward difference the step used)."""
+    rate dU/dt at this step and the one before [m/s^2] (the backward
+    differences the steps used)."""
 
     speed: float
     previous: float | None
     rate: float
+    previous_rate: float = 0.0
 
 
 def surge_rate(speed: float, state: SurgeState, dt: float) -> float:
@@ -114,8 +127,10 @@ def rate_gain(state: SurgeState, dt: float) -> float:
 
 
 def predicted_speed(state: SurgeState, dt: float) -> float:
-    """The step's first guess of U_n: U + dt dU/dt (error O(dt^2))."""
-    return state.speed + dt * state.rate
+    """The step's first guess of U_n: U + dt U' + dt^2 U'' / 2, U'' the
+    difference of the last two rates (error O(dt^3); measured on a rigid
+    swimmer, one evaluation per step fewer than U + dt U')."""
+    return state.speed + dt * state.rate + 0.5 * dt * (state.rate - state.previous_rate)
 
 
 def surge_answer(swimmer: Swimmer, speed: float, force_x: float, state: SurgeState,
@@ -123,5 +138,6 @@ def surge_answer(swimmer: Swimmer, speed: float, force_x: float, state: SurgeSta
     """The structure's answer to an iterate U_n: the Newton update of (S1),
     U_n - R / R' (module docstring) [m/s]."""
     residual = swimmer.mass * surge_rate(speed, state, dt) - force_x + swimmer.drag(speed)
-    slope = (swimmer.mass + swimmer.foil_mass) * rate_gain(state, dt) + swimmer.drag_slope(speed)
+    slope = (swimmer.mass + swimmer.reaction_mass) * rate_gain(state, dt) \
+        + swimmer.drag_slope(speed)
     return speed - residual / slope

@@ -27,11 +27,13 @@ ONE_HINGE = [{"position": 0.4, "pi_k": 0.3}]
 
 
 def swim_case(mass=0.5, cd=0.5, sw=2.0, speed=0.1, hinges=None, panels=80, spc=40,
-              cycles=(4, 12), pitch=5.0, thickness=0.1, drag="quadratic", heave=None, **swim):
+              cycles=(4, 12), pitch=5.0, thickness=0.1, drag="quadratic", heave=None,
+              foil_density=1000.0, **swim):
     motion = {"frequency": F, "pitch_amplitude_deg": pitch}
     if heave is not None:
         motion.update(heave_amplitude=heave, heave_phase_deg=90.0)
-    d = {"fluid": {"speed": speed}, "foil": {"panels": panels, "thickness": thickness},
+    d = {"fluid": {"speed": speed},
+         "foil": {"panels": panels, "thickness": thickness, "density": foil_density},
          "motion": motion,
          "solver": {"steps_per_cycle": spc, "min_cycles": cycles[0], "max_cycles": cycles[1],
                     "coupling": "iqn"},
@@ -139,16 +141,19 @@ def test_a_swimmer_without_drag_never_settles_and_says_so():
 
 @pytest.mark.slow
 def test_the_mean_speed_does_not_depend_on_the_mass_and_the_ripple_falls_like_one_over_it():
-    """m* 2 -> 8: the mean speed within 1 %; the ripple's ratio that of the
-    inertias (m* + m_foil*), within 10 % (the ripple is the thrust's
-    fluctuation over the inertia, for a heavy swimmer)."""
-    light, heavy = (simulate(swim_case(mass=m, cd=2.0, cycles=(4, 40)), progress=False)
-                    for m in (2.0, 8.0))
+    """m* 1 -> 4: the mean speed within 1 %; the ripple's ratio that of the
+    inertias (m* + m_foil*), within 10 % (for a heavy swimmer the ripple is
+    the thrust's fluctuation over the inertia).  The heavy swimmer starts at
+    the light one's speed: its time constant m / (rho Cd S_w U) is many
+    cycles."""
+    light = simulate(swim_case(mass=1.0, cd=2.0, cycles=(4, 40)), progress=False)
+    start = light.metrics["swim_speed"]
+    heavy = simulate(swim_case(mass=4.0, cd=2.0, speed=start, cycles=(4, 40)), progress=False)
     assert light.info["periodic"] and heavy.info["periodic"]
-    assert heavy.metrics["swim_speed"] == pytest.approx(light.metrics["swim_speed"], rel=0.01)
+    assert heavy.metrics["swim_speed"] == pytest.approx(start, rel=0.01)
     foil = float(light.dataset.attrs["foil_mass"]) / (RHO * CHORD**2)
     ratio = light.metrics["swim_speed_ripple"] / heavy.metrics["swim_speed_ripple"]
-    assert ratio == pytest.approx((8.0 + foil) / (2.0 + foil), rel=0.10)
+    assert ratio == pytest.approx((4.0 + foil) / (1.0 + foil), rel=0.10)
 
 
 def _garrick_ct(k, theta0):
@@ -169,22 +174,33 @@ def _garrick_swim_k(theta0, target):
 
 @pytest.mark.slow
 def test_a_small_amplitude_plate_swims_where_garricks_thrust_meets_the_drag():
-    """A thin plate (t/c 0.02) pitched by 0.2 deg about its LE: the swimmer's
-    speed against the U at which Garrick's Ct, less the panel section's
-    steady drag Cd_disc (the panel method's thrust carries -Cd_disc;
-    flexfin.results.metrics.corrected_thrust), equals Cd S_w / c; within 3 %."""
-    theta0 = math.radians(0.2)
-    panels = 300
-    k_target = 2.0
+    """A thin plate (t/c 0.02) pitched by 0.2 deg about its LE, drag set so
+    that Garrick's Ct less the panel section's steady drag Cd_disc (the
+    panel method's thrust carries -Cd_disc;
+    flexfin.results.metrics.corrected_thrust) equals Cd S_w / c at k = 2.
+    At this thrust the swimmer's time constant M / (rho Cd S_w U) is ~30
+    cycles even at the lightest mass, so its equilibrium speed is found from
+    its own dynamics: two swimmers started 4 % above and below Garrick's
+    speed; their mean acceleration over the last two of four cycles,
+    interpolated to zero, within 3 % of Garrick's speed."""
+    theta0, panels = math.radians(0.2), 300
     cd_disc = steady_drag_coefficient("teardrop", 0.02, panels)
-    sw = 1.0
-    cd = (_garrick_ct(k_target, theta0) - cd_disc) / sw
-    k = _garrick_swim_k(theta0, cd * sw + cd_disc)
-    expected = F * CHORD / k
-    case = swim_case(mass=0.5, cd=cd, sw=sw, speed=expected, panels=panels, spc=100,
-                     cycles=(4, 20), pitch=0.2, thickness=0.02)
-    free = simulate(case, progress=False)
-    assert free.metrics["swim_speed"] == pytest.approx(expected, rel=0.03)
+    cd = _garrick_ct(2.0, theta0) - cd_disc  # S_w / c = 1
+    expected = F * CHORD / _garrick_swim_k(theta0, cd + cd_disc)
+    rows = []
+    for start in (0.96 * expected, 1.04 * expected):
+        case = swim_case(mass=0.01, cd=cd, sw=1.0, speed=start, panels=panels, spc=100,
+                         cycles=(4, 4), pitch=0.2, thickness=0.02, foil_density=10.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotPeriodicWarning)
+            u = simulate(case, progress=False).dataset["U"].values
+        spc = 100
+        mean_rate = (np.mean(u[-spc:]) - np.mean(u[-3 * spc:-2 * spc])) / (2.0 / F)
+        rows.append((float(np.mean(u[-2 * spc:])), mean_rate))
+    (u1, a1), (u2, a2) = rows
+    assert a1 > 0.0 > a2  # below it accelerates, above it slows down
+    equilibrium = u1 - a1 * (u2 - u1) / (a2 - a1)
+    assert equilibrium == pytest.approx(expected, rel=0.03)
 
 
 @pytest.mark.slow

@@ -67,8 +67,9 @@ def check_linearizable(case) -> None:
     """Refuse, with a one-line reason, a case whose small-amplitude limit
     about the undeflected foil at rest is not what it describes.
 
-    The case model has no mean pitch, camber or free swimming today; these
-    checks read such keys defensively so that a later case model cannot slip
+    A free swimmer ([swim]) is refused: the linear model holds U fixed.
+    The case model has no mean pitch or camber today; these checks read
+    such keys defensively so that a later case model cannot slip
     them past the linear solver.  A free wake is accepted: the linear model
     always uses the planar wake (docs/linear.md)."""
     motion = case.motion
@@ -79,6 +80,10 @@ def check_linearizable(case) -> None:
                 f"motion.{key}", value,
                 "the linear model linearizes about the undeflected foil at zero mean incidence; "
                 "a mean offset is not representable")
+    if getattr(case, "swim", None) is not None:
+        raise NotLinearizableError(
+            "swim", "[swim]",
+            "the linear model holds the speed fixed; a free swimmer runs in the time domain")
     for key in ("free_swimming", "free"):
         if getattr(motion, key, False):
             raise NotLinearizableError(

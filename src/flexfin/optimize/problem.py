@@ -248,9 +248,22 @@ def build_problem(spec: OptimizeSpec, source: str, base_dir: Path) -> Problem:
         goal, senses = (objective.maximize,), (+1,)
     else:
         goal, senses = (objective.minimize,), (-1,)
+    _swimming_metrics_need_a_swimmer(base, goal, objective.parsed_constraints, source)
     return Problem(spec=spec, source=source, base=base, variables=variables,
                    constraints=objective.parsed_constraints, goal=goal, senses=senses,
                    model=model)
+
+
+def _swimming_metrics_need_a_swimmer(base, goal, constraints, source: str) -> None:
+    """A free swimmer's metric (``swim_speed``, ``cost_of_transport``, ...)
+    as a goal or constraint needs a base case with [swim]."""
+    from flexfin.results.metrics import SWIM_KEYS
+
+    named = list(goal) + [c.metric for c in constraints]
+    wanted = [m for m in named if m in SWIM_KEYS]
+    if wanted and getattr(base, "swim", None) is None:
+        raise _fail(source, "objective", f"{wanted[0]} is a free swimmer's metric: the base "
+                    "case needs a [swim] table")
 
 
 def passive_mass_ratio(case) -> float:

@@ -30,6 +30,7 @@ from flexfin.case.tomlmodel import (
     unknown_key,
 )
 from flexfin.errors import FlexfinError
+from flexfin.results.metrics import SWIM_KEYS
 from flexfin.results.result import CORRECTED_KEYS, INFO_KEYS, METRIC_KEYS
 from flexfin.sweep.spec import base_file_or_table
 
@@ -37,9 +38,10 @@ __all__ = ["OptimizeError", "OBJECTIVE_METRICS", "HISTORY_FIELDS", "RESERVED_NAM
            "reserved_name", "Constraint", "Variable", "Objective",
            "OptimizerConfig", "OptimizeSpec", "parse_spec", "read_optimize_file"]
 
-OBJECTIVE_METRICS = METRIC_KEYS + ("Cp_damping",)
+OBJECTIVE_METRICS = METRIC_KEYS + ("Cp_damping",) + SWIM_KEYS
 """Metrics an objective, a constraint or a Pareto pair may name: those both
-solvers give (docs/cases.md, "Outputs")."""
+solvers give (docs/outputs.md), and a free swimmer's (time domain, a base
+case with [swim])."""
 
 _CONSTRAINT = re.compile(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=)\s*"
                          r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*")

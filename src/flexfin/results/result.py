@@ -213,6 +213,23 @@ def last_cycles(ds: xr.Dataset, cycles: int = 1) -> slice:
 # Building the dataset of a run
 # --------------------------------------------------------------------------
 
+#: Units and long names of a free swimmer's metrics
+#: (:func:`flexfin.results.metrics.swimming`; its Ct, Cp, eta are on the
+#: mean swimming speed U_s).
+SWIM_META = {
+    "swim_speed": ("m/s", "swimming speed U_s, the mean of U(t) over the last cycle"),
+    "swim_speed_ripple": ("1", "peak-to-peak U(t) over U_s in the last cycle"),
+    "St_swim": ("1", "Strouhal number f A / U_s"),
+    "k_swim": ("1", "reduced frequency f c / U_s"),
+    "cost_of_transport": ("J/(kg m)", "mean actuator power / (M U_s), M the body's and "
+                          "the foil's mass"),
+    "cost_of_transport_star": ("1", "cost of transport over U_s^2 / c"),
+    "Cd_body": ("1", "the body's mean drag D / (rho U_s^2 c / 2)"),
+    "Cp_wake": ("1", "power left in the wake, mean(P_fluid - U T) / (rho U_s^3 c / 2)"),
+    "Cp_drag": ("1", "power the body's drag takes, mean(D U) / (rho U_s^3 c / 2)"),
+    "Re_swim": ("1", "Reynolds number U_s c / nu"),
+}
+
 _METRIC_META = {
     "Ct": ("1", "thrust coefficient T / (rho U^2 c / 2)"),
     "Cp": ("1", "power coefficient, the paper's P (fluid moment about the LE x LE rate)"),
@@ -230,6 +247,7 @@ _METRIC_META = {
     "Ct_corrected": ("1", "Ct + Cd_discretization: the thrust with the section's steady "
                           "panel drag at rest added back"),
     "eta_corrected": ("1", "Ct_corrected / Cp"),
+    **SWIM_META,
 }
 
 

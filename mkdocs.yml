@@ -54,6 +54,7 @@ nav:
       - Outputs: outputs.md
       - Sweep files and folders: sweeps.md
       - Sweeps on a cluster: cluster.md
+      - Free swimming: swimming.md
       - The linear model: linear.md
       - Optimization: optimize.md
       - Plotting: plotting.md

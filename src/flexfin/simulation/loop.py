@@ -258,6 +258,11 @@ class Simulation:
 
         surge = self._surge
         swimmer = self.swimmer
+        # A rigid swimmer's body is the same at every iterate (only U moves):
+        # placed once, its wake potential summed once (unless the Kutta
+        # panel follows the trailing edge's path through the stream U).
+        fixed_body = np_ == 0 and self.kutta_direction != "path"
+        fixed_phi = frozen.potential_at(body0.colloc) if fixed_body else None
 
         def evaluate(x):
             th, dth = x[:np_], x[np_:2 * np_] / dt
@@ -267,7 +272,10 @@ class Simulation:
                 rate = surge_rate(speed, surge, dt)
                 self.fluid.freestream = np.array([speed, 0.0])
                 pushed, step_driven = self._in_inertial_frame(pose, driven, surge.rate, rate)
-            body, _, sol = self._flow_at(t, wake, history, (th, dth), pose, frozen)
+            if fixed_body:
+                body, sol = body0, self.fluid.solve(body0, wake, fixed_phi, history)
+            else:
+                body, _, sol = self._flow_at(t, wake, history, (th, dth), pose, frozen)
             q, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
             if np_:
                 acc_end = None if added is None else model.reference_acceleration(n, dth, prev, dt)

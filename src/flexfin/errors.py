@@ -217,9 +217,17 @@ class NotPeriodicWarning(FlexfinWarning):
     its metrics are of the last cycle, not of the periodic state."""
 
 
-def not_periodic_message(max_cycles: int, tolerance: float) -> str:
+def not_periodic_message(max_cycles: int, tolerance: float, swimmer: str | None = None) -> str:
     """The one line that a :class:`NotPeriodicWarning` and ``flexfin run``
-    give for a run that reached ``max_cycles`` unsettled."""
-    return (f"not periodic: the run reached max_cycles = {max_cycles} before Ct and Cp "
+    give for a run that reached ``max_cycles`` unsettled; ``swimmer``: a
+    free swimmer's drag law (its speed must settle too)."""
+    what = "Ct and Cp" if swimmer is None else "Ct, Cp and the swimming speed"
+    tail = ""
+    if swimmer == "none":
+        tail = ' (swim.drag = "none": nothing balances the thrust, the speed grows every cycle)'
+    elif swimmer is not None:
+        tail = (" (a swimmer settles with the time constant M / (dD/dU), many cycles for a "
+                "heavy one: start it near its speed with fluid.speed, or raise max_cycles)")
+    return (f"not periodic: the run reached max_cycles = {max_cycles} before {what} "
             f"changed by less than periodic_tolerance = {tolerance:g} from one cycle to the "
-            "next; the metrics are of its last cycle")
+            f"next; the metrics are of its last cycle{tail}")

@@ -130,7 +130,7 @@ def test_a_swimmer_without_drag_never_settles_and_says_so():
     """drag = "none": nothing balances the thrust, U grows every cycle; the
     run stops at max_cycles with a NotPeriodicWarning, every number finite."""
     case = swim_case(drag="none", cycles=(3, 3))
-    with pytest.warns(NotPeriodicWarning):
+    with pytest.warns(NotPeriodicWarning, match="nothing balances the thrust"):
         result = simulate(case, progress=False)
     u = result.dataset["U"].values
     cycle_means = u.reshape(3, -1).mean(axis=1)

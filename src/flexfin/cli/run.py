@@ -100,8 +100,9 @@ def run(
     summary, undefined = printed_summary(result.summary())
     messages = [f"{key}: {why}" for key, why in undefined.items()]
     if result.info.get("periodic") is False:
-        messages.append(not_periodic_message(the_case.solver.max_cycles,
-                                             the_case.solver.periodic_tolerance))
+        messages.append(not_periodic_message(
+            the_case.solver.max_cycles, the_case.solver.periodic_tolerance,
+            the_case.swim.drag if the_case.swim is not None else None))
         if not quiet:
             typer.echo(f"warning: {messages[-1]}", err=True)
     drag_warning = discretization_warning(result)

@@ -700,6 +700,7 @@ def simulate(case, progress: bool | None = None,
         import warnings
 
         warnings.warn(NotPeriodicWarning(not_periodic_message(
-            case.solver.max_cycles, case.solver.periodic_tolerance)), stacklevel=2)
+            case.solver.max_cycles, case.solver.periodic_tolerance,
+            case.swim.drag if case.swim is not None else None)), stacklevel=2)
     return result
 

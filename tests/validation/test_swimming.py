@@ -250,3 +250,26 @@ def test_the_laminar_law_is_blasius_on_the_wetted_length():
     expected = 0.5 * RHO * u * u * 3.0 * CHORD * 1.328 / math.sqrt(u * 0.4 / 1e-6)
     assert law.drag(u) == pytest.approx(expected, rel=1e-12)
     assert law.drag_slope(u) == pytest.approx(1.5 * expected / u, rel=1e-12)
+
+
+@pytest.mark.parametrize("chain", ["two hinges", "graded plate"])
+def test_a_light_swimmer_at_the_softest_springs_stays_smooth(chain):
+    """m* = 0.05 with the paper's softest flexibility (two hinges at
+    Pi_k = 1) and a soft graded plate ([beam], S = 20, the added-mass
+    partition): finite, and U(t) without a step-to-step sawtooth: over the
+    last cycle its second difference changes sign at most 8 times (a smooth
+    ripple at 2 f: 4; a sawtooth: every step).  Measured at 100 panels, 60
+    steps, 10 cycles: stable, energy balanced to 0.07 % and 1.9 %."""
+    extra = ({"hinge": [{"position": 0.33, "pi_k": 1.0}, {"position": 0.67, "pi_k": 1.0}]}
+             if chain == "two hinges" else
+             {"beam": {"start": 0.0, "hinges": 8, "spacing": "cosine", "S": 20.0,
+                       "profile": "power", "exponent": 2.0, "mass_ratio": 1.0}})
+    d = swim_case(mass=0.05, speed=0.1, cycles=(3, 3)).to_dict()
+    d.update(extra)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NotPeriodicWarning)
+        result = simulate(case_from_dict(d), progress=False)
+    u = result.dataset["U"].values[-40:]
+    assert np.all(np.isfinite(result.dataset["U"].values))
+    curvature = np.diff(u, 2)
+    assert np.count_nonzero(np.diff(np.sign(curvature))) <= 8

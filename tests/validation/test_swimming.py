@@ -273,3 +273,15 @@ def test_a_light_swimmer_at_the_softest_springs_stays_smooth(chain):
     assert np.all(np.isfinite(result.dataset["U"].values))
     curvature = np.diff(u, 2)
     assert np.count_nonzero(np.diff(np.sign(curvature))) <= 8
+
+
+def test_the_sections_surge_added_mass_is_of_an_ellipses_order_and_panel_converged():
+    """m_a / (rho c^2) of the teardrop from two flow solves: between 1 and 2
+    ellipses' rho pi (t/2)^2 (measured 1.38 at t/c 0.1, 1.75 at 0.02: the
+    round nose), the same at 150 and 300 panels within 0.1 %."""
+    from flexfin.fluid.discretization import surge_added_mass
+
+    for thickness in (0.1, 0.02):
+        coarse, fine = (surge_added_mass("teardrop", thickness, n) for n in (150, 300))
+        assert coarse == pytest.approx(fine, rel=1e-3)
+        assert 1.0 < fine / (math.pi * (thickness / 2) ** 2) < 2.0

@@ -115,6 +115,44 @@ def steady_drag_coefficient(section: str, thickness: float, panels: int,
     return float(solution.force[0] / 0.5)
 
 
+@lru_cache(maxsize=256)
+def surge_added_mass(section: str, thickness: float, panels: int,
+                     collocation_shift: float = 0.01) -> float:
+    """The fluid's added mass in surge of the rigid section at zero
+    incidence, m_a / (rho c^2) (dimensionless): the x-force per unit
+    acceleration of the stream past the section at rest, from two flow
+    solves (steady, and one step into a stream accelerated at a = 1 with
+    the same history), F_x(a) - F_x(0) = m_a a.
+
+    Measured (150 and 300 panels alike to 3e-4): teardrop t/c 0.1: 0.0108,
+    0.05: 0.0030, 0.02: 0.00055, i.e. 1.38, 1.52, 1.75 times an ellipse's
+    rho pi (t/2)^2 (the teardrop's round nose carries more).  A free
+    swimmer's Newton update uses it (flexfin.structure.swimmer); the
+    pressure itself carries the true added mass."""
+    from flexfin.fluid.panel_method import PanelMethod
+    from flexfin.fluid.surface_flow import PotentialHistory
+    from flexfin.fluid.wake import Wake
+    from flexfin.foil.body import body_state, make_layout
+    from flexfin.foil.geometry import build_foil
+
+    geometry = build_foil(1.0, section, thickness, panels, ())
+    body = body_state(make_layout(geometry, collocation_shift), np.zeros(2), np.zeros(2),
+                      np.zeros(1), np.zeros(1))
+    wake = Wake.start(3, body.te + np.array([1e4, 0.0]), body.te)
+    dt, acceleration = 1e-3, 1.0
+
+    def force_x(speeds):
+        method, history = PanelMethod(geometry, density=1.0, speed=speeds[0]), PotentialHistory(dt)
+        for speed in speeds:
+            method.freestream = np.array([speed, 0.0])
+            solution = method.solve(body, wake, np.zeros(panels), history)
+            history.push(solution.mu)
+        return float(solution.force[0])
+
+    before = 1.0 - acceleration * dt
+    return (force_x([before, before, 1.0]) - force_x([1.0, 1.0, 1.0])) / acceleration
+
+
 def thrust_scale(case) -> float:
     """max(|Ct|, 0.05 Cp) of Garrick's rigid plate at the case's kinematics
     (dimensionless): the size of thrust the discretization must resolve."""

@@ -26,7 +26,11 @@ from flexfin.errors import (
     SimulationError,
     not_periodic_message,
 )
-from flexfin.fluid.discretization import panel_error_estimates, steady_drag_coefficient
+from flexfin.fluid.discretization import (
+    panel_error_estimates,
+    steady_drag_coefficient,
+    surge_added_mass,
+)
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.near_wake import FrozenWake
 from flexfin.fluid.panel_method import PanelMethod
@@ -134,8 +138,12 @@ class Simulation:
         self.partitioned = body.partitioned
         # A free swimmer ([swim]): the speed U(t) joins each step's coupled
         # unknowns, scaled by f c (structure/swimmer.py); None: U held.
-        self.swimmer = (Swimmer.of_case(case, float(np.sum(body.chain.mass)))
-                        if case.swim is not None else None)
+        self.swimmer = None
+        if case.swim is not None:
+            added = surge_added_mass(foil.section, foil.thickness, body.geometry.n_panels,
+                                     solver.collocation_shift)
+            self.swimmer = Swimmer.of_case(case, float(np.sum(body.chain.mass)),
+                                           added * case.fluid.density * foil.chord**2)
         self.speed_scale = self.frequency * foil.chord
         self._surge: SurgeState | None = None
         # A rigid swimmer's one unknown, U, has a contracting map (the Newton

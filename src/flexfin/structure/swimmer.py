@@ -23,8 +23,8 @@ then BDF2, as the fluid's d mu / dt), so (S1) at the step's end is one
 equation in U_n, R(U_n) = m U'(U_n) - F_x(U_n) + D(U_n) = 0, solved with
 the hinges by the coupler: the structure's answer to an iterate U_n is the
 Newton update U_n - R / R', R' = (m + m_r) (dU'/dU_n) + D'(U_n), m_r the
-foil's mass (F_x's reaction to dU/dt, known exactly but for the small
-added mass in surge, which the iteration takes up).
+foil's mass and the section's added mass in surge (F_x's reaction to
+dU/dt), which misses only the thrust's own dT/dU.
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ class Swimmer:
     wetted_length: float
     body_length: float
     viscosity: float | None
-    # The fluid's added mass in surge, estimated as an ellipse's of the
-    # section's chord and thickness, rho pi (t/2)^2 [kg/m]: only the Newton
+    # The fluid's added mass in surge of the section [kg/m]
+    # (flexfin.fluid.discretization.surge_added_mass): only the Newton
     # update's slope uses it (the pressure carries the true one).
     surge_added_mass: float = 0.0
 
@@ -70,14 +70,16 @@ class Swimmer:
         return self.foil_mass + self.surge_added_mass
 
     @classmethod
-    def of_case(cls, case, foil_mass: float) -> Swimmer:
+    def of_case(cls, case, foil_mass: float, surge_added_mass: float = 0.0) -> Swimmer:
+        """The case's [swim] body; ``foil_mass`` and ``surge_added_mass``
+        [kg/m] as for the fields."""
         swim, fluid, chord = case.swim, case.fluid, case.foil.chord
         return cls(mass=swim.mass_ratio * fluid.density * chord**2, foil_mass=foil_mass,
                    density=fluid.density, drag_law=swim.drag,
                    drag_coefficient=swim.drag_coefficient or 0.0,
                    wetted_length=(swim.wetted_area_ratio or 0.0) * chord,
                    body_length=swim.body_length or 0.0, viscosity=fluid.viscosity,
-                   surge_added_mass=fluid.density * math.pi * (0.5 * case.foil.thickness * chord)**2)
+                   surge_added_mass=surge_added_mass)
 
     def drag(self, speed: float) -> float:
         """D(U) [N/m], opposing the swimming direction (for U >= 0)."""

@@ -9,6 +9,7 @@ of a heavy swimmer (small ripple) is where a foil held at that speed makes
 a mean thrust equal to the drag law.
 """
 
+import json
 import math
 import warnings
 
@@ -285,3 +286,31 @@ def test_the_sections_surge_added_mass_is_of_an_ellipses_order_and_panel_converg
         coarse, fine = (surge_added_mass("teardrop", thickness, n) for n in (150, 300))
         assert coarse == pytest.approx(fine, rel=1e-3)
         assert 1.0 < fine / (math.pi * (thickness / 2) ** 2) < 2.0
+
+
+def test_optimize_maximizes_the_swimming_speed_of_a_free_swimmer(tmp_path):
+    """`maximize = "swim_speed"` over the hinge's Pi_k of the free-swimming
+    example (coarse runs, one population): the best design's swim_speed is
+    the largest of those evaluated; a base without [swim] is refused in one
+    line naming the metric."""
+    from pathlib import Path
+
+    from flexfin.optimize import OptimizeError, optimize
+
+    base = str(Path(__file__).resolve().parents[2] / "examples" / "swim_one_hinge.toml")
+    spec = {"name": "s", "base": base,
+            "set": {"foil": {"panels": 40},
+                    "solver": {"steps_per_cycle": 20, "max_cycles": 2, "min_cycles": 2}},
+            "variable": [{"name": "pi_k", "key": "hinge[0].pi_k", "min": 0.05, "max": 1.0}],
+            "objective": {"maximize": "swim_speed"},
+            "optimizer": {"model": "nonlinear", "budget": 10, "seed": 1}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ds = optimize(spec, tmp_path / "o", workers=0, figures=False)
+    speeds = ds["swim_speed"].values
+    assert np.all(np.isfinite(speeds)) and speeds.size >= 4
+    best = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert best["best"]["metrics"]["swim_speed"] == pytest.approx(float(np.nanmax(speeds)))
+    held = dict(spec, base=str(Path(base).parent / "one_hinge.toml"))
+    with pytest.raises(OptimizeError, match="swim_speed is a free swimmer's metric"):
+        optimize(held, tmp_path / "p", workers=0, figures=False)

@@ -59,7 +59,7 @@ def test_surface_operator_is_the_time_domain_surface_derivative():
 def test_linear_structure_is_the_chain_at_rest(hinges):
     case = small_case(hinges)
     model = build_model(case)
-    chain = Simulation(case).chain
+    chain = Simulation(case).body.chain
     mass = chain.mass_matrix(np.zeros(chain.lengths.size))
     assert np.allclose(model.structure.mass[:, 1:], mass, rtol=1e-9, atol=0)
     assert np.allclose(model.structure.stiffness_matrix()[:, 1:], chain.stiffness_matrix(),
@@ -70,7 +70,7 @@ def test_linear_structure_is_the_chain_at_rest(hinges):
 def test_vacuum_modes_are_the_chains_own_frequencies(hinges):
     case = small_case(hinges)
     found = modes(case, vacuum=True)
-    expected = Simulation(case).chain.vacuum_frequencies()
+    expected = Simulation(case).body.chain.vacuum_frequencies()
     got = [m.natural_frequency for m in found.modes]
     assert got == pytest.approx(list(expected), rel=1e-9)
 

@@ -151,7 +151,7 @@ def beam_chain(hinges, mass_ratio=1.0, spacing="cosine"):
     beam = {"S": 60.0, "hinges": hinges, "spacing": spacing}
     if mass_ratio is not None:
         beam["mass_ratio"] = mass_ratio
-    return Simulation(case_from_dict({"beam": beam})).chain
+    return Simulation(case_from_dict({"beam": beam})).body.chain
 
 
 def one_step(chain, solver_kernel, limit, state, dt=1e-3, substeps=100, seed=0):

@@ -94,7 +94,7 @@ def spring_plate_reference(case, stiffness, chain):
 
 def compare_spring_plate(case, pi_k, tol):
     ds = linear_map(case, pi_k=pi_k)
-    chain = Simulation(case).chain  # the same make_chain the linear model uses
+    chain = Simulation(case).body.chain  # the same make_chain the linear model uses
     for i, p in enumerate(pi_k):
         k = stiffness_from_pi_k(p, 0.0, density=RHO, chord=CHORD, frequency=case.motion.frequency)
         ref = spring_plate_reference(case, k, chain)
@@ -129,7 +129,7 @@ def test_spring_plate_resonance_falls_where_theory_puts_it():
     case = spring_plate_case()
     pi_k = np.geomspace(0.25, 0.45, 201)
     bem = pi_k[np.argmax(linear_map(case, pi_k=pi_k).A_star.values[:, 0])]
-    chain = Simulation(case).chain
+    chain = Simulation(case).body.chain
     ks = stiffness_from_pi_k(pi_k, 0.0, density=RHO, chord=CHORD, frequency=case.motion.frequency)
     ref = spring_plate_reference(case, ks, chain)
     assert bem == pytest.approx(pi_k[np.argmax(ref.A_star)], rel=0.02)

@@ -182,12 +182,28 @@ class Case(_Config):
 
     # -- conversions -------------------------------------------------------
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict, as in a case file (unset optional keys left out)."""
+    @property
+    def speed_given(self) -> bool:
+        """Whether ``fluid.speed`` was set (by the case file, a dict or an
+        update) rather than taken from its default.  A free swimmer whose
+        case does not give it starts at the linear model's swimming speed
+        (``flexfin.linear.swim_start``); :meth:`to_dict`, :meth:`to_toml` and
+        :meth:`with_updates` keep the difference."""
+        return "speed" in self.fluid.model_fields_set
+
+    def _plain(self, *, drop_default_speed: bool) -> dict[str, Any]:
         data = self.model_dump(mode="python", exclude_none=True)
         if not data["hinge"]:
             del data["hinge"]
+        if drop_default_speed and not self.speed_given:
+            del data["fluid"]["speed"]
         return data
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict, as in a case file (unset optional keys left
+        out, and a free swimmer's ``fluid.speed`` where the case did not give
+        it: see :attr:`speed_given`)."""
+        return self._plain(drop_default_speed=self.swim is not None)
 
     def to_toml(self) -> str:
         """The case as TOML text; ``load_case`` of it gives an equal case.
@@ -212,7 +228,8 @@ class Case(_Config):
         name without ``foil.thickness`` takes the section's thickness. A
         value of None removes an optional key. Unknown paths raise CaseError.
         """
-        data = self.to_dict()
+        # A default speed stays a default (speed_given), with or without [swim].
+        data = self._plain(drop_default_speed=True)
         apply_updates(data, dict(updates), Case)
         if "hinge" in updates and data.get("beam") is not None:
             # hinge = [] passes the "[[hinge]] or [beam]" check, yet the case

@@ -27,18 +27,25 @@ from flexfin.errors import CaseError
 
 
 def _linear_result_or_exit(case):
+    """The harmonic solution of a held foil, or for a [swim] case the
+    swimmer at its linear speed (flexfin.linear.linear_swim)."""
     import warnings
 
     from flexfin.errors import LinearRangeWarning
-    from flexfin.linear import solve_linear
+    from flexfin.linear import linear_swim, solve_linear
 
     try:
         # The command prints result.warnings itself: not the Python warning too.
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearRangeWarning)
-            return solve_linear(case)
+            return linear_swim(case) if case.swim is not None else solve_linear(case)
     except CaseError as err:  # NotLinearizableError: a case the model cannot represent
         fail(str(err), EXIT_CASE)
+
+
+#: What the table says of a swimmer's linear result.
+SWIM_NOTE = ("swim_speed is where the linear model's mean thrust equals the drag law, the foil "
+             "held at U_s; every coefficient is on U_s (docs/swimming.md).")
 
 
 @app.command()
@@ -58,7 +65,11 @@ def linear(
     frequency, with the same panels and structure as `flexfin run` and a
     planar wake; the metrics have `flexfin run`'s names (second-order cycle
     means), plus each hinge's deflection amplitude [deg] and phase against
-    the drive [deg]. A case the model cannot represent exits 2. Beyond
+    the drive [deg]. A free swimmer ([swim]) is solved at the speed U_s
+    where the linear mean thrust equals its drag, with its metrics
+    (swim_speed, cost_of_transport, ...; swim_speed_ripple is n/a: second
+    order). A case the model cannot represent, or a swimmer with no such
+    speed, exits 2. Beyond
     St = 0.06 or a hinge amplitude of 5 deg the linear Ct is more than 10%
     off the time domain's: the table and --json's "warnings" say so.
     """
@@ -70,6 +81,9 @@ def linear(
         if not quiet:
             typer.echo(f"result written to {output}", err=True)
     summary, undefined = printed_summary(dict(result.metrics))
+    swimmer = the_case.swim is not None
+    if swimmer:  # a metric the linear model does not define: its own reason
+        undefined.update({k: why for k, why in result.undefined.items() if k in undefined})
     for i, hinge in enumerate(result.hinges):
         summary[f"hinge{i}_amplitude_deg"] = json_number(hinge.amplitude_deg)
         summary[f"hinge{i}_phase_deg"] = json_number(hinge.phase_deg)
@@ -77,7 +91,7 @@ def linear(
     if as_json:
         emit_json({**summary, "warnings": notes})
     elif not quiet:
-        print_table(summary, undefined)
+        print_table(summary, undefined, (SWIM_NOTE,) if swimmer else ())
         for message in result.warnings:  # part of the table: out of range is its meaning
             typer.echo(textwrap.fill(message, 100, initial_indent="warning: ",
                                      subsequent_indent="         ", break_on_hyphens=False))

@@ -53,9 +53,18 @@ def run(
     A metric that is undefined or meaningless (not finite; an efficiency
     from an input power <= 0 or above 1 in magnitude) is printed as
     "n/a (reason)" in the table and as null in the JSON object, whose
-    "warnings" list names each with its reason.
+    "warnings" list names each with its reason. A free swimmer ([swim])
+    whose case does not give fluid.speed starts at the linear model's
+    swimming speed (f c where it has none), said in a note.
     """
     the_case = load_case_or_exit(case, require_motion=True)
+    if the_case.swim is not None and not the_case.speed_given:
+        # A swimmer without fluid.speed starts at the linear model's speed
+        # (flexfin.linear.swim_start; f c where it has none): one note on stderr.
+        from flexfin.linear import swim_start
+
+        the_case = swim_start(the_case, report=None if quiet else
+                              (lambda line: typer.echo(f"note: {line}", err=True)))
     # The files are checked before the run, which may take minutes.
     check_output_file(output, "-o/--output", NETCDF_SUFFIXES, "the result is NetCDF")
     if figure is not None:

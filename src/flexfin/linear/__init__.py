@@ -10,19 +10,22 @@ Public API::
                     reduced_frequency=np.linspace(0.5, 5, 200))
     ms = modes(case)                    # ModeSet: .modes, .resonant_pi_k, .as_dict()
     f1 = first_coupled_mode(build_model(case)).natural_frequency   # [Hz]
+    sw = linear_swim(swim_case)         # LinearSwim: .speed (U_s), .metrics, .result
+    started = swim_start(swim_case)     # fluid.speed = U_s where the case did not give it
 
 Modules: ``model`` (base flow, sensitivities, structure), ``wake`` (planar
 wake), ``fluid`` (first-order flow per frequency), ``response`` (coupling,
 second-order means, LinearResult), ``maps``, ``modal`` (modes), ``reference``
-(thin-plate LE-spring theory).
+(thin-plate LE-spring theory), ``swim`` (a free swimmer's small-amplitude speed).
 """
 
 from flexfin.linear.maps import linear_map, linear_metrics, linear_sweep
 from flexfin.linear.modal import Mode, ModeSet, first_coupled_mode, modes
 from flexfin.linear.model import LinearModel, NotLinearizableError, build_model, check_linearizable
 from flexfin.linear.response import LINEAR_METRIC_KEYS, HingeResponse, LinearResult, solve_linear
+from flexfin.linear.swim import LinearSwim, NoSwimSpeedError, linear_swim, swim_start
 
 __all__ = ["LinearModel", "NotLinearizableError", "build_model", "check_linearizable",
            "LINEAR_METRIC_KEYS", "HingeResponse", "LinearResult", "solve_linear",
            "linear_map", "linear_metrics", "linear_sweep", "Mode", "ModeSet", "modes",
-           "first_coupled_mode"]
+           "first_coupled_mode", "LinearSwim", "NoSwimSpeedError", "linear_swim", "swim_start"]

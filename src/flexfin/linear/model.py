@@ -36,7 +36,7 @@ derivation that could drift from it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -67,7 +67,9 @@ def check_linearizable(case) -> None:
     """Refuse, with a one-line reason, a case whose small-amplitude limit
     about the undeflected foil at rest is not what it describes.
 
-    A free swimmer ([swim]) is refused: the linear model holds U fixed.
+    A free swimmer ([swim]) is refused: the harmonic solution holds U
+    fixed (:func:`flexfin.linear.swim.linear_swim` finds the swimmer's
+    speed and solves the foil held there).
     The case model has no mean pitch or camber today; these checks read
     such keys defensively so that a later case model cannot slip
     them past the linear solver.  A free wake is accepted: the linear model
@@ -83,7 +85,8 @@ def check_linearizable(case) -> None:
     if getattr(case, "swim", None) is not None:
         raise NotLinearizableError(
             "swim", "[swim]",
-            "the linear model holds the speed fixed; a free swimmer runs in the time domain")
+            "the harmonic solution holds the speed fixed; a free swimmer's speed is "
+            "flexfin.linear.linear_swim's (flexfin linear)")
     for key in ("free_swimming", "free"):
         if getattr(motion, key, False):
             raise NotLinearizableError(
@@ -224,6 +227,35 @@ class LinearModel:
     def te_row(self) -> np.ndarray:
         """Trailing-edge heave per unit g (chain kinematics: y_LE + sum L_e theta_e)."""
         return self.sens.te_y
+
+    def at_speed(self, speed: float, case=None) -> LinearModel:
+        r"""The same model in a stream of ``speed`` [m/s]: the same panels, LU
+        factors, chain and wake geometry, every steady quantity rescaled.
+
+        Potential flow about a fixed body is linear in U: with s = U' / U,
+        sigma_0, mu_0, grad phi_0 and d(D mu_0 + S sigma_0)/dg scale by s,
+        p_0, the steady panel forces and their loads on the moving arms by
+        s^2, and the convected wake's transit times tau(x) = int dx / u_0 by
+        1/s.  So the result equals :func:`build_model` of the case held at
+        ``speed`` whose wake panels resolve the same reduced frequencies
+        (``max_frequency`` scaled by s), to rounding (a unit test checks it),
+        at the cost of a few array products instead of a build: what a
+        search over the speed at fixed frequency (a free swimmer's,
+        :mod:`flexfin.linear.swim`) needs.  ``case``: the held case the new
+        model stands for (default: this model's)."""
+        if not speed > 0.0:
+            raise ValueError(f"speed must be > 0 (m/s), got {speed!r}")
+        s = speed / self.speed
+        b, g = self.base, self.sens
+        base = BaseFlow(mu=s * b.mu, sigma=s * b.sigma, dmu_ds=s * b.dmu_ds, grad=s * b.grad,
+                        velocity=s * b.velocity, pressure=s * s * b.pressure,
+                        panel_force=s * s * b.panel_force)
+        sens = replace(g, influence=s * g.influence, dmu_ds=s * g.dmu_ds, loads=s * s * g.loads)
+        wake = self.wake
+        wake = (replace(wake, speed=speed, tau=wake.tau / s) if hasattr(wake, "tau")
+                else replace(wake, speed=speed))
+        return replace(self, case=self.case if case is None else case, speed=speed, base=base,
+                       sens=sens, wake=wake)
 
 
 @dataclass(frozen=True)

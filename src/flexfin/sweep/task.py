@@ -123,6 +123,12 @@ def run_case_task(task: Task, stage: str | None = None) -> dict[str, Any]:
             # No per-case bar: drawn by a worker on the sweep's terminal it
             # would overwrite the sweep's own bar (sweep/progress.py).
             runner = functools.partial(simulate, progress=False)
+            if case.swim is not None and not case.speed_given:
+                from flexfin.linear import swim_start
+
+                # A swimmer without fluid.speed starts at the linear model's
+                # speed (or at f c where it has none); the file's start_speed says which.
+                case = swim_start(case)
         # The sweep's Dataset holds `periodic` per case; a warning printed by
         # a worker would only break the sweep's progress bar.
         with warnings.catch_warnings():

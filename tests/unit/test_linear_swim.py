@@ -60,15 +60,19 @@ def quiet_swim(case, **kw):
         return linear_swim(case, **kw)
 
 
+@pytest.mark.parametrize("cached", [False, True])
 @pytest.mark.parametrize("wake", ["freestream", "convected"])
-def test_the_model_at_another_speed_is_the_model_built_there(wake):
+def test_the_model_at_another_speed_is_the_model_built_there(wake, cached):
     """Potential flow about a fixed body scales with U: the model moved to
     0.37 U_0 (at_speed) gives the metrics of the model built at 0.37 U_0
     with the same wake resolution in k, to the central differences'
-    rounding (measured 2e-10)."""
+    rounding (measured 2e-10), whether its fixed parts are rescaled
+    (``cached``) or computed anew."""
     case = swimmer()
     u0 = F * CHORD
     ref = build_model(held_case(case, u0), wake=wake, max_frequency=10 * F)
+    if cached:
+        _ = ref.fixed_parts
     u = 0.37 * u0
     held = held_case(case, u)
     direct = build_model(held, wake=wake, max_frequency=10 * F * 0.37)
@@ -104,10 +108,20 @@ def test_the_swimmer_at_its_linear_speed_balances_thrust_and_drag():
     assert swim.result.case.swim is None and swim.result.case.fluid.speed == u
 
 
+def test_a_slow_swimmer_is_found_with_the_second_bands_model():
+    """A drag that the rigid plate's thrust meets only above k = 4 (the
+    drag wins at k = 4): the scan goes up in k, the root is solved with the
+    model whose wake resolves k <= 12, and the balance holds there."""
+    swim = quiet_swim(swimmer(hinge=False, cd=0.02))  # measured k_s = 6.58
+    assert 4.0 < swim.reduced_frequency < 12.0
+    assert swim.info["bands_built"] == 2
+    assert abs(swim.info["balance_error"]) < 1e-8
+
+
 @pytest.mark.parametrize(("kw", "path", "reason"), [
     ({"drag": "none"}, "swim.drag", "no drag balances the thrust"),
-    ({"cd": 10.0}, "swim.drag_coefficient", "the drag exceeds the linear model's mean thrust "
-                                            "at every speed"),
+    ({"cd": 10.0}, "swim.drag_coefficient",
+     "the drag exceeds the linear model's mean thrust at every speed"),
     # Heave makes thrust at every k (pitch about the LE makes drag below k ~ 0.2,
     # where a drag-free swimmer settles).
     ({"cd": 0.0, "pitch": 0.0, "heave": 0.001}, "swim.drag_coefficient",

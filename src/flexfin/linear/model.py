@@ -239,7 +239,8 @@ class LinearModel:
         1/s.  So the result equals :func:`build_model` of the case held at
         ``speed`` whose wake panels resolve the same reduced frequencies
         (``max_frequency`` scaled by s), to rounding (a unit test checks it),
-        at the cost of a few array products instead of a build: what a
+        at the cost of a few array products instead of a build (the cached
+        :attr:`fixed_parts` are rescaled too): what a
         search over the speed at fixed frequency (a free swimmer's,
         :mod:`flexfin.linear.swim`) needs.  ``case``: the held case the new
         model stands for (default: this model's)."""
@@ -254,8 +255,15 @@ class LinearModel:
         wake = self.wake
         wake = (replace(wake, speed=speed, tau=wake.tau / s) if hasattr(wake, "tau")
                 else replace(wake, speed=speed))
-        return replace(self, case=self.case if case is None else case, speed=speed, base=base,
-                       sens=sens, wake=wake)
+        moved = replace(self, case=self.case if case is None else case, speed=speed, base=base,
+                        sens=sens, wake=wake)
+        fixed = self.__dict__.get("fixed_parts")  # cached_property's slot: computed already
+        if fixed is not None:  # its pieces scale too (fixed_parts: s0, r0 ~ U; p_0 ~ U^2)
+            moved.__dict__["fixed_parts"] = FixedParts(
+                y0=s * fixed.y0, y1=fixed.y1, tangential=s * fixed.tangential,
+                p_fixed=s * s * fixed.p_fixed, p_rate=s * fixed.p_rate,
+                force_geometric=s * s * fixed.force_geometric)
+        return moved
 
 
 @dataclass(frozen=True)

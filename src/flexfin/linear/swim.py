@@ -16,13 +16,15 @@ works in the dimensionless excess
 
     e(k) = Ct_lin(k) - D(U) / (rho U^2 c / 2),
 
-positive where the thrust wins (the swimmer speeds up).
+positive where the thrust wins (the swimmer speeds up); with
+``panel_drag`` the time domain's steady panel drag Cd_disc is taken off
+Ct_lin too (:func:`linear_swim`).
 
 Reuse.  The flow about the fixed body is linear in U, so one model built
 at U_0 = f c (k = 1) serves every speed (:meth:`LinearModel.at_speed`: the
 same LU factors and wake geometry, the steady quantities rescaled); an
 evaluation of e(k) is one back-substitution at one frequency and an
-n x n solve, about a millisecond at 150 panels.  The convected wake's
+n x n solve, about 1.4 ms at 150 panels.  The convected wake's
 panels must resolve the highest k asked for, so the range
 ``REDUCED_FREQUENCY`` = [1e-3, 50] of the case limits is cut into bands
 (``BANDS``: k <= 4, 4-12, 12-50), each with its own model, built when
@@ -34,10 +36,13 @@ Root.  The scan points are k = 4 / 1.5^j below 4 and 4 x 1.5^j above it
 * e(4) > 0: down in k (up in speed) to the first point with e <= 0: the
   speed a swimmer reaches accelerating from k = 4;
 * e(4) <= 0: up in k (down in speed) to the first point with e > 0
-  (the slow swimmer's side);
+  (the slow swimmer's side); where the drag wins up to k = 50, down from
+  k = 4 for a speed range where the thrust wins and its fast end;
 
 then ``scipy.optimize.brentq`` in ln k on that bracket (relative
-tolerance 1e-10 in U), with the model of the bracket's upper band.
+tolerance 1e-10 in U), with the model of the bracket's upper band.  Every
+bracket has e > 0 on its slow side and e <= 0 on its fast side: the root
+is a stable speed (a swimmer a little slower speeds up).
 
 No root.  ``drag = "none"`` has nothing to balance the thrust; a drag
 above the linear thrust at every scanned speed, or a thrust above the drag
@@ -46,8 +51,11 @@ down to k = 1e-3 (U = 1000 f c), has no speed in the model's range:
 CaseError: one line naming ``swim.drag``, ``swim.drag_coefficient`` or, for
 the laminar law, ``swim.wetted_area_ratio``), never a NaN.
 
-Measured (docs/swimming.md, "The linear model's speed"): the solve, model
-builds included, takes 40-90 ms at 150 panels on the 2-core machine.
+Measured (docs/swimming.md, "The linear model's speed"; 2-core machine
+under load ~4): the solve, model build included, takes 46 ms for the
+one-hinge example at 150 panels, 56 ms for a plate at 300 panels, about
+0.2 s where the root lies above k = 4 (a second model) or where none
+exists (the whole scan).
 """
 
 from __future__ import annotations
@@ -77,8 +85,8 @@ from flexfin.results.metrics import SWIM_KEYS, swimming
 from flexfin.results.result import metric_variables
 from flexfin.structure.swimmer import Swimmer
 
-__all__ = ["LinearSwim", "NoSwimSpeedError", "linear_swim", "held_case", "swim_start",
-           "BANDS", "SCAN_RATIO", "FALLBACK_K", "UNDEFINED"]
+__all__ = ["BANDS", "FALLBACK_K", "SCAN_RATIO", "UNDEFINED", "LinearSwim", "NoSwimSpeedError",
+           "held_case", "linear_swim", "swim_start"]
 
 #: Upper k = f c / U of each band of the search; each band's model resolves
 #: its top (the convected wake's panels per wavelength), the last is the
@@ -149,6 +157,7 @@ class _Search:
         if band not in self.models:
             top = BANDS[band] * self.case.motion.frequency  # the frequency at U_0 of k = top
             self.models[band] = build_model(self.reference, wake=self.wake, max_frequency=top)
+            _ = self.models[band].fixed_parts  # once: at_speed rescales it for every speed
             if self.swimmer is None:
                 foil_mass = float(np.sum(self.models[band].chain.mass))
                 self.swimmer = Swimmer.of_case(self.case, foil_mass)

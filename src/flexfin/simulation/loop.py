@@ -632,6 +632,14 @@ class Simulation:
                 "wall_time_s": wall_time}
         return DeferredResult(metrics, info, lambda: self._dataset(rec, body, wake))
 
+    def _case_as_run(self):
+        """The case, its start speed written out (a free swimmer's file may
+        leave ``fluid.speed`` to the linear model: the file keeps the speed
+        this run started at, so that rerunning it repeats the run)."""
+        if self.swimmer is None or getattr(self.case, "speed_given", True):
+            return self.case
+        return self.case.with_updates({"fluid.speed": self.speed})
+
     def _swimming_metrics(self, rec: Record, amplitude: float) -> dict[str, float]:
         """The free swimmer's metrics (:func:`flexfin.results.metrics.swimming`)."""
         sw = self.swimmer
@@ -654,7 +662,7 @@ class Simulation:
             "chord": self.case.foil.chord, "frequency": self.frequency,
             "speed": speed, **swim, "density": self.density, "fluid_density": self.density,
             "structure_density": self.case.foil.density, "steps_per_cycle": self.steps_per_cycle,
-            "n_elements": self.body.geometry.n_elements, "case_toml": self.case.to_toml()},
+            "n_elements": self.body.geometry.n_elements, "case_toml": self._case_as_run().to_toml()},
             breakpoints=self.body.geometry.breakpoints, stiffness=self.body.chain.stiffness[1:])
 
 

@@ -32,12 +32,13 @@ $(STAMP): pyproject.toml | $(BIN)/python
 run: $(STAMP)
 	$(BIN)/flexfin run examples/baseline.toml -o out/baseline.nc --figure out/baseline.png
 
-# One test process per core (pytest-xdist): the suite's runs are independent.
+# One test process per core (pytest-xdist): the suite's runs are independent;
+# the tests of one xdist_group share a worker (--dist loadgroup).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto -m ""
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup -m ""
 
 # The documentation site, into site/ (tests/unit/test_docs.py builds it too).
 docs: $(STAMP)

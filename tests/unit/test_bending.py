@@ -13,6 +13,10 @@ from flexfin.results.result import last_cycles
 from flexfin.simulation.loop import simulate
 from flexfin.structure import bending
 
+# The hinged run (a module-scoped fixture) is made once: the module runs in one
+# xdist worker (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("bending-run")
+
 TINY = {"steps_per_cycle": 20, "max_cycles": 8, "min_cycles": 2}
 
 

@@ -17,6 +17,11 @@ from flexfin.fluid.panel_method import PanelMethod
 from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil
 
+# Compiles chain-solve and dense-solve kernels that `flexfin warmup` leaves
+# out. All such tests run in one xdist worker (--dist loadgroup): each
+# kernel then compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-chain")
+
 BOUND = 1e-11  # forward error, relative
 RESIDUAL = 1e-13  # backward error, relative (fluid._GMRES_TOL)
 

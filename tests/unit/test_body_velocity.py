@@ -11,6 +11,11 @@ import pytest
 
 from flexfin import kernels
 
+# Compiles FMM and tree-walk kernels that `flexfin warmup` leaves out. All
+# such tests run in one xdist worker (--dist loadgroup): each kernel then
+# compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-fmm")
+
 # Agreement with the two separate exact sums, relative to the sum of the
 # terms' sizes at each target (both sides are exact to a few 1e-16 of it).
 TOL = 1e-12

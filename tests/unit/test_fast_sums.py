@@ -29,6 +29,11 @@ from flexfin.kernels.fmm_expansions import (
 )
 from flexfin.simulation.loop import simulate
 
+# Compiles FMM and tree-walk kernels that `flexfin warmup` leaves out. All
+# such tests run in one xdist worker (--dist loadgroup): each kernel then
+# compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-fmm")
+
 TWO_PI = 2.0 * np.pi
 ROUNDING = 1e-13
 

@@ -20,6 +20,10 @@ from flexfin.foil.body import body_state, make_layout
 from flexfin.foil.geometry import build_foil
 from flexfin.simulation.loop import Simulation
 
+# The exact run (a module-scoped fixture) is made once: the module runs in one
+# xdist worker (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("influence-reuse")
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 RESULTS = 1e-6  # relative, Ct, Cp, eta
 

@@ -53,6 +53,11 @@ from kernel_references import (  # (tests/unit is on the path)
 from flexfin import kernels
 from flexfin.kernels.tree import _LEAF, _panel_tree, _spatial_order
 
+# Compiles FMM and tree-walk kernels that `flexfin warmup` leaves out. All
+# such tests run in one xdist worker (--dist loadgroup): each kernel then
+# compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-fmm")
+
 # --------------------------------------------------------------------------
 # The references agree with one another
 # --------------------------------------------------------------------------

@@ -10,6 +10,11 @@ import pytest
 
 from flexfin import kernels
 
+# Compiles FMM and tree-walk kernels that `flexfin warmup` leaves out. All
+# such tests run in one xdist worker (--dist loadgroup): each kernel then
+# compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-fmm")
+
 
 def test_update_panel_potentials_refreshes_exactly_the_cross_group_entries():
     """Entries between different groups (or touching a group < 0) equal the

@@ -17,6 +17,10 @@ from pathlib import Path
 
 import pytest
 
+# The wheel and its unpacked files (module-scoped fixtures) are made once: the
+# module runs in one xdist worker (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("packaging-wheel")
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 SOURCE = ROOT / "src" / "flexfin"

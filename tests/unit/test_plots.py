@@ -18,6 +18,10 @@ from flexfin.plots import study as plot_study
 from flexfin.simulation.loop import simulate
 from flexfin.studies import animate
 
+# The two runs (module-scoped fixtures) are made once: the module runs in one
+# xdist worker (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("plots-runs")
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TINY = {"steps_per_cycle": 20, "max_cycles": 2, "min_cycles": 2}
 

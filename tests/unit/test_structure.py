@@ -10,6 +10,11 @@ from flexfin.case import case_from_dict
 from flexfin.foil.geometry import build_foil, section_area_properties
 from flexfin.structure.chain import ChainState, advance_chain, make_chain
 
+# Compiles chain-solve and dense-solve kernels that `flexfin warmup` leaves
+# out. All such tests run in one xdist worker (--dist loadgroup): each
+# kernel then compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-chain")
+
 
 def chain_for(hinges, stiffness, damping=0.0, panels=100):
     case = case_from_dict({"foil": {"panels": panels},

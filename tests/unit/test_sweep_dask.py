@@ -126,6 +126,8 @@ class Cluster:
             log.close()
 
 
+# Every test that takes it is in one xdist group (--dist loadgroup): the
+# cluster starts once, in one worker.
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     """A scheduler and 2 single-thread workers, as subprocesses; yields the
@@ -139,6 +141,7 @@ def cluster(tmp_path_factory):
         the_cluster.stop()
 
 
+@pytest.mark.xdist_group("sweep-dask-cluster")
 def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path):
     local = run_sweep(SWEEP, tmp_path / "local", workers=2)
     remote = run_sweep(SWEEP, tmp_path / "cluster", scheduler=cluster.file)
@@ -157,6 +160,7 @@ def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path
     assert again.attrs["cases_run"] == 0
 
 
+@pytest.mark.xdist_group("sweep-dask-cluster")
 def test_a_failing_case_on_the_cluster_is_recorded_and_the_others_finish(cluster, tmp_path):
     from sweep_stand_in import FAIL_SIMULATION, fake_runner, freq_sweep
 
@@ -169,6 +173,7 @@ def test_a_failing_case_on_the_cluster_is_recorded_and_the_others_finish(cluster
     assert open_sweep(tmp_path / "out")["Ct"].values[2] == 2.0
 
 
+@pytest.mark.xdist_group("sweep-dask-cluster")
 def test_the_command_runs_on_the_cluster(cluster, tmp_path):
     sweep = tmp_path / "s.toml"
     sweep.write_text("[base.foil]\npanels = 40\n"
@@ -202,6 +207,7 @@ def _calls(log: str, values) -> int:
     return sum(float(x) in values for x in path.read_text().split()) if path.exists() else 0
 
 
+@pytest.mark.xdist_group("sweep-dask-cluster")
 def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster, tmp_path):
     import threading
 
@@ -233,6 +239,7 @@ def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster
     cluster.wait_for_workers(2)  # its nanny started a new one
 
 
+@pytest.mark.xdist_group("sweep-dask-cluster")
 def test_a_case_that_kills_every_worker_is_recorded_and_rerun_next_time(cluster, tmp_path):
     from sweep_stand_in import KILL_WORKER, fake_runner, freq_sweep
 

@@ -13,6 +13,11 @@ from flexfin.fluid.wake import Wake
 from flexfin.kernels import vortex_velocity_direct, vortex_velocity_sum, vortex_velocity_tree
 from flexfin.simulation.loop import simulate
 
+# Compiles FMM and tree-walk kernels that `flexfin warmup` leaves out. All
+# such tests run in one xdist worker (--dist loadgroup): each kernel then
+# compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-fmm")
+
 BOUND = 1e-12
 
 

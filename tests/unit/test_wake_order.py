@@ -11,6 +11,11 @@ import pytest
 from flexfin import kernels
 from flexfin.fluid.wake import Wake
 
+# Compiles FMM and tree-walk kernels that `flexfin warmup` leaves out. All
+# such tests run in one xdist worker (--dist loadgroup): each kernel then
+# compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-fmm")
+
 
 def _grown_wake(steps, seed=0):
     """A wake shed for ``steps`` steps with a wavy drift (no solver)."""

@@ -23,6 +23,11 @@ from flexfin.structure.beam import (
 )
 from flexfin.structure.chain import Chain
 
+# Compiles chain-solve and dense-solve kernels that `flexfin warmup` leaves
+# out. All such tests run in one xdist worker (--dist loadgroup): each
+# kernel then compiles once, not in both workers at the same time.
+pytestmark = pytest.mark.xdist_group("numba-chain")
+
 CHORD, EI, MASS = 0.1, 1.0e-3, 0.5   # m, N m^2, kg/m^2
 BETA_L = np.array([1.8751040687, 4.6940911330, 7.8547574382])
 NS = (4, 8, 16, 32, 64)

@@ -40,6 +40,9 @@ def compare(kind, k, panels, steps, thickness=0.02, cycles=4, scale=1.0, wake="f
     return m["Ct"] / theory.Ct - 1.0, m["Cp"] / theory.Cp - 1.0
 
 
+# Compiles FMM kernels that `flexfin warmup` leaves out: in the one xdist
+# worker of all such tests (--dist loadgroup), so that each compiles once.
+@pytest.mark.xdist_group("numba-fmm")
 def test_heave_matches_garrick_at_moderate_resolution():
     """Fast check: k = 1, 300 panels, 200 steps per cycle (measured: Ct -4%,
     Cp +3%; both within the issue's 5%)."""
@@ -48,6 +51,9 @@ def test_heave_matches_garrick_at_moderate_resolution():
     assert abs(cp_err) < 0.05
 
 
+# Compiles FMM kernels that `flexfin warmup` leaves out: in the one xdist
+# worker of all such tests (--dist loadgroup), so that each compiles once.
+@pytest.mark.xdist_group("numba-fmm")
 def test_a_prescribed_wake_matches_garrick_like_the_free_wake():
     """At small amplitude the wake's roll-up is a second-order effect, so
     the prescribed wake (shed vortices drift at U) must meet Garrick as the

@@ -50,6 +50,9 @@ def assert_thrust_and_power_within(got, ref, tol):
     assert got["Cp"] == pytest.approx(ref.Cp, rel=tol)
 
 
+# Compiles FMM kernels that `flexfin warmup` leaves out: in the one xdist
+# worker of all such tests (--dist loadgroup), so that each compiles once.
+@pytest.mark.xdist_group("numba-fmm")
 @pytest.mark.parametrize("motion,k", [("heave", 1.0), ("pitch_le", 3.0)])
 def test_thin_foil_matches_garrick_within_2_percent(motion, k):
     got, ref = garrick_errors(motion, k, panels=1200, thickness=0.02)

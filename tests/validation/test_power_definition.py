@@ -27,6 +27,10 @@ from flexfin.foil.geometry import build_foil
 from flexfin.simulation.loop import simulate
 from flexfin.structure.chain import make_chain
 
+# The heavy structure's run (a module-scoped fixture) is made once: the module
+# runs in one xdist worker (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("power-definition")
+
 SPC = 150
 
 

@@ -86,8 +86,17 @@ def test_figures_quick_writes_every_figure_and_reuses_cases(tmp_path, monkeypatc
     assert again["cases_reused"] > 0
 
 
+# The animation's case: tiny_case's rigid foil at 10 steps per cycle (the
+# fewest the solver allows is 8), so that 10 frames are drawn, not 20.
+ANIMATED_STEPS = 10
+
+
 def test_animate_writes_a_playable_file_and_reads_saved_frames(tmp_path, tiny_case):
-    case = tiny_case
+    case = tmp_path / "animated.toml"
+    text = tiny_case.read_text()
+    assert "steps_per_cycle = 20\n" in text
+    case.write_text(text.replace("steps_per_cycle = 20\n",
+                                 f"steps_per_cycle = {ANIMATED_STEPS}\n"))
     target = tmp_path / "tiny.mp4"
     saved = tmp_path / "tiny_frames.nc"
     result = invoke("animate", case, "-o", target, "--fps", "10", "--save", saved, "-q")
@@ -100,7 +109,7 @@ def test_animate_writes_a_playable_file_and_reads_saved_frames(tmp_path, tiny_ca
         import imageio_ffmpeg
 
         frames, _ = imageio_ffmpeg.count_frames_and_secs(str(written))
-        assert frames == 20  # the last cycle, one frame per step
+        assert frames == ANIMATED_STEPS  # the last cycle, one frame per step
     else:
         assert data[:4] == b"GIF8"
     # From the saved frames, without running again, as a GIF.
@@ -110,7 +119,7 @@ def test_animate_writes_a_playable_file_and_reads_saved_frames(tmp_path, tiny_ca
     from PIL import Image
 
     with Image.open(gif) as im:
-        assert im.n_frames == 20
+        assert im.n_frames == ANIMATED_STEPS
 
 
 def test_animate_needs_a_case_or_a_netcdf():

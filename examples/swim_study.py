@@ -5,6 +5,7 @@
     flexfin sweep examples/swim_one_hinge_sweep.toml -o out/swim_one_hinge --workers 1
     flexfin sweep examples/swim_two_hinges_sweep.toml -o out/swim_two_hinges --workers 1
     flexfin sweep examples/swim_graded_sweep.toml -o out/swim_graded --workers 1
+    flexfin sweep examples/swim_held_one_hinge_sweep.toml -o out/swim_held_one_hinge --workers 1
     python examples/swim_study.py histories out/swim_histories   # the U(t) runs (~1 min)
     python examples/swim_study.py figures --sweeps out --histories out/swim_histories \\
         -o docs/figures                         # the figures, and their numbers as JSON
@@ -145,13 +146,32 @@ def figures(sweeps: Path, runs: Path, out: Path) -> None:
              if (runs / f"{name}.nc").exists()]
     rigid = None
     for label, ds in found:
-        if label.startswith("rigid, from 0"):
+        if label == "rigid, from rest":
             rigid = {"swim_speed": float(ds.attrs["speed"]),
                      "cost_of_transport": float(ds.attrs["metric_cost_of_transport"]),
                      "eta_p": float(ds.attrs["metric_Cp_drag"])
                      / float(ds.attrs["metric_Cp_actuator"])}
-    data = swimming.draw_study(out, histories=found, rigid=rigid, **grids)
+    # The prescribed-speed optima: the paper's study at k = 2.87 (the peak
+    # Ct of docs/studies/paper.md, 150 panels, 150 steps) and the held
+    # foils of swim_held_one_hinge_sweep.toml at the rigid swimmer's speed.
+    marks = [("held at k = 2.87: peak $C_t$ (paper's study)", 0.26, 0.0, "D")]
+    held = None
+    if (sweeps / "swim_held_one_hinge").exists():
+        held = swimming.open_swim_sweep(sweeps / "swim_held_one_hinge")
+        best = swimming.extremum(held, "Ct")
+        marks.append(("held at k = 0.914: peak $C_t$", best["pi_k"], best["lambda_"], "s"))
+        best = swimming.extremum(held, "eta_actuator")
+        marks.append((r"held at k = 0.914: peak $\eta_{\mathrm{actuator}}$", best["pi_k"],
+                      best["lambda_"], "^"))
+    data = swimming.draw_study(out, histories=found, rigid=rigid, marks=marks, **grids)
     data["rigid"] = rigid
+    if held is not None:
+        data["held_one_hinge"] = {
+            "best_Ct": swimming.extremum(held, "Ct"),
+            "best_eta_actuator": swimming.extremum(held, "eta_actuator"),
+            "counts": swimming.run_counts(held),
+            "per_lambda": {key: swimming.per_row(held, key, "lambda_", "pi_k")
+                           for key in ("Ct", "eta_actuator", "A_star")}}
     (out / "swimming_data.json").write_text(json.dumps(data, indent=1) + "\n")
     print(json.dumps(data, indent=1))
 

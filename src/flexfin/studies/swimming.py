@@ -40,9 +40,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DRAG", "MASS_RATIO", "REFERENCE_SPEED", "drag_area", "start_speed", "sweep_text",
-           "open_swim_sweep", "profile_name", "extremum", "plot_speed_histories",
-           "plot_swim_maps", "plot_swim_lines", "draw_study", "SWIM_FILES"]
+__all__ = ["DRAG", "MASS_RATIO", "REFERENCE_SPEED", "SWIM_FILES", "drag_area", "start_speed",
+           "sweep_text", "open_swim_sweep", "swim_grid", "profile_name", "extremum", "vertex",
+           "per_row", "run_counts", "body_label", "plot_speed_histories", "plot_swim_maps",
+           "plot_swim_lines", "draw_study"]
 
 # The body of every swimmer of the study: the same group's public 2D code
 # (BEM-2D-Python, input_parameters.py) sets a form drag Cd = 0.01 on a
@@ -73,7 +74,10 @@ def start_speed(case, bracket: tuple[float, float] = (0.02, 3.0), rtol: float = 
     swims).  The hinges' Pi_k does not depend on U; a ``[beam]`` must give
     ``beam.EI`` (its S would change with U).  Root of ln U by Brent's
     method on ``bracket`` [m/s] to ``rtol``; ValueError where the held
-    thrust does not cross the drag inside it."""
+    thrust does not cross the drag inside it.  The bracket's low end
+    (k = 14 at U = 0.02 m/s for the paper's foil) needs a wake fine enough
+    for the linear model: at 40 panels and 20 steps per cycle its Ct there
+    is negative, at 100 panels and 80 steps 19."""
     from scipy.optimize import brentq
 
     from flexfin.linear.maps import linear_metrics
@@ -171,36 +175,45 @@ def _case_facts(folder: Path, files: np.ndarray) -> dict[str, np.ndarray]:
 
 def open_swim_sweep(folder) -> Any:
     """The Dataset of a sweep written from :func:`sweep_text`, its ``case``
-    axis unstacked into a grid: (lambda_, pi_k) for hinges at varying
-    positions, (pi_k) for a shared Pi_k, (profile, EI) for graded plates
-    (EI [N m^2], with the coordinate S_ref = EI / (rho U_ref^2 c^3) at
-    :data:`REFERENCE_SPEED`).  Adds ``periodic`` (1: the run met the
-    periodicity test; 0: it stopped at ``max_cycles``; NaN: not done),
-    ``max_cycles`` and ``start_speed`` [m/s] (the speed it started at)."""
-    import xarray as xr
+    axis unstacked into a grid by :func:`swim_grid` (any other sweep's
+    grid as it is), with each case's ``periodic`` flag (1: the run met the
+    periodicity test; 0: it stopped at ``max_cycles``; NaN: not done) and
+    ``max_cycles``; the attribute ``base_case`` holds the base case (TOML)."""
+    import tomllib
 
     from flexfin.sweep import open_sweep
 
     folder = Path(folder)
     ds = open_sweep(folder)
-    facts = _case_facts(folder, ds["file"].values)
-    for key, values in facts.items():
-        ds[key] = ("case", values)
+    for key, values in _case_facts(folder, ds["file"].values).items():
+        ds[key] = (ds["file"].dims, values)
     ds["periodic"].attrs = {"long_name": "the run met the periodicity test (1) or stopped at "
                                          "max_cycles (0)"}
+    text = json.loads((folder / "cases.json").read_text())["base_case_toml"]
+    base = tomllib.loads(text)
+    grid = swim_grid(ds, base["fluid"]["density"], base["foil"]["chord"])
+    grid.attrs["base_case"] = text
+    return grid
+
+
+def swim_grid(ds, density: float, chord: float) -> Any:
+    """A sweep's Dataset along its one zipped axis ``case`` (of
+    :func:`sweep_text`) as a grid: (lambda_, pi_k) where the points set a
+    hinge's position and Pi_k; (pi_k) where they set a shared Pi_k;
+    (profile_label, EI) for graded plates (the profile named by
+    :func:`profile_name`; EI [N m^2], with the coordinate
+    S_ref = EI / (rho U_ref^2 c^3) at :data:`REFERENCE_SPEED`, ``density``
+    rho [kg/m^3], ``chord`` c [m]).  A product grid (no ``case`` axis) is
+    returned as it is."""
+    if "case" not in ds.dims:
+        return ds
     if "EI" in ds.coords:
         names = [profile_name(p, e, t) for p, e, t in zip(
             ds["profile"].values, ds["exponent"].values, ds["tip_ratio"].values)]
-        ds = ds.assign_coords(profile_name=("case", names))
-        grid = ds.set_index(case=["profile_name", "EI"]).unstack("case")
-        grid = grid.rename({"profile_name": "profile_label"})
-        manifest = json.loads((folder / "cases.json").read_text())
-        base = manifest["base"]
-        rho = base.get("fluid", {}).get("density", 1000.0)
-        chord = base.get("foil", {}).get("chord", 0.1)
-        grid = grid.assign_coords(S_ref=("EI", grid["EI"].values
-                                         / (rho * REFERENCE_SPEED**2 * chord**3)))
-        return grid
+        ds = ds.assign_coords(profile_label=("case", names))
+        grid = ds.set_index(case=["profile_label", "EI"]).unstack("case")
+        return grid.assign_coords(S_ref=("EI", grid["EI"].values
+                                         / (density * REFERENCE_SPEED**2 * chord**3)))
     index = [c for c in ("lambda_", "pi_k") if c in ds.coords]
     if len(index) == 1:
         return ds.swap_dims({"case": index[0]}).drop_vars("case")
@@ -219,7 +232,39 @@ def extremum(ds, metric: str, kind: str = "max", settled: bool = False) -> dict[
     index = np.unravel_index(i, values.shape)
     out: dict[str, Any] = {dim: _plain(ds[dim].values[j]) for dim, j in zip(values.dims, index)}
     out[metric] = float(flat[i])
-    out["periodic"] = bool(ds["periodic"].values[index] == 1)
+    out["periodic"] = bool(ds["periodic"].transpose(*values.dims).values[index] == 1)
+    return out
+
+
+def vertex(x: np.ndarray, y: np.ndarray, kind: str = "max") -> tuple[float, float] | None:
+    """(x, y) of the parabola through the grid's extremum of y and its two
+    neighbours (x need not be evenly spaced); None where the extremum is at
+    an end of the grid or a neighbour is missing."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if not np.isfinite(y).any():
+        return None
+    i = int(np.nanargmax(y) if kind == "max" else np.nanargmin(y))
+    if i == 0 or i == y.size - 1 or not np.isfinite(y[i - 1:i + 2]).all():
+        return None
+    a, b, c = np.polyfit(x[i - 1:i + 2], y[i - 1:i + 2], 2)
+    return float(-b / (2 * a)), float(c - b * b / (4 * a))
+
+
+def per_row(ds, metric: str, row: str, across: str, kind: str = "max") -> dict[str, Any]:
+    """Per value of ``row`` (e.g. lambda_): the grid point of the extremum
+    of ``metric`` across ``across`` (e.g. pi_k), its value, whether that
+    case is periodic, and the parabola's vertex (:func:`vertex`)."""
+    out = {}
+    for value in ds[row].values:
+        line = ds.sel({row: value})
+        y, x = line[metric].values, line[across].values
+        if not np.isfinite(y).any():
+            continue
+        i = int(np.nanargmax(y) if kind == "max" else np.nanargmin(y))
+        top = vertex(x, y, kind)
+        out[str(_plain(value))] = {across: float(x[i]), metric: float(y[i]),
+                                   "periodic": bool(line["periodic"].values[i] == 1),
+                                   "vertex": None if top is None else list(top)}
     return out
 
 
@@ -227,12 +272,41 @@ def _plain(value: Any) -> Any:
     return value.item() if hasattr(value, "item") else value
 
 
+def run_counts(ds) -> dict[str, Any]:
+    """Cases done, failed, periodic, stopped at max_cycles unsettled, and
+    the cases' summed wall time [s]."""
+    status = ds["status"].values if "status" in ds else np.full(ds["periodic"].shape, "done")
+    wall = ds["wall_time_s"].values if "wall_time_s" in ds else np.zeros(status.shape)
+    return {"cases": int(status.size), "done": int((status == "done").sum()),
+            "failed": int((status == "failed").sum()),
+            "periodic": int((ds["periodic"].values == 1).sum()),
+            "unsettled": int((ds["periodic"].values == 0).sum()),
+            "wall_time_s": float(np.nansum(wall))}
+
+
+def body_label(ds) -> str:
+    """The swimmer's body as a figure names it, from the sweep's base case
+    (the ``base_case`` attribute of :func:`open_swim_sweep`): Cd S_w / c
+    and m*; the motion and the chord.  "" without one."""
+    import tomllib
+
+    case = tomllib.loads(ds.attrs.get("base_case", "")) if ds is not None else {}
+    swim, motion = case.get("swim"), case.get("motion", {})
+    if not swim:
+        return ""
+    text = rf"$m^*$ = {swim['mass_ratio']:g}"
+    if swim.get("drag") == "quadratic":
+        text = rf"$C_d S_w / c$ = {swim['drag_coefficient'] * swim['wetted_area_ratio']:g}, " + text
+    return (text + f"; pitch {motion.get('pitch_amplitude_deg', 5.0):g}° about x/c = "
+            f"{motion.get('pivot', 0.0):g}, f = {motion.get('frequency', 2.87):g} Hz, "
+            f"c = {case.get('foil', {}).get('chord', 0.1):g} m")
+
+
 # Axis and colour-bar labels, typeset, with units.
 _LABELS = {
     "swim_speed": r"swimming speed $U_s$ [m/s]",
     "cost_of_transport": r"cost of transport $P / (M U_s)$ [J/(kg m)]",
     "cost_of_transport_star": r"$\mathrm{COT}^* = P c / (M U_s^3)$",
-    "k_swim": r"$k = f c / U_s$",
     "eta_p": r"$\eta_p = D U_s / P$",
 }
 
@@ -246,12 +320,16 @@ def _edges(x: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * x[0] - mid[0]], mid, [2 * x[-1] - mid[-1]]])
 
 
+def _titled(title: str, body: str) -> str:
+    return f"{title} ({body})" if body else title
+
+
 def plot_speed_histories(histories: Sequence[tuple[str, Any]], path, mark: str | None = None):
     """U(t) against t f (cycles) for each (label, Dataset of a swimmer's
-    run, as ``flexfin.open_result(...).dataset`` or a run's NetCDF), with
-    each run's mean U_s of its last cycle as a dotted line; the lower panel
-    U / U_s - 1 of each run's cycle means (log scale), to show the
-    approach.  Saved to ``path``."""
+    run, as ``Result.dataset`` or a run's NetCDF), with its U_s (the mean
+    of its last cycle) dotted; below, |cycle mean / U_s - 1| of every cycle
+    before the last (log scale), against the periodicity test's 0.5 %.
+    Saved to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -267,7 +345,7 @@ def plot_speed_histories(histories: Sequence[tuple[str, Any]], path, mark: str |
         top.plot(t, u, color=color, lw=1.0, label=f"{label}: $U_s$ = {u_s:.4g} m/s")
         top.axhline(u_s, color=color, lw=0.7, ls=":")
         per = int(ds.attrs["steps_per_cycle"])
-        cycles = (u.size - 1) // per
+        cycles = (u.size - 1) // per - 1  # the last cycle is U_s itself
         means = np.array([u[1 + j * per:1 + (j + 1) * per].mean() for j in range(cycles)])
         low.semilogy(np.arange(cycles) + 1.0, np.abs(means / u_s - 1.0) + 1e-16, "o-",
                      color=color, ms=3, label=label)
@@ -291,12 +369,14 @@ def _eta_p(ds) -> Any:
     return ds["Cp_drag"] / ds["Cp_actuator"]
 
 
-def plot_swim_maps(ds, path, mark: str | None = None, title: str = ""):
+def plot_swim_maps(ds, path, mark: str | None = None, title: str = "",
+                   marks: Sequence[tuple[str, float, float, str]] = ()):
     """Three maps over (Pi_k across, lambda up) of a one-hinge swimmer grid
     (:func:`open_swim_sweep`): U_s [m/s], the cost of transport [J/(kg m)]
-    and COT*; a cross marks a case that stopped at ``max_cycles``
-    unsettled, a star the fastest (U_s map) and the cheapest (cost maps)
-    case."""
+    and COT*; a white cross marks a case that stopped at ``max_cycles``
+    unsettled, a red star the fastest (U_s map) and the cheapest (cost
+    maps) case; ``marks``: further points (label, Pi_k, lambda, marker),
+    e.g. the held foils' optima, drawn hollow on every map with a legend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -314,19 +394,33 @@ def plot_swim_maps(ds, path, mark: str | None = None, title: str = ""):
         bar.set_label(_LABELS[key])
         jj, ii = np.nonzero(unsettled)
         ax.plot(pi_k[ii], lam[jj], "x", color="w", ms=6, mew=1.5)
+        for label, x, y, marker in marks:
+            ax.plot(x, y, marker, mfc="none", mec="tab:cyan", mew=2.0, ms=14, label=label)
         best = extremum(ds, key, "max" if key == "swim_speed" else "min")
         if best:
-            ax.plot(best["pi_k"], best["lambda_"], "*", color="tab:red", ms=14, mec="w")
+            ax.plot(best["pi_k"], best["lambda_"], "*", color="tab:red", ms=13, mec="w",
+                    zorder=5)
         ax.set_xlabel(r"effective flexibility $\Pi_k$")
         ax.set_ylabel(r"flexion ratio $\lambda$ (hinge at $x/c$)")
         ax.set_yticks(lam)
+    if marks:
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center",
+                   ncol=len(marks), fontsize=8, frameon=False)
     fig.suptitle((title + "\n" if title else "") + "star: the fastest / the cheapest case; "
                  "white cross: stopped at max_cycles before the periodicity test was met",
                  fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07 if marks else 0, 1, 1))
     from flexfin.plots import write_study_figure
 
     return write_study_figure(fig, path, mark)
+
+
+def _failed(ds) -> str:
+    """"; failed at Pi_k = ..." for a grid's failed cases along pi_k, or ""."""
+    if "status" not in ds or "pi_k" not in ds.dims:
+        return ""
+    bad = ds["pi_k"].values[ds["status"].values == "failed"]
+    return f"; failed at $\\Pi_k$ = {', '.join(f'{v:g}' for v in bad)}" if bad.size else ""
 
 
 def plot_swim_lines(two=None, graded=None, rigid: Mapping[str, float] | None = None, path=None,
@@ -336,12 +430,13 @@ def plot_swim_lines(two=None, graded=None, rigid: Mapping[str, float] | None = N
     shared Pi_k (left column) and of the graded plates against S_ref =
     EI(0) / (rho U_ref^2 c^3), one line per profile (right column); hollow
     markers: cases stopped at ``max_cycles`` unsettled; the rigid foil's
-    values (``rigid``: swim_speed, cost_of_transport, eta_p) as dashed
-    lines."""
+    values (``rigid``: swim_speed, cost_of_transport, eta_p) dashed (not
+    the cost per kilogram beside the plates, whose own mass differs)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     keys = ("swim_speed", "cost_of_transport", "eta_p")
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex="col")
@@ -357,7 +452,7 @@ def plot_swim_lines(two=None, graded=None, rigid: Mapping[str, float] | None = N
         if two is not None:
             y = (_eta_p(two) if key == "eta_p" else two[key]).values
             draw(axes[i, 0], two["pi_k"].values, y, two["periodic"].values, colors[0],
-                 "two hinges (0.2, 0.7)")
+                 "two hinges (0.2, 0.7)" + _failed(two))
         if graded is not None:
             for n, name in enumerate(graded["profile_label"].values):
                 row = graded.sel(profile_label=name)
@@ -365,10 +460,18 @@ def plot_swim_lines(two=None, graded=None, rigid: Mapping[str, float] | None = N
                 draw(axes[i, 1], graded["S_ref"].values, y, row["periodic"].values,
                      colors[n % len(colors)], str(name))
             axes[i, 1].set_xscale("log")
-        for ax in axes[i]:
-            if rigid is not None and key in rigid:
+            # Plain numbers at round S (the log axis' labels overlap).
+            axes[i, 1].set_xticks([20, 50, 100, 200, 400], ["20", "50", "100", "200", "400"])
+            axes[i, 1].xaxis.set_minor_formatter(NullFormatter())
+        for j, ax in enumerate(axes[i]):
+            # The plates' own mass (beam.mass_ratio) is not the teardrop's:
+            # their cost per kilogram is not set against the rigid foil's.
+            if rigid is not None and key in rigid and not (j == 1 and key == "cost_of_transport"):
                 ax.axhline(rigid[key], color="k", lw=0.8, ls="--", label="rigid")
             ax.set_ylabel(_LABELS[key])
+    if graded is not None:
+        axes[1, 1].set_title(r"$M$: body and plate (the plate's mass, $\rho c^2$, is not the "
+                             "teardrop's)", fontsize=8)
     axes[-1, 0].set_xlabel(r"effective flexibility $\Pi_k$ (both hinges)")
     axes[-1, 1].set_xlabel(r"root stiffness $S_{\mathrm{ref}} = EI(0) / (\rho U_{\mathrm{ref}}^2 c^3)$"
                            rf", $U_{{\mathrm{{ref}}}}$ = {REFERENCE_SPEED:g} m/s")
@@ -383,29 +486,21 @@ def plot_swim_lines(two=None, graded=None, rigid: Mapping[str, float] | None = N
     return write_study_figure(fig, path, mark)
 
 
-def _counts(ds) -> dict[str, int]:
-    """Cases done, failed, periodic, and stopped at max_cycles unsettled."""
-    status = ds["status"].values
-    return {"cases": int(status.size), "done": int((status == "done").sum()),
-            "failed": int((status == "failed").sum()),
-            "periodic": int((ds["periodic"].values == 1).sum()),
-            "unsettled": int((ds["periodic"].values == 0).sum()),
-            "wall_time_s": float(np.nansum(ds["wall_time_s"].values))}
+# What the study reports of its fastest and cheapest cases.
+_REPORTED = ("swim_speed", "start_speed", "k_swim", "St_swim", "cost_of_transport",
+             "cost_of_transport_star", "A_star", "swim_speed_ripple", "Cp_actuator", "cycles")
 
 
 def _summary(ds, coords: Sequence[str]) -> dict[str, Any]:
     """Counts, the fastest and the cheapest (in COT and in COT*) case."""
-    out: dict[str, Any] = {"counts": _counts(ds)}
+    out: dict[str, Any] = {"counts": run_counts(ds)}
     for name, (key, kind) in {"fastest": ("swim_speed", "max"),
                               "cheapest": ("cost_of_transport", "min"),
                               "cheapest_star": ("cost_of_transport_star", "min")}.items():
-        best = extremum(ds, key, kind)
+        best = extremum(ds, key, kind) if key in ds else {}
         if best:
-            at = {c: best[c] for c in coords}
-            point = ds.sel(at)
-            best |= {k: float(point[k]) for k in ("swim_speed", "k_swim", "St_swim",
-                                                  "cost_of_transport", "cost_of_transport_star",
-                                                  "A_star", "swim_speed_ripple")}
+            point = ds.sel({c: best[c] for c in coords})
+            best |= {k: float(point[k]) for k in _REPORTED if k in point}
             best["eta_p"] = float(_eta_p(point))
         out[name] = best
     return out
@@ -413,22 +508,32 @@ def _summary(ds, coords: Sequence[str]) -> dict[str, Any]:
 
 def draw_study(out: Path, *, one=None, two=None, graded=None,
                histories: Sequence[tuple[str, Any]] = (), rigid: Mapping[str, float] | None = None,
+               marks: Sequence[tuple[str, float, float, str]] = (),
                mark: str | None = None) -> dict[str, Any]:
     """Draw the study's figures into ``out`` (:data:`SWIM_FILES`, each where
     its data are given) from the grids of :func:`open_swim_sweep` (``one``:
     one hinge over lambda x Pi_k; ``two``: two hinges over Pi_k;
     ``graded``: profile x EI) and the runs of ``histories`` (label,
-    Dataset); return their numbers (counts, fastest, cheapest)."""
+    Dataset); ``marks``: points drawn on the maps (:func:`plot_swim_maps`).
+    Returns their numbers: counts, the fastest and the cheapest cases, and
+    for one hinge the fastest, the resonant (A*) and the cheapest (COT*)
+    Pi_k per lambda (:func:`per_row`)."""
     out = Path(out)
     data: dict[str, Any] = {}
     if histories:
         plot_speed_histories(histories, out / SWIM_FILES[0], mark)
     if one is not None:
-        plot_swim_maps(one, out / SWIM_FILES[1], mark, title="One hinge, free swimming")
+        plot_swim_maps(one, out / SWIM_FILES[1], mark, marks=marks,
+                       title=_titled("One hinge, free swimming", body_label(one)))
         data["one_hinge"] = _summary(one, ("lambda_", "pi_k"))
+        data["one_hinge"]["per_lambda"] = {
+            key: per_row(one, key, "lambda_", "pi_k", kind)
+            for key, kind in (("swim_speed", "max"), ("A_star", "max"),
+                              ("cost_of_transport_star", "min"))}
     if two is not None or graded is not None:
         plot_swim_lines(two, graded, rigid, out / SWIM_FILES[2], mark,
-                        title="Two hinges and graded plates, free swimming")
+                        title=_titled("Two hinges and graded plates, free swimming",
+                                      body_label(two if two is not None else graded)))
     if two is not None:
         data["two_hinges"] = _summary(two, ("pi_k",))
     if graded is not None:

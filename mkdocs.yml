@@ -74,6 +74,7 @@ nav:
       - Why do some runs near the resonance never become periodic?: studies/deflected_wake.md
       - Does EI(x) behave as its chain of hinges?: studies/graded.md
       - Which stiffness design is best?: studies/design.md
+      - How fast does a flexible fin swim, and at what cost?: studies/swimming.md
   - Performance:
       - What a run costs: performance.md
       - Kernel timings: kernel_timings.md

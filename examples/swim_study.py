@@ -1,12 +1,12 @@
 """How fast does a flexible fin swim, and at what cost?
 (docs/studies/swimming.md)
 
-    python examples/swim_study.py sweeps        # write the three sweep files (~2 min)
+    python examples/swim_study.py sweeps        # write the three sweep files (~1 min)
     flexfin sweep examples/swim_one_hinge_sweep.toml -o out/swim_one_hinge --workers 1
     flexfin sweep examples/swim_two_hinges_sweep.toml -o out/swim_two_hinges --workers 1
     flexfin sweep examples/swim_graded_sweep.toml -o out/swim_graded --workers 1
     flexfin sweep examples/swim_held_one_hinge_sweep.toml -o out/swim_held_one_hinge --workers 1
-    python examples/swim_study.py histories out/swim_histories   # the U(t) runs (~1 min)
+    python examples/swim_study.py histories out/swim_histories   # the U(t) runs (~10 s)
     python examples/swim_study.py figures --sweeps out --histories out/swim_histories \\
         -o docs/figures                         # the figures, and their numbers as JSON
 
@@ -62,7 +62,8 @@ def one_hinge() -> str:
             labels.append(f"lambda_{lam:g}_pi_k_{pk:g}")
     return swimming.sweep_text(
         name="swim_one_hinge", base="one_hinge.toml", fixed=FIXED, points=points, labels=labels,
-        names={"hinge[0].position": "lambda", "hinge[0].pi_k": "pi_k", "fluid.speed": "start_speed"},
+        names={"hinge[0].position": "lambda", "hinge[0].pi_k": "pi_k",
+               "fluid.speed": "start_speed"},
         description="one hinge, free swimming: lambda x Pi_k",
         header=HEADER.format(what=f"The one-hinge foil over lambda x Pi_k ({len(points)} cases)",
                              mass=swimming.MASS_RATIO, file="swim_one_hinge_sweep.toml",
@@ -99,7 +100,8 @@ def graded() -> str:
                "beam.tip_ratio": "tip_ratio", "beam.EI": "EI", "fluid.speed": "start_speed"},
         description="graded plates, free swimming: profile x EI(0)",
         header=HEADER.format(what=f"Graded plates ({', '.join(PROFILES)}) over EI(0) = S_ref rho "
-                             f"U_ref^2 c^3, S_ref = 20-400 at U_ref = 0.1 m/s ({len(points)} cases)",
+                             "U_ref^2 c^3, S_ref = 20-400 at U_ref = 0.1 m/s "
+                             f"({len(points)} cases)",
                              mass=swimming.MASS_RATIO, file="swim_graded_sweep.toml",
                              folder="swim_graded"))
 

@@ -33,7 +33,8 @@ def test_a_sweep_file_of_one_zipped_axis_plans_each_point_as_written(tmp_path):
               for lam, pk, u in ((0.2, 0.1, 0.31), (0.2, 0.5, 0.12), (0.6, 0.1, 0.33))]
     text = swimming.sweep_text(
         name="tiny", base="base.toml", points=points, labels=["a", "b", "c"],
-        names={"hinge[0].position": "lambda", "hinge[0].pi_k": "pi_k", "fluid.speed": "start_speed"},
+        names={"hinge[0].position": "lambda", "hinge[0].pi_k": "pi_k",
+               "fluid.speed": "start_speed"},
         fixed={"solver.max_cycles": 4}, header="a test\nof two lines")
     assert text.startswith("# a test\n# of two lines\n")
     path = tmp_path / "tiny.toml"
@@ -49,7 +50,8 @@ def test_a_sweep_file_of_one_zipped_axis_plans_each_point_as_written(tmp_path):
 
 
 def test_the_start_speed_is_where_the_linear_thrust_meets_the_drag():
-    case = case_from_dict({**TINY, "hinge": []})
+    # 60 panels: at 40 the linear Ct at the bracket's low end, k = 14, is negative.
+    case = case_from_dict({**TINY, "hinge": [], "foil": {"panels": 60}})
     u = swimming.start_speed(case)
     held = case.with_updates({"swim": None})
 
@@ -61,7 +63,7 @@ def test_the_start_speed_is_where_the_linear_thrust_meets_the_drag():
     # Cd S_w / c = 0.01 x 10; the root is in ln U to 1e-3: Ct brackets the target there.
     assert swimming.drag_area(case) == pytest.approx(0.1, rel=1e-12)
     assert ct(u * math.exp(-2e-3)) > 0.1 > ct(u * math.exp(2e-3))
-    # The held rigid foil at the paper's 5 deg, 40 panels: U_s ~ 0.3 m/s (k ~ 0.9).
+    # The held rigid foil at the paper's 5 deg: U_s ~ 0.3 m/s (k ~ 0.9).
     assert 0.25 < u < 0.4
     with pytest.raises(ValueError, match="does not cross"):
         swimming.start_speed(case, bracket=(0.5, 3.0))
@@ -110,7 +112,8 @@ def test_the_figures_draw_from_a_tiny_real_sweep_and_run(tmp_path, monkeypatch):
             "axis": [{"name": "case", "labels": ["a", "b", "c", "d"], "zip": [
                 {"key": "hinge[0].position", "name": "lambda", "values": [0.2, 0.2, 0.6, 0.6]},
                 {"key": "hinge[0].pi_k", "name": "pi_k", "values": [0.2, 0.5, 0.2, 0.5]},
-                {"key": "fluid.speed", "name": "start_speed", "values": [0.33, 0.25, 0.32, 0.27]}]}]}
+                {"key": "fluid.speed", "name": "start_speed",
+                 "values": [0.33, 0.25, 0.32, 0.27]}]}]}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # 3 cycles: not periodic, and none is needed here
         run_sweep(spec, tmp_path / "sweep", workers=0, progress=False)
@@ -129,8 +132,12 @@ def test_the_figures_draw_from_a_tiny_real_sweep_and_run(tmp_path, monkeypatch):
     import flexfin.plots
 
     original = flexfin.plots.write_study_figure
-    monkeypatch.setattr(flexfin.plots, "write_study_figure",
-                        lambda fig, path, mark=None: (drawn.append(fig), original(fig, path, mark))[1])
+
+    def keep(fig, path, mark=None):
+        drawn.append(fig)
+        return original(fig, path, mark)
+
+    monkeypatch.setattr(flexfin.plots, "write_study_figure", keep)
     two = swimming.swim_grid(_one_axis(pi_k=[0.1, 0.5], start_speed=[0.3, 0.2]), 1000.0, 0.1)
     two = two.assign(periodic=("pi_k", [1.0, 0.0]), cost_of_transport=("pi_k", [0.5, 0.4]),
                      Cp_drag=("pi_k", [0.1, 0.1]), Cp_actuator=("pi_k", [0.3, 0.2]))
@@ -147,3 +154,21 @@ def test_the_figures_draw_from_a_tiny_real_sweep_and_run(tmp_path, monkeypatch):
     labels = [ax.get_ylabel() for fig in drawn for ax in fig.axes if ax.get_label() == "<colorbar>"]
     assert r"swimming speed $U_s$ [m/s]" in labels
     assert r"cost of transport $P / (M U_s)$ [J/(kg m)]" in labels
+
+
+@pytest.mark.parametrize(("name", "cases", "coords"), [
+    ("swim_one_hinge_sweep.toml", 60, ("lambda", "pi_k", "start_speed")),
+    ("swim_two_hinges_sweep.toml", 12, ("pi_k", "start_speed")),
+    ("swim_graded_sweep.toml", 24, ("profile", "exponent", "tip_ratio", "EI", "start_speed"))])
+def test_the_study_sweep_files_plan_swimmers_with_the_study_body(name, cases, coords):
+    from pathlib import Path
+
+    plan = plan_sweep(Path(__file__).resolve().parents[2] / "examples" / name)
+    assert len(plan.cases) == cases
+    for case in plan.cases:
+        assert tuple(case.values)[1:] == coords
+        assert f"speed = {case.values['start_speed']}" in case.case_toml
+        text = case.case_toml[case.case_toml.index("[swim]"):]
+        assert "mass_ratio = 0.2\n" in text and "drag_coefficient = 0.01\n" in text \
+            and "wetted_area_ratio = 10.0\n" in text
+        assert "panels = 100\n" in case.case_toml and "steps_per_cycle = 80\n" in case.case_toml

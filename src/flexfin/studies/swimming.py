@@ -75,9 +75,9 @@ def start_speed(case, bracket: tuple[float, float] = (0.02, 3.0), rtol: float = 
     ``beam.EI`` (its S would change with U).  Root of ln U by Brent's
     method on ``bracket`` [m/s] to ``rtol``; ValueError where the held
     thrust does not cross the drag inside it.  The bracket's low end
-    (k = 14 at U = 0.02 m/s for the paper's foil) needs a wake fine enough
-    for the linear model: at 40 panels and 20 steps per cycle its Ct there
-    is negative, at 100 panels and 80 steps 19."""
+    (k = 14 at U = 0.02 m/s for the paper's foil) needs a body fine enough
+    for the linear model there: its Ct at 40 panels is -0.37, at 60 and
+    100 panels 11 and 19."""
     from scipy.optimize import brentq
 
     from flexfin.linear.maps import linear_metrics
@@ -137,8 +137,9 @@ def sweep_text(*, name: str, base: str, points: Sequence[Mapping[str, Any]],
         out += ["", "[set]"] + [f"{_toml_value(k)} = {_toml_value(v)}" for k, v in fixed.items()]
     out += ["", "[[axis]]", 'name = "case"', f"labels = {_toml_list(labels, 4)}"]
     for key in keys:
-        out += ["", "[[axis.zip]]", f"key = {_toml_value(key)}", f"name = {_toml_value(names[key])}",
-                f"values = {_toml_list([p[key] for p in points])}"]
+        values = _toml_list([p[key] for p in points])
+        out += ["", "[[axis.zip]]", f"key = {_toml_value(key)}",
+                f"name = {_toml_value(names[key])}", f"values = {values}"]
     return "\n".join(out) + "\n"
 
 
@@ -345,8 +346,9 @@ def plot_speed_histories(histories: Sequence[tuple[str, Any]], path, mark: str |
         top.plot(t, u, color=color, lw=1.0, label=f"{label}: $U_s$ = {u_s:.4g} m/s")
         top.axhline(u_s, color=color, lw=0.7, ls=":")
         per = int(ds.attrs["steps_per_cycle"])
-        cycles = (u.size - 1) // per - 1  # the last cycle is U_s itself
-        means = np.array([u[1 + j * per:1 + (j + 1) * per].mean() for j in range(cycles)])
+        # One sample per step from t = 0; the last full cycle is U_s itself.
+        cycles = u.size // per - 1
+        means = np.array([u[j * per:(j + 1) * per].mean() for j in range(cycles)])
         low.semilogy(np.arange(cycles) + 1.0, np.abs(means / u_s - 1.0) + 1e-16, "o-",
                      color=color, ms=3, label=label)
     top.set_ylabel(r"swimming speed $U(t)$ [m/s]")
@@ -473,7 +475,8 @@ def plot_swim_lines(two=None, graded=None, rigid: Mapping[str, float] | None = N
         axes[1, 1].set_title(r"$M$: body and plate (the plate's mass, $\rho c^2$, is not the "
                              "teardrop's)", fontsize=8)
     axes[-1, 0].set_xlabel(r"effective flexibility $\Pi_k$ (both hinges)")
-    axes[-1, 1].set_xlabel(r"root stiffness $S_{\mathrm{ref}} = EI(0) / (\rho U_{\mathrm{ref}}^2 c^3)$"
+    axes[-1, 1].set_xlabel(r"root stiffness $S_{\mathrm{ref}} = EI(0) / "
+                           r"(\rho U_{\mathrm{ref}}^2 c^3)$"
                            rf", $U_{{\mathrm{{ref}}}}$ = {REFERENCE_SPEED:g} m/s")
     for ax in axes[0]:
         if ax.lines:

@@ -32,8 +32,6 @@ speed, COT by energy per metre (which favours the slow).
 from __future__ import annotations
 
 import json
-import math
-import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -62,44 +60,33 @@ def drag_area(case) -> float:
     return swim.drag_coefficient * swim.wetted_area_ratio
 
 
-def start_speed(case, bracket: tuple[float, float] = (0.02, 3.0), rtol: float = 1e-3) -> float:
+def start_speed(case, bracket: tuple[float, float] = (0.02, 3.0)) -> float:
     """The speed U [m/s] at which the linear model's held foil makes the
-    thrust the swimmer's drag asks for: Ct_lin(k = f c / U) = Cd S_w / c
-    (the balance T = D with T = rho U^2 c Ct / 2, D = rho Cd S_w U^2 / 2).
+    thrust the swimmer's drag asks for, Ct_lin(k = f c / U) = Cd S_w / c
+    (:func:`flexfin.linear.linear_swim`).
 
     An estimate to start a free swimmer at (``fluid.speed``): the linear
     model is a small-amplitude one (measured at the paper's 5 deg on the
     one-hinge grid: within 2-8 % of the time domain's U_s near U_s of the
     rigid foil, 23 % below it where the soft lambda = 0 foil barely
     swims).  The hinges' Pi_k does not depend on U; a ``[beam]`` must give
-    ``beam.EI`` (its S would change with U).  Root of ln U by Brent's
-    method on ``bracket`` [m/s] to ``rtol``; ValueError where the held
-    thrust does not cross the drag inside it.  The bracket's low end
-    (k = 14 at U = 0.02 m/s for the paper's foil) needs a body fine enough
-    for the linear model there: its Ct at 40 panels is -0.37, at 60 and
-    100 panels 11 and 19."""
-    from scipy.optimize import brentq
-
-    from flexfin.linear.maps import linear_metrics
+    ``beam.EI`` (its S would change with U).  ValueError where the drag is
+    not quadratic or the balance has no root inside ``bracket`` [m/s]."""
+    from flexfin.errors import CaseError
+    from flexfin.linear import linear_swim
 
     target = drag_area(case)
     if case.beam is not None and case.beam.EI is None:
         raise ValueError("start_speed needs beam.EI (N m^2): beam.S = EI / (rho U^2 c^3) "
                          "would change the plate with U")
-    held = case.with_updates({"swim": None})
-
-    def excess(log_u: float) -> float:
-        with warnings.catch_warnings():
-            # 5 deg is outside the linear model's 10 % range: an estimate is all we ask.
-            warnings.simplefilter("ignore")
-            ct = linear_metrics(held.with_updates({"fluid.speed": math.exp(log_u)}))["Ct"]
-        return ct - target
-
-    lo, hi = (math.log(u) for u in bracket)
-    if not excess(lo) > 0.0 > excess(hi):
+    try:
+        speed = linear_swim(case).speed
+    except CaseError as err:
+        raise ValueError(str(err)) from None
+    if not bracket[0] <= speed <= bracket[1]:
         raise ValueError(f"the linear model's held thrust Ct does not cross Cd S_w / c = "
                          f"{target:g} between U = {bracket[0]:g} and {bracket[1]:g} m/s")
-    return math.exp(brentq(excess, lo, hi, xtol=rtol))
+    return speed
 
 
 def _toml_value(value: Any) -> str:

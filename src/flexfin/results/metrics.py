@@ -163,6 +163,51 @@ def swimming(*, speed, drag, thrust, power_fluid, steps_per_cycle, density, chor
     return out
 
 
+# A hinge's deflection oscillates from step to step (a numerical
+# instability, not a motion the steps resolve) when, over each of two
+# cycles, its second difference changes sign at this share of the steps or
+# more, ...
+SAWTOOTH_FLIPS = 0.75
+# ... is this large against the last cycle's peak-to-peak deflection (a
+# resolved motion's second difference is ~(2 pi / N)^2 / 2 of it, 0.003 at
+# N = 40 steps per cycle), ...
+SAWTOOTH_RATIO = 0.2
+# ... and grew by this factor from the cycle before.  Measured on a
+# two-hinge foil at Pi_k = 0.05: at k = 0.86 and 80 steps per cycle, ratio
+# 0.4 -> 1.8 in 7 cycles, growing 1.2-1.5x per cycle (Ct -0.97 where the
+# resolved run, 160 steps, gives 0.10); at k = 2.87 and 80 steps a
+# sustained sawtooth of ratio 0.15-0.16, slowly decaying (the trapezoid
+# keeps an unresolved mode at |z| = 1), its Ct 1.5 % from the resolved
+# one's: not stopped.
+SAWTOOTH_GROWTH = 1.1
+
+
+def step_oscillation(previous: np.ndarray, last: np.ndarray) -> tuple[int, float] | None:
+    """The hinge whose deflection oscillates from step to step and grows,
+    and the size of that oscillation in the ``last`` cycle (its largest
+    second difference over its peak-to-peak); None where none does.
+    ``previous``, ``last``: two consecutive cycles' rows of the hinge
+    deflections, (N, hinges) [rad] (:data:`SAWTOOTH_FLIPS`,
+    :data:`SAWTOOTH_RATIO`, :data:`SAWTOOTH_GROWTH`)."""
+    if last.shape[0] < 8 or previous.shape != last.shape:
+        return None
+
+    def sawtooth(rows):
+        curvature = np.diff(rows, 2, axis=0)
+        flips = np.count_nonzero(np.diff(np.sign(curvature), axis=0), axis=0)
+        return flips >= SAWTOOTH_FLIPS * (curvature.shape[0] - 1), np.max(np.abs(curvature), axis=0)
+
+    was, size_before = sawtooth(previous)
+    now, size = sawtooth(last)
+    spread = np.ptp(last, axis=0)
+    ratio = size / np.where(spread > 0.0, spread, np.inf)
+    bad = was & now & (ratio >= SAWTOOTH_RATIO) & (size > SAWTOOTH_GROWTH * size_before)
+    if not bad.any():
+        return None
+    hinge = int(np.argmax(np.where(bad, ratio, -1.0)))
+    return hinge, float(ratio[hinge])
+
+
 def periodic(coefficients: dict[str, np.ndarray], steps_per_cycle: int, tolerance: float,
              amplitude: np.ndarray | None = None) -> bool:
     """True when the cycle means of every dimensionless coefficient, and

@@ -44,6 +44,7 @@ from flexfin.results.metrics import (
     corrected_thrust,
     cycle_mean,
     periodic,
+    step_oscillation,
     swimming,
 )
 from flexfin.results.result import Result, history_dataset
@@ -421,6 +422,8 @@ class Simulation:
                     history.push(step.solution.mu)
                     self._convect(step.body, step.solution, wake, ahead)
                 bar.advance()
+                if self.n_passive and n_done % self.steps_per_cycle == 0:
+                    self._check_step_oscillation(n, rec, n_done)
                 if self._finished(rec, n_done):
                     break
                 if self.n_passive and n + 1 < self.max_steps:
@@ -560,6 +563,28 @@ class Simulation:
             raise SimulationError(step=n, time=t, quantity=problem[0],
                                   message=f"{problem[0]} {problem[1]}; the run diverged{note}",
                                   partial=partial)
+
+    def _check_step_oscillation(self, n: int, rec: Record, n_done: int) -> None:
+        """Stop, with the record so far, where a hinge's deflection
+        oscillated from step to step over the last two cycles, growing
+        (:func:`flexfin.results.metrics.step_oscillation`): the time step
+        does not resolve the coupled structure, and what the run would
+        report is that instability, not the foil."""
+        spc = self.steps_per_cycle
+        if n_done < 2 * spc:
+            return
+        deflection = np.diff(rec.theta[n_done - 2 * spc:n_done], axis=1)
+        found = step_oscillation(deflection[:spc], deflection[spc:])
+        if found is None:
+            return
+        hinge, ratio = found
+        partial = self._result(rec.trimmed(n_done), None, None, math.nan)
+        raise SimulationError(
+            f"hinge {hinge} deflection oscillates from step to step, growing (its second "
+            f"difference {ratio:.2g} of its peak-to-peak over cycle {n_done // spc}): "
+            f"{self.steps_per_cycle} steps per cycle do not resolve the coupled structure; "
+            "raise solver.steps_per_cycle", step=n, time=n_done * self.dt,
+            quantity="hinge deflection", partial=partial)
 
     def _speed_reference(self) -> float:
         """The speed that judges divergence [m/s]: U, or for a swimmer

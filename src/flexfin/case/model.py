@@ -13,6 +13,7 @@ import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
 from flexfin.case.beam import BeamConfig
+from flexfin.case.bodies import BodyConfig, body_tables, check_bodies
 from flexfin.case.fields import _case_error, _Config, _refuse
 from flexfin.case.flexibility import pi_k_from_stiffness, stiffness_from_pi_k
 from flexfin.case.limits import check_limits
@@ -40,6 +41,23 @@ class Case(_Config):
     beam: BeamConfig | None = None
     solver: SolverConfig = Field(default_factory=SolverConfig)
     swim: SwimConfig | None = None
+    # A school of rigid foils (case/bodies.py, docs/bodies.md); empty: the one foil.
+    body: list[BodyConfig] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _school_fits(self) -> Case:
+        """[[body]] tables: rigid bodies that do not overlap (case/bodies.py)."""
+        if self.body:
+            check_bodies(self)
+        return self
+
+    def body_case(self, index: int) -> Case:
+        """Body ``index`` of a school as a one-body case: its foil and motion
+        (the case's, overridden key by key by [body.foil], [body.motion]),
+        the case's fluid and solver; its place and phase are
+        ``body[index].x``, ``.y`` and ``body[index].phase_deg``."""
+        foil, motion, _ = body_tables(self, index)
+        return Case(fluid=self.fluid, foil=foil, motion=motion, solver=self.solver)
 
     @model_validator(mode="after")
     def _speed_fits_the_run(self) -> Case:
@@ -195,6 +213,12 @@ class Case(_Config):
         data = self.model_dump(mode="python", exclude_none=True)
         if not data["hinge"]:
             del data["hinge"]
+        if not data["body"]:
+            del data["body"]
+        for body in data.get("body", ()):
+            for key in ("foil", "motion"):
+                if not body[key]:
+                    del body[key]
         if drop_default_speed and not self.speed_given:
             del data["fluid"]["speed"]
         return data
@@ -213,6 +237,9 @@ class Case(_Config):
         """
         parts = ["# flexfin case file (SI units)\n"]
         for name, table in self.to_dict().items():
+            if name == "body":  # [[body]] with its [body.foil], [body.motion] sub-tables
+                parts += [_body_toml(b) for b in table]
+                continue
             tables = table if name == "hinge" else [table]
             header = f"[[{name}]]" if name == "hinge" else f"[{name}]"
             parts += [f"\n{header}\n{tomli_w.dumps(t)}" for t in tables]
@@ -278,6 +305,16 @@ def load_case(path: str | Path, *, require_motion: bool = False) -> Case:
         raise fail(f"a case needs a [motion] table (frequency and pitch or heave amplitude); "
                    f"this file {what}")
     return case
+
+
+def _body_toml(body: Mapping[str, Any]) -> str:
+    """One [[body]] table and its [body.foil], [body.motion] sub-tables
+    (tomli_w alone would write short ones inline)."""
+    text = "\n[[body]]\n" + tomli_w.dumps({k: v for k, v in body.items() if not isinstance(v, dict)})
+    for key in ("foil", "motion"):
+        if body.get(key):
+            text += f"\n[body.{key}]\n" + tomli_w.dumps(body[key])
+    return text
 
 
 def _fewest_panels_per_element(positions, panels: int) -> int:

@@ -89,6 +89,36 @@ class PitchHeave:
         return th, thd, thdd, acc
 
 
+@dataclass(frozen=True)
+class PlacedPitchHeave(PitchHeave):
+    """A :class:`PitchHeave` of a body of a school: its leading edge at rest
+    at ``rest`` (x, y) [m] and its whole motion leading by ``phase`` [rad],
+
+        theta(t) = theta_0 sin(2 pi f t + phase),
+        h(t) = h_0 sin(2 pi f t + phase + phi),
+
+    i.e. the motion of time t + phase / (2 pi f), moved by ``rest``."""
+
+    phase: float = 0.0  # rad
+    rest: tuple[float, float] = (0.0, 0.0)  # m
+
+    def pose(self, t: float) -> Pose:
+        p = super().pose(t + self.phase / self.omega)
+        return Pose(p.angle, p.rate, p.accel, p.le + np.asarray(self.rest), p.le_vel, p.le_acc)
+
+    def driven_arrays(self, t: np.ndarray):
+        return super().driven_arrays(np.asarray(t, dtype=float) + self.phase / self.omega)
+
+
+def placed_motion(case, rest: tuple[float, float], phase: float) -> PlacedPitchHeave:
+    """The case's motion (:func:`motion_of`) at rest position ``rest`` [m]
+    with phase lead ``phase`` [rad]."""
+    m = motion_of(case)
+    return PlacedPitchHeave(frequency=m.frequency, pitch_amplitude=m.pitch_amplitude,
+                            heave_amplitude=m.heave_amplitude, heave_phase=m.heave_phase,
+                            pivot=m.pivot, phase=phase, rest=(float(rest[0]), float(rest[1])))
+
+
 def motion_of(case) -> PitchHeave:
     m = case.motion
     return PitchHeave(frequency=m.frequency, pitch_amplitude=math.radians(m.pitch_amplitude_deg),

@@ -50,7 +50,7 @@ from flexfin.fluid.near_wake import (
 )
 from flexfin.fluid.rigid_solve import RigidSolve
 from flexfin.fluid.row_share import RowShare
-from flexfin.fluid.surface_flow import FluidSolution, PotentialHistory, surface_derivative
+from flexfin.fluid.surface_flow import FluidSolution, PotentialHistory, surface_loads
 from flexfin.foil.body import BodyState
 
 
@@ -472,15 +472,7 @@ class PanelMethod:
             self._factor_pool = None
 
     def _loads(self, body, mu, sigma, mu_kutta, dmu_dt) -> FluidSolution:
-        dmu_ds = surface_derivative(mu, body.length)
-        grad = dmu_ds[:, None] * body.tangent + sigma[:, None] * body.normal
-        velocity = self.freestream + grad
-        dphi_dt = dmu_dt - np.einsum("ij,ij->i", body.panel_vel, grad)
-        u2 = self.freestream @ self.freestream
-        pressure = self.density * (0.5 * u2 - 0.5 * np.einsum("ij,ij->i", velocity, velocity) - dphi_dt)
-        panel_force = -(pressure * body.length)[:, None] * body.normal
-        return FluidSolution(mu=mu, sigma=sigma, mu_kutta=mu_kutta, velocity=velocity,
-                             pressure=pressure, panel_force=panel_force)
+        return surface_loads(body, mu, sigma, mu_kutta, dmu_dt, self.freestream, self.density)
 
     # ---- wake roll-up ----------------------------------------------------
     def field_velocity(self, points: np.ndarray, body: BodyState, sol: FluidSolution,

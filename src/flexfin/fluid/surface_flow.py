@@ -71,6 +71,23 @@ def surface_derivative(values: np.ndarray, length: np.ndarray) -> np.ndarray:
     return d
 
 
+def surface_loads(body: BodyState, mu: np.ndarray, sigma: np.ndarray, mu_kutta: float,
+                  dmu_dt: np.ndarray, freestream: np.ndarray, density: float) -> FluidSolution:
+    """The solved surface's flow and loads (module docstring): velocity
+    U + (d mu/ds) t + sigma n [m/s], the unsteady Bernoulli pressure [Pa]
+    and the panel forces -(p - p_inf) l n [N/m], from the surface potential
+    ``mu`` [m^2/s], the sources ``sigma`` [m/s] and d mu/dt [m^2/s^2]."""
+    dmu_ds = surface_derivative(mu, body.length)
+    grad = dmu_ds[:, None] * body.tangent + sigma[:, None] * body.normal
+    velocity = freestream + grad
+    dphi_dt = dmu_dt - np.einsum("ij,ij->i", body.panel_vel, grad)
+    u2 = freestream @ freestream
+    pressure = density * (0.5 * u2 - 0.5 * np.einsum("ij,ij->i", velocity, velocity) - dphi_dt)
+    panel_force = -(pressure * body.length)[:, None] * body.normal
+    return FluidSolution(mu=mu, sigma=sigma, mu_kutta=mu_kutta, velocity=velocity,
+                         pressure=pressure, panel_force=panel_force)
+
+
 def _one_sided(s: np.ndarray, f: np.ndarray) -> float:
     """Derivative at s[0] of the parabola through three points."""
     h1 = s[1] - s[0]

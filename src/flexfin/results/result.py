@@ -414,3 +414,90 @@ def history_dataset(rec, body, wake, attrs: Mapping[str, Any],
     meta = {"Conventions": "CF-1.10", "title": "flexfin run: a flapping foil in potential flow",
             "history": f"{stamp}: flexfin {__version__}", "flexfin_version": __version__}
     return xr.Dataset(data, coords=coords, attrs={**meta, **attrs})
+
+
+def _padded(arrays, width: int):
+    """(len(arrays), width) rows of the 1-D ``arrays``, NaN past each's end."""
+    import numpy as np
+
+    out = np.full((len(arrays), width), np.nan)
+    for i, a in enumerate(arrays):
+        out[i, : a.size] = a
+    return out
+
+
+def school_dataset(records, bodies, wakes, attrs: Mapping[str, Any], *, chords, rest,
+                   phase_deg) -> xr.Dataset:
+    """The Dataset of a school's run (several rigid bodies, docs/bodies.md):
+    each body's histories on (``time``, ``body``), the same names and units
+    as one body's (:func:`history_dataset`: thrust, lift, moment_le (about
+    the body's own leading edge), power, power_fluid, power_actuator, te_x,
+    te_y, bound_circulation, wake_circulation) with Ct, Cl, Cp over each
+    body's own chord; the school's ``thrust_total`` and ``power_total``
+    (time); the final outlines and wakes on (``body``, ``body_node``) and
+    (``body``, ``wake_node``), NaN past a shorter one's end; the bodies'
+    ``chord``, ``x_rest``, ``y_rest``, ``phase_deg`` on ``body``."""
+    import datetime
+
+    import numpy as np
+    import xarray as xr
+
+    def stack(get):
+        return np.stack([get(r) for r in records], axis=1)
+
+    def var(dims, values, units, name):
+        return dims, values, {"units": units, "long_name": name}
+
+    tb = ("time", "body")
+    rho, speed = float(attrs["density"]), float(attrs["speed"])
+    q = 0.5 * rho * speed**2 * np.asarray(chords)[None, :]
+    thrust, lift, power = stack(lambda r: -r.force[:, 0]), stack(lambda r: r.force[:, 1]), \
+        stack(lambda r: r.power)
+    data = {
+        "thrust": var(tb, thrust, "N/m", "fluid force against the stream, each body"),
+        "lift": var(tb, lift, "N/m", "fluid force across the stream (up), each body"),
+        "moment_le": var(tb, stack(lambda r: r.moment_le), "N m/m",
+                         "fluid moment about the body's LE (ccw)"),
+        "power": var(tb, power, "W/m", "input power (the paper's definition), each body"),
+        "power_fluid": var(tb, stack(lambda r: r.power_fluid), "W/m",
+                           "power delivered to the fluid, each body"),
+        "power_actuator": var(tb, stack(lambda r: r.power_actuator), "W/m",
+                              "power of the actuator driving the body"),
+        "theta": var(tb, stack(lambda r: r.theta[:, 0]), "rad", "body orientation (ccw)"),
+        "te_x": var(tb, stack(lambda r: r.te[:, 0]), "m", "trailing-edge x"),
+        "te_y": var(tb, stack(lambda r: r.te[:, 1]), "m", "trailing-edge y"),
+        "bound_circulation": var(tb, stack(lambda r: r.bound_circulation), "m^2/s",
+                                 "circulation about the body"),
+        "wake_circulation": var(tb, stack(lambda r: r.wake_circulation), "m^2/s",
+                                "circulation of the body's shed wake"),
+        "Ct": var(tb, thrust / q, "1", "thrust coefficient T(t) / (rho U^2 c_b / 2)"),
+        "Cl": var(tb, lift / q, "1", "lift coefficient L(t) / (rho U^2 c_b / 2)"),
+        "Cp": var(tb, power / (q * speed), "1", "power coefficient P(t) / (rho U^3 c_b / 2)"),
+        "thrust_total": var("time", thrust.sum(axis=1), "N/m", "the school's thrust"),
+        "power_total": var("time", power.sum(axis=1), "W/m", "the school's input power"),
+        "chord": var("body", np.asarray(chords, dtype=float), "m", "the body's chord"),
+        "x_rest": var("body", rest[:, 0], "m", "the body's leading edge at rest, x"),
+        "y_rest": var("body", rest[:, 1], "m", "the body's leading edge at rest, y"),
+        "phase_deg": var("body", phase_deg, "deg", "the body's phase lead"),
+    }
+    if bodies is not None:
+        width = max(b.nodes.shape[0] for b in bodies)
+        for axis, name in ((0, "x"), (1, "y")):
+            data[f"body_{name}"] = var(("body", "body_node"),
+                                       _padded([b.nodes[:, axis] for b in bodies], width),
+                                       "m", f"final body outline {name}")
+    if wakes is not None:
+        width = max(w.n_nodes for w in wakes)
+        for axis, name in ((0, "x"), (1, "y")):
+            data[f"wake_{name}"] = var(("body", "wake_node"),
+                                       _padded([w.nodes[: w.n_nodes, axis] for w in wakes],
+                                               width), "m", f"final wake node {name}")
+        data["wake_mu"] = var(("body", "wake_panel"),
+                              _padded([w.mu[: w.n_nodes - 1] for w in wakes], width - 1),
+                              "m^2/s", "wake panel doublet strength")
+    coords = {"time": ("time", records[0].time, {"units": "s", "long_name": "time", "axis": "T"}),
+              "body": ("body", np.arange(len(records)), {"long_name": "body index ([[body]])"})}
+    stamp = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    meta = {"Conventions": "CF-1.10", "title": "flexfin run: a school of flapping foils",
+            "history": f"{stamp}: flexfin {__version__}", "flexfin_version": __version__}
+    return xr.Dataset(data, coords=coords, attrs={**meta, **attrs})

@@ -47,6 +47,7 @@ from flexfin.results.metrics import (
     swimming,
 )
 from flexfin.results.result import Result, history_dataset
+from flexfin.simulation.deferred import DeferredResult
 from flexfin.simulation.body_model import BodyModel
 from flexfin.simulation.progress import step_bar
 from flexfin.simulation.record import Record, Step
@@ -666,36 +667,6 @@ class Simulation:
             breakpoints=self.body.geometry.breakpoints, stiffness=self.body.chain.stiffness[1:])
 
 
-class DeferredResult(Result):
-    """A :class:`Result` whose Dataset is built when first asked for.
-
-    ``flexfin run`` without an output file reports metrics and run facts
-    only: building no Dataset spares it importing xarray and pandas (and
-    xarray's dask probes), ~0.3-0.4 s of a 2-3 s process.  Anything that
-    reads ``dataset`` (writing NetCDF, a figure, a sweep) gets the same
-    Dataset as before, built once; pickled, it is a plain Result."""
-
-    def __init__(self, metrics, info, build: Callable[[], "xr.Dataset"]):
-        self._build = build
-        self._built = None
-        super().__init__(metrics=metrics, info=info, dataset=None)
-
-    @property
-    def dataset(self) -> "xr.Dataset":
-        if self._built is None:
-            self._built = self._build()
-            self._build = None  # the record, body and wake are not needed any more
-        return self._built
-
-    @dataset.setter
-    def dataset(self, value) -> None:
-        if value is not None:
-            self._built, self._build = value, None
-
-    def __reduce__(self):
-        return (Result, (self.metrics, self.info, self.dataset))
-
-
 def simulate(case, progress: bool | None = None,
              observer: Callable[[Step], None] | None = None) -> Result:
     """Run one case (a :class:`flexfin.case.Case`) and return its Result
@@ -705,7 +676,12 @@ def simulate(case, progress: bool | None = None,
     (``result.info["periodic"]`` False) also issues a
     :class:`flexfin.errors.NotPeriodicWarning` (:func:`not_periodic_message`)."""
     try:
-        simulation = Simulation(case)
+        if getattr(case, "body", None):  # a school ([[body]]): its own loop
+            from flexfin.simulation.school import SchoolSimulation
+
+            simulation = SchoolSimulation(case)
+        else:
+            simulation = Simulation(case)
     except _NUMERICAL_ERRORS as exc:
         if _failed_quantity(exc, "set-up") is None:
             raise

@@ -1,0 +1,131 @@
+"""Several rigid bodies and their wakes in one flow (docs/bodies.md).
+
+Every body b carries its own source and doublet panels and sheds its own
+wake; the Dirichlet condition at each collocation point c_i of body a sums
+every body's panels and every wake:
+
+    sum_b [ sum_{j in b} D_ij mu_j + K_ib mu_K,b + sum_{j in b} S_ij sigma_j ]
+        + sum_w phi_w(c_i) = 0,                                         (S)
+
+sigma_j = n_j . (v_j - U) as for one body (panel_method.py, (BC)), K_ib the
+potential at c_i of body b's Kutta panel and, one explicit Kutta condition
+per body, mu_K,b = mu_last,b - mu_first,b (its own trailing-edge panels).
+The unknowns of all bodies are solved together: one dense system of
+N = sum_b N_b rows, its blocks D_ab, S_ab (``kernels.panel_potential_matrices``
+of body b's panels at body a's points) built afresh each step, since the
+bodies move relative to each other, and one LU solve (N ~ 300 for two
+bodies of 150 panels: the blocks and the solve take about a millisecond).
+A wake's potential on a body is :meth:`PanelMethod.wake_potential` on that
+body's own points (its cut moved off that body's polygon).
+
+Each body's pressure and loads are those of one body
+(:func:`flexfin.fluid.surface_flow.surface_loads`), from its own d mu/ds,
+d mu/dt and panel velocities.
+
+The roll-up: the velocity at every wake's free nodes is the stream, every
+body's source panels and doublet end vortices
+(``kernels.body_velocity_sum``), every other wake's vortices
+(``kernels.vortex_velocity_sum``) and the wake's own
+(``kernels.vortex_self_sum``): sum_a sum_b O(M_a N_b) + sum_a sum_w
+O(M_a M_w) terms, direct sums at moderate sizes (the kernels switch to the
+fast multipole method for large ones by themselves, ``kernels.dispatch``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexfin import kernels
+from flexfin.fluid.panel_method import PanelMethod
+from flexfin.fluid.surface_flow import FluidSolution, PotentialHistory, surface_loads
+from flexfin.fluid.wake import Wake
+from flexfin.foil.body import BodyState
+
+
+class PanelSystem:
+    """The flow solve of several rigid bodies and their wakes ((S) above).
+
+    density [kg/m^3]; speed U [m/s] of the stream in +x (``freestream``)."""
+
+    def __init__(self, n_panels: tuple[int, ...], density: float, speed: float):
+        self.sizes = tuple(int(n) for n in n_panels)
+        self.offsets = np.concatenate([[0], np.cumsum(self.sizes)]).astype(np.int64)
+        self.density = density
+        self.freestream = np.array([speed, 0.0])
+
+    @property
+    def n(self) -> int:
+        """Unknowns of the whole system (every body's panels)."""
+        return int(self.offsets[-1])
+
+    def _block(self, b: int) -> slice:
+        return slice(int(self.offsets[b]), int(self.offsets[b + 1]))
+
+    def matrix(self, bodies: list[BodyState], wakes: list[Wake]):
+        """(A, S): the system's matrix A = D + sum_b K_b e_b^T (the explicit
+        Kutta conditions, e_b = e_last,b - e_first,b) and the source
+        influence S, both (N, N), for the bodies where they are now."""
+        n = self.n
+        doublet = np.empty((n, n))
+        source = np.empty((n, n))
+        for a, body_a in enumerate(bodies):
+            rows = self._block(a)
+            for b, body_b in enumerate(bodies):
+                doublet[rows, self._block(b)], source[rows, self._block(b)] = \
+                    kernels.panel_potential_matrices(body_a.colloc, body_b.nodes[:-1],
+                                                     body_b.nodes[1:])
+        for b, wake in enumerate(wakes):
+            kq1, kq2 = wake.kutta_panel()
+            column = np.concatenate([kernels.doublet_potential_matrix(body.colloc, kq1, kq2)[:, 0]
+                                     for body in bodies])
+            doublet[:, self.offsets[b + 1] - 1] += column
+            doublet[:, self.offsets[b]] -= column
+        return doublet, source
+
+    def wake_potential(self, bodies: list[BodyState], wakes: list[Wake]) -> np.ndarray:
+        """(N,) every wake's free panels' potential at every body's points."""
+        return np.concatenate([sum(PanelMethod.wake_potential(body.colloc, wake)
+                                   for wake in wakes) for body in bodies])
+
+    def solve(self, bodies: list[BodyState], wakes: list[Wake],
+              histories: list[PotentialHistory]) -> list[FluidSolution]:
+        """Each body's surface potential, pressure and loads ((S)), the
+        wakes attached to their bodies' trailing edges (``Wake.attach``)."""
+        sigma = np.concatenate([np.einsum("ij,ij->i", body.normal,
+                                          body.panel_vel - self.freestream) for body in bodies])
+        matrix, source = self.matrix(bodies, wakes)
+        rhs = -(source @ sigma) - self.wake_potential(bodies, wakes)
+        mu = np.linalg.solve(matrix, rhs)
+        out = []
+        for b, body in enumerate(bodies):
+            mu_b, sigma_b = mu[self._block(b)].copy(), sigma[self._block(b)].copy()
+            out.append(surface_loads(body, mu_b, sigma_b, float(mu_b[-1] - mu_b[0]),
+                                     histories[b].rate(mu_b), self.freestream, self.density))
+        return out
+
+    def rollup_velocities(self, bodies: list[BodyState], solutions: list[FluidSolution],
+                          wakes: list[Wake], core_radius: float) -> list[np.ndarray]:
+        """The fluid velocity [m/s] at each wake's free nodes 0 .. m - 2: the
+        stream, every body's panels (exact, no core), every wake's
+        vortices (Rankine core ``core_radius`` [m]; a wake on itself each
+        pair once)."""
+        vortices = [PanelMethod.body_vortices(body, sol, wake)
+                    for body, sol, wake in zip(bodies, solutions, wakes)]
+        out = []
+        for a, target in enumerate(wakes):
+            nodes = target.nodes[: target.n_nodes - 1]
+            vel = np.broadcast_to(self.freestream, nodes.shape).copy()
+            for body, sol, (positions, gamma) in zip(bodies, solutions, vortices):
+                vel += kernels.body_velocity_sum(nodes, positions, body.nodes[1:], sol.sigma,
+                                                 gamma)
+            for w, source in enumerate(wakes):
+                m = source.n_nodes
+                gamma = source.node_vortices()[: m - 1]
+                if w == a:
+                    vel += kernels.vortex_self_sum(nodes, gamma, core_radius,
+                                                   source.free_node_order)
+                else:
+                    vel += kernels.vortex_velocity_sum(nodes, source.nodes[: m - 1], gamma,
+                                                       core_radius, source.free_node_order)
+            out.append(vel)
+        return out

@@ -1,0 +1,283 @@
+"""The time loop of a school: several rigid bodies ([[body]] tables), each
+with its own foil, motion (and phase) and place at rest, each shedding its
+own wake, all solved in one flow (:class:`flexfin.fluid.panel_system.PanelSystem`;
+docs/bodies.md).
+
+One step: every body placed at t (:meth:`BodyModel.at`, its
+:class:`flexfin.foil.kinematics.PlacedPitchHeave`), its wake's Kutta panel
+attached to its trailing edge; one solve of all bodies; each body's step
+recorded in its own :class:`Record`; then every wake rolls up in the
+velocity of every body and every wake (all velocities taken before any
+node moves: forward Euler, as for one body).  The run stops when every
+body's Ct and Cp are periodic (``results.metrics.periodic``) or at
+``solver.max_cycles``.
+
+The Result: the school's totals as ``metrics`` (thrust and powers summed
+over the bodies, over q c_ref, c_ref = ``foil.chord``, and their ratios),
+each body's metrics (the run's metric names, its own chord) with its
+``Cl_mean`` as ``info["bodies"]``; the Dataset's per-body histories have a
+``body`` dimension.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as wallclock
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from flexfin.errors import SimulationError
+from flexfin.fluid.discretization import steady_drag_coefficient
+from flexfin.fluid.kutta import te_path_direction
+from flexfin.fluid.panel_system import PanelSystem
+from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
+from flexfin.fluid.wake import Wake
+from flexfin.foil.body import generalized_forces
+from flexfin.foil.kinematics import placed_motion, rigid_te_amplitude
+from flexfin.results.metrics import coefficients, corrected_thrust, cycle_mean, periodic
+from flexfin.simulation.body_model import BodyModel
+from flexfin.simulation.deferred import DeferredResult
+from flexfin.simulation.progress import step_bar
+from flexfin.simulation.record import Record
+from flexfin.structure.chain import rigid_chain_state
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+_DOWNSTREAM = np.array([1.0, 0.0])
+# A surface speed this many times the stream is taken as divergence (as
+# for one body, simulation/loop.py).
+_DIVERGED_SPEED_RATIO = 1.0e3
+# The school's totals: sums over the bodies of these per-body coefficients
+# (each times its chord over the reference chord).
+_SUMMED = ("Ct", "Cp", "Cp_fluid", "Cp_actuator", "Cp_damping", "Ct_corrected")
+_RATIOS = {"eta": ("Ct", "Cp"), "eta_actuator": ("Ct", "Cp_actuator"),
+           "eta_corrected": ("Ct_corrected", "Cp")}
+
+
+class SchoolSimulation:
+    """Everything fixed for the run of a school, and its loop."""
+
+    def __init__(self, case):
+        self.case = case
+        solver = case.solver
+        self.cases = tuple(case.body_case(i) for i in range(len(case.body)))
+        self.bodies: tuple[BodyModel, ...] = tuple(
+            replace(BodyModel.of_case(one), motion=placed_motion(
+                one, (table.x, table.y), math.radians(table.phase_deg)))
+            for one, table in zip(self.cases, case.body))
+        self.chords = tuple(one.foil.chord for one in self.cases)
+        self.frequency = case.motion.frequency
+        self.speed = case.fluid.speed
+        self.density = case.fluid.density
+        self.steps_per_cycle = solver.steps_per_cycle
+        self.dt = 1.0 / (self.frequency * solver.steps_per_cycle)
+        self.max_steps = solver.max_cycles * solver.steps_per_cycle
+        # The Rankine core scales with the smallest chord of the school.
+        self.core_radius = solver.core_radius * min(self.chords)
+        self.fluid = PanelSystem(tuple(b.geometry.n_panels for b in self.bodies),
+                                 density=self.density, speed=self.speed)
+
+    # ---- one step --------------------------------------------------------
+    def _kutta_direction(self, body) -> np.ndarray:
+        """The Kutta panel's direction (solver.kutta_direction), as for one body."""
+        how = self.case.solver.kutta_direction
+        if how == "bisector":
+            return body.te_bisector
+        if how == "path":
+            return te_path_direction(body.node_vel[0], self.fluid.freestream)
+        return _DOWNSTREAM
+
+    def _place(self, t: float, wakes: list[Wake]):
+        """Every body at t (rigid: the driven element's pose), its wake attached."""
+        states, poses = [], []
+        for model, wake in zip(self.bodies, wakes):
+            body, pose = model.at(t)
+            wake.attach(body.te, self._kutta_direction(body))
+            states.append(body)
+            poses.append(pose)
+        return states, poses
+
+    def _convect(self, states, solutions, wakes) -> None:
+        """Roll every wake up in every body's and wake's velocity (taken
+        before any node moves), release each trailing-edge node and open
+        the next Kutta panels (as :meth:`Simulation._convect` for one body)."""
+        solver = self.case.solver
+        if solver.wake == "prescribed":
+            velocities = [np.broadcast_to(self.fluid.freestream, (w.n_nodes - 1, 2))
+                          for w in wakes]
+        else:
+            velocities = self.fluid.rollup_velocities(states, solutions, wakes,
+                                                      self.core_radius)
+        stream = float(self.fluid.freestream[0])
+        for body, sol, wake, vel in zip(states, solutions, wakes, velocities):
+            speed = (trailing_edge_slip(sol, body) if solver.kutta_length == "slip"
+                     or stream <= 0.0 else stream)
+            wake.convect(vel, solver.kutta_fraction * speed * self.dt, self.dt)
+
+    def _record(self, rec: Record, n: int, t: float, model: BodyModel, body, pose, sol,
+                wake: Wake) -> None:
+        """One body's step in its record (the quantities of
+        :meth:`Simulation._record`, its moment about its own leading edge)."""
+        state = rigid_chain_state(model.chain, pose)
+        force = sol.force
+        moment = sol.moment_about(body.mid, body.chain_points[0])
+        _, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
+        rec.time[n] = t
+        rec.theta[n] = body.angles
+        rec.force[n] = force
+        rec.moment_le[n] = moment
+        rec.power[n] = -(moment * pose.rate + force @ pose.le_vel)
+        rec.power_fluid[n] = sol.power_into_fluid(body.panel_vel, body.length, body.normal)
+        rec.power_actuator[n] = model.actuator_power(state, pose, el_forces, el_moments)
+        rec.power_damping[n] = model.damping_power(state)
+        rec.te[n] = body.te
+        rec.bound_circulation[n] = -sol.mu_kutta
+        rec.wake_circulation[n] = wake.free_circulation()
+        rec.fsi_iterations[n] = 1
+
+    def _check(self, n: int, t: float, solutions, records, n_done: int) -> None:
+        """Stop with a clear message (and the record so far) on divergence."""
+        for b, sol in enumerate(solutions):
+            speed = float(np.max(np.hypot(sol.velocity[:, 0], sol.velocity[:, 1])))
+            problem = None
+            if not np.isfinite(sol.mu).all():
+                problem = "surface potential is not finite (NaN or inf)"
+            elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self.speed:
+                problem = (f"surface velocity reached {speed:.3g} m/s, over "
+                           f"{_DIVERGED_SPEED_RATIO:g} U")
+            if problem:
+                partial = self._result([r.trimmed(n_done) for r in records], None, None,
+                                       math.nan)
+                raise SimulationError(step=n, time=t, quantity=f"body[{b}] surface flow",
+                                      message=f"body[{b}]: {problem}; the run diverged",
+                                      partial=partial)
+
+    # ---- the loop --------------------------------------------------------
+    def run(self, progress: bool | None = None, observer=None) -> DeferredResult:
+        """Run to periodicity or the cycle limit; return the Result
+        (``progress`` as for :meth:`Simulation.run`; a school's run takes no
+        per-step observer)."""
+        if observer is not None:
+            raise TypeError("a run of several bodies takes no observer (its steps are "
+                            "in the Result's Dataset)")
+        with threadpool_limits(limits=1, user_api="blas"), \
+                np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return self._run(progress)
+
+    def _run(self, progress: bool | None) -> DeferredResult:
+        start = wallclock.perf_counter()
+        stream = self.fluid.freestream
+        records = [Record.allocate(self.max_steps, 1) for _ in self.bodies]
+        histories = [PotentialHistory(self.dt) for _ in self.bodies]
+        wakes = []
+        for model in self.bodies:
+            # The first free node: where the TE was one step before the start,
+            # carried by the stream (each foil impulsively started).
+            te0, previous = model.at(0.0)[0].te, model.at(-self.dt)[0].te
+            wakes.append(Wake.start(self.max_steps + 2, previous + self.dt * stream, te0))
+        show = sys.stderr.isatty() if progress is None else progress
+        first = min(self.case.solver.min_cycles * self.steps_per_cycle, self.max_steps)
+        bar = step_bar(first, self.steps_per_cycle, self.max_steps, show)
+        n_done, states = 0, None
+        try:
+            for n in range(self.max_steps):
+                t = n * self.dt
+                states, poses = self._place(t, wakes)
+                solutions = self.fluid.solve(states, wakes, histories)
+                for sol, wake in zip(solutions, wakes):
+                    wake.set_kutta_strength(sol.mu_kutta)
+                self._check(n, t, solutions, records, n_done)
+                for b, model in enumerate(self.bodies):
+                    self._record(records[b], n, t, model, states[b], poses[b], solutions[b],
+                                 wakes[b])
+                    histories[b].push(solutions[b].mu)
+                n_done = n + 1
+                self._convect(states, solutions, wakes)
+                bar.advance()
+                if self._finished(records, n_done):
+                    break
+        finally:
+            bar.close()
+        return self._result([r.trimmed(n_done) for r in records], states, wakes,
+                            wallclock.perf_counter() - start)
+
+    def _finished(self, records, n_done: int) -> bool:
+        """Every body's Ct(t), Cp(t) periodic (and its TE amplitude)."""
+        if n_done % self.steps_per_cycle or \
+                n_done // self.steps_per_cycle < self.case.solver.min_cycles:
+            return False
+        q = 0.5 * self.density * self.speed**2
+        series, amplitude = {}, None
+        for b, (rec, chord, table) in enumerate(zip(records, self.chords, self.case.body)):
+            series[f"Ct{b}"] = -rec.force[:n_done, 0] / (q * chord)
+            series[f"Cp{b}"] = rec.power[:n_done] / (q * chord * self.speed)
+            if b == 0:
+                amplitude = (rec.te[:n_done, 1] - table.y) / chord
+        return periodic(series, self.steps_per_cycle, self.case.solver.periodic_tolerance,
+                        amplitude=amplitude)
+
+    # ---- output ----------------------------------------------------------
+    def _body_metrics(self, b: int, rec: Record) -> dict[str, float]:
+        """Body b's metrics (its own chord), Cl_mean, panels, Cd_discretization."""
+        one, model, chord = self.cases[b], self.bodies[b], self.chords[b]
+        n = rec.time.size
+        q = 0.5 * self.density * self.speed**2 * chord
+        drag = steady_drag_coefficient(one.foil.section, one.foil.thickness,
+                                       model.geometry.n_panels, one.solver.collocation_shift)
+        out: dict[str, float] = {}
+        if n >= self.steps_per_cycle:
+            out = coefficients(
+                thrust=-rec.force[:, 0], power=rec.power, power_fluid=rec.power_fluid,
+                power_actuator=rec.power_actuator, power_damping=rec.power_damping,
+                te_y=rec.te[:, 1], steps_per_cycle=self.steps_per_cycle, density=self.density,
+                speed=self.speed, chord=chord, frequency=self.frequency,
+                rigid_amplitude=rigid_te_amplitude(model.motion, chord))
+            out.update(corrected_thrust(out["Ct"], out["Cp"], drag))
+            out["Cl_mean"] = cycle_mean(rec.force[:, 1], self.steps_per_cycle) / q
+        table = self.case.body[b]
+        return {**out, "x": table.x, "y": table.y, "phase_deg": table.phase_deg,
+                "chord": chord, "panels": model.geometry.n_panels, "Cd_discretization": drag}
+
+    def _totals(self, per_body) -> dict[str, float]:
+        """The school's totals: the summed coefficients over q c_ref
+        (c_ref = foil.chord), and the efficiencies as ratios of the sums."""
+        if not per_body or "Ct" not in per_body[0]:
+            return {}
+        ref = self.case.foil.chord
+        out = {key: sum(m[key] * m["chord"] for m in per_body) / ref for key in _SUMMED}
+        for key, (top, bottom) in _RATIOS.items():
+            out[key] = out[top] / out[bottom] if out[bottom] != 0.0 else math.nan
+        return out
+
+    def _result(self, records, states, wakes, wall_time) -> DeferredResult:
+        per_body = [self._body_metrics(b, rec) for b, rec in enumerate(records)]
+        metrics = self._totals(per_body)
+        n = records[0].time.size
+        ref = self.case.foil.chord
+        info = {"cycles": n / self.steps_per_cycle, "steps": n, "fsi_iterations_mean": 1.0,
+                "fsi_fallback_steps": 0,
+                "periodic": bool(n) and self._finished(records, n),
+                # The school's mean lift over q c_ref, and each body's own.
+                "Cl_mean": (sum(m["Cl_mean"] * m["chord"] for m in per_body) / ref
+                            if "Cl_mean" in per_body[0] else math.nan),
+                "n_bodies": len(self.bodies),
+                "panels": sum(m["panels"] for m in per_body),
+                "bodies": per_body, "wall_time_s": wall_time}
+        return DeferredResult(metrics, info, lambda: self._dataset(records, states, wakes))
+
+    def _dataset(self, records, states, wakes) -> xr.Dataset:
+        from flexfin.results.result import school_dataset
+
+        return school_dataset(records, states, wakes, {
+            "chord": self.case.foil.chord, "frequency": self.frequency, "speed": self.speed,
+            "density": self.density, "fluid_density": self.density,
+            "steps_per_cycle": self.steps_per_cycle, "n_bodies": len(self.bodies),
+            "case_toml": self.case.to_toml()},
+            chords=np.array(self.chords),
+            rest=np.array([[b.x, b.y] for b in self.case.body]),
+            phase_deg=np.array([b.phase_deg for b in self.case.body]))

@@ -180,3 +180,26 @@ def test_school_result_and_netcdf(mirrored, tmp_path):
     assert back.info["bodies"][1]["Ct"] == pytest.approx(info["bodies"][1]["Ct"])
     assert back.metrics["Ct"] == pytest.approx(mirrored.metrics["Ct"])
     assert math.isfinite(back.metrics["eta"])
+
+
+def test_cli_run_prints_the_school_and_its_bodies(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from flexfin.cli.app import app
+
+    path = tmp_path / "pair.toml"
+    path.write_text(case_from_dict({**BASE, "body": [
+        {"x": 0.0, "y": 0.5 * CHORD},
+        {"x": 0.0, "y": -0.5 * CHORD, "motion": {"phase_deg": 180.0}}]}).to_toml())
+    runner = CliRunner()
+    shown = runner.invoke(app, ["run", str(path), "-q"])
+    assert shown.exit_code == 0 and shown.output == ""
+    table = runner.invoke(app, ["run", str(path)])
+    assert table.exit_code == 0
+    assert "the school's totals (2 bodies" in table.output and "each body" in table.output
+    out = runner.invoke(app, ["run", str(path), "--json", "-q"])
+    data = json.loads(out.output.strip().splitlines()[-1])
+    assert len(data["bodies"]) == 2 and {"Ct", "Cp", "eta", "Cl_mean"} <= data["bodies"][0].keys()
+    assert data["Ct"] == pytest.approx(data["bodies"][0]["Ct"] + data["bodies"][1]["Ct"])

@@ -18,6 +18,7 @@ from flexfin.cli.common import (
     _report_failure,
     emit_json,
     fail,
+    json_number,
     load_case_or_exit,
     partial_path,
     print_table,
@@ -119,12 +120,39 @@ def run(
         messages.append(drag_warning)
         if not quiet:
             typer.echo(f"warning: {drag_warning}", err=True)
+    bodies = result.info.get("bodies")
     if as_json:
-        emit_json({**summary, "warnings": messages})
+        school = {} if bodies is None else {
+            "Cl_mean": json_number(result.info.get("Cl_mean")),
+            "bodies": [printed_summary(b)[0] for b in bodies]}
+        emit_json({**summary, **school, "warnings": messages})
     elif not quiet:
         flexible = bool(the_case.hinges) or getattr(the_case, "beam", None) is not None
         notes = (UNITS_NOTE, CP_NOTE, CP_NOTE_FLEXIBLE) if flexible else (UNITS_NOTE, CP_NOTE)
-        print_table(summary, undefined, notes)
+        if bodies is None:
+            print_table(summary, undefined, notes)
+        else:  # a school: its totals, a line per body, then the notes
+            typer.echo(f"the school's totals ({len(bodies)} bodies; coefficients over "
+                       f"q c_ref, c_ref = foil.chord):")
+            print_table(summary, undefined, ())
+            print_bodies(bodies)
+            print_table({}, None, (UNITS_NOTE, CP_NOTE))
+
+
+# The per-body columns of a school's run (docs/bodies.md).
+_BODY_COLUMNS = ("x", "y", "phase_deg", "Ct", "Cp", "eta", "Cl_mean", "Ct_corrected")
+
+
+def print_bodies(bodies: list[dict]) -> None:
+    """Each body of a school on one line: place, phase and its metrics
+    (its own chord), "n/a" where a value is undefined."""
+    typer.echo("each body (coefficients over its own chord):")
+    typer.echo("body  " + "  ".join(f"{k:>12}" for k in _BODY_COLUMNS))
+    for i, body in enumerate(bodies):
+        shown, undefined = printed_summary(body)
+        cells = ["n/a" if k in undefined or shown.get(k) is None else f"{shown[k]:.6g}"
+                 for k in _BODY_COLUMNS]
+        typer.echo(f"{i:<4}  " + "  ".join(f"{c:>12}" for c in cells))
 
 
 def discretization_warning(result) -> str | None:

@@ -55,6 +55,7 @@ nav:
       - Sweep files and folders: sweeps.md
       - Sweeps on a cluster: cluster.md
       - Free swimming: swimming.md
+      - Several bodies: bodies.md
       - The linear model: linear.md
       - Optimization: optimize.md
       - Plotting: plotting.md

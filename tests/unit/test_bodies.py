@@ -203,3 +203,11 @@ def test_cli_run_prints_the_school_and_its_bodies(tmp_path):
     data = json.loads(out.output.strip().splitlines()[-1])
     assert len(data["bodies"]) == 2 and {"Ct", "Cp", "eta", "Cl_mean"} <= data["bodies"][0].keys()
     assert data["Ct"] == pytest.approx(data["bodies"][0]["Ct"] + data["bodies"][1]["Ct"])
+
+
+def test_wake_reaching_a_body_is_counted(mirrored):
+    # A follower one chord behind the leader's TE meets its wake within the
+    # 3 cycles (U / f = 0.35 c a cycle); side by side, no wake reaches a body.
+    tandem = run({**BASE, "body": [{"x": 0.0, "y": 0.0}, {"x": 1.5 * CHORD, "y": 0.0}]})
+    assert tandem.info["wake_encounter_steps"] > 0
+    assert mirrored.info["wake_encounter_steps"] == 0

@@ -121,6 +121,12 @@ def run(
         if not quiet:
             typer.echo(f"warning: {drag_warning}", err=True)
     bodies = result.info.get("bodies")
+    if result.info.get("wake_encounter_steps"):
+        messages.append(f"wake encounter: in {result.info['wake_encounter_steps']} step(s) a "
+                        "body's wake reached another body, whose loads the model does not "
+                        "resolve then (docs/bodies.md); its metrics are not to be trusted")
+        if not quiet:
+            typer.echo(f"warning: {messages[-1]}", err=True)
     if as_json:
         school = {} if bodies is None else {
             "Cl_mean": json_number(result.info.get("Cl_mean")),

@@ -81,6 +81,8 @@ class SchoolSimulation:
         self.core_radius = solver.core_radius * min(self.chords)
         self.fluid = PanelSystem(tuple(b.geometry.n_panels for b in self.bodies),
                                  density=self.density, speed=self.speed)
+        # Steps at which another body's wake reached a body (_encounters).
+        self.encounter_steps = 0
 
     # ---- one step --------------------------------------------------------
     def _kutta_direction(self, body) -> np.ndarray:
@@ -118,6 +120,23 @@ class SchoolSimulation:
             speed = (trailing_edge_slip(sol, body) if solver.kutta_length == "slip"
                      or stream <= 0.0 else stream)
             wake.convect(vel, solver.kutta_fraction * speed * self.dt, self.dt)
+
+    def _encounters(self, states, wakes) -> bool:
+        """Whether a free node of one body's wake lies within a core radius
+        of another body's outline box: the vortex-body encounter, which
+        this model does not treat (docs/bodies.md, "Not in this model":
+        measured, a tandem's follower's thrust spiking to 800 times the
+        lone foil's as the leader's starting vortex reached it)."""
+        eps = self.core_radius
+        for b, body in enumerate(states):
+            low, high = body.nodes.min(axis=0) - eps, body.nodes.max(axis=0) + eps
+            for w, wake in enumerate(wakes):
+                if w == b:
+                    continue
+                nodes = wake.nodes[: wake.n_nodes - 1]
+                if np.any(np.all((nodes >= low) & (nodes <= high), axis=1)):
+                    return True
+        return False
 
     def _record(self, rec: Record, n: int, t: float, model: BodyModel, body, pose, sol,
                 wake: Wake) -> None:
@@ -184,6 +203,7 @@ class SchoolSimulation:
         first = min(self.case.solver.min_cycles * self.steps_per_cycle, self.max_steps)
         bar = step_bar(first, self.steps_per_cycle, self.max_steps, show)
         n_done, states = 0, None
+        self.encounter_steps = 0
         try:
             for n in range(self.max_steps):
                 t = n * self.dt
@@ -197,6 +217,7 @@ class SchoolSimulation:
                                  wakes[b])
                     histories[b].push(solutions[b].mu)
                 n_done = n + 1
+                self.encounter_steps += self._encounters(states, wakes)
                 self._convect(states, solutions, wakes)
                 bar.advance()
                 if self._finished(records, n_done):
@@ -266,6 +287,9 @@ class SchoolSimulation:
                 "Cl_mean": (sum(m["Cl_mean"] * m["chord"] for m in per_body) / ref
                             if "Cl_mean" in per_body[0] else math.nan),
                 "n_bodies": len(self.bodies),
+                # Steps at which another body's wake reached a body (_encounters):
+                # its loads are then not to be trusted.
+                "wake_encounter_steps": self.encounter_steps,
                 "panels": sum(m["panels"] for m in per_body),
                 "bodies": per_body, "wall_time_s": wall_time}
         return DeferredResult(metrics, info, lambda: self._dataset(records, states, wakes))

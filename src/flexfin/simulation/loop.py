@@ -595,27 +595,12 @@ class Simulation:
         return max(abs(float(self.fluid.freestream[0])), self.speed_scale)
 
     def _record(self, rec: Record, step: Step) -> None:
-        n, body, pose, sol, state = step.n, step.body, step.pose, step.solution, step.chain
-        force = sol.force
-        moment = sol.moment_about(body.mid, body.chain_points[0])
-        model = self.body
-        _, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
+        pose = step.pose
         if self._surge is not None:  # the actuator works against the inertial frame's loads
-            rec.speed[n] = self._surge.speed
+            rec.speed[step.n] = self._surge.speed
             pose = replace(pose, le_acc=pose.le_acc - np.array([self._surge.rate, 0.0]))
-        rec.time[n] = step.t
-        rec.theta[n] = body.angles
-        rec.force[n] = force
-        rec.moment_le[n] = moment
-        # The paper's input power: fluid loads against the driven LE's motion.
-        rec.power[n] = -(moment * pose.rate + force @ pose.le_vel)
-        rec.power_fluid[n] = sol.power_into_fluid(body.panel_vel, body.length, body.normal)
-        rec.power_actuator[n] = model.actuator_power(state, pose, el_forces, el_moments)
-        rec.power_damping[n] = model.damping_power(state)
-        rec.te[n] = body.te
-        rec.bound_circulation[n] = -sol.mu_kutta
-        rec.wake_circulation[n] = step.wake.free_circulation()
-        rec.fsi_iterations[n] = step.iterations
+        rec.write_step(step.n, step.t, self.body, step.body, pose, step.solution, step.chain,
+                       step.wake.free_circulation(), step.iterations)
 
     # ---- output ----------------------------------------------------------
     def _result(self, rec: Record, body, wake, wall_time) -> Result:

@@ -12,7 +12,7 @@ import numpy as np
 
 from flexfin.fluid.surface_flow import FluidSolution
 from flexfin.fluid.wake import Wake
-from flexfin.foil.body import BodyState
+from flexfin.foil.body import BodyState, generalized_forces
 from flexfin.foil.kinematics import Pose
 from flexfin.structure.chain import ChainState
 
@@ -45,6 +45,32 @@ class Record:
                    bound_circulation=z(n_steps),
                    wake_circulation=z(n_steps), fsi_iterations=np.zeros(n_steps, dtype=np.int64),
                    speed=z(n_steps) if swimming else None)
+
+    def write_step(self, n: int, t: float, model, body: BodyState, pose: Pose,
+                   sol: FluidSolution, state: ChainState, wake_circulation: float,
+                   iterations: int) -> None:
+        """Row n: the loads of ``sol`` on ``body`` (moment about its leading
+        edge), the paper's input power (the fluid's loads against the driven
+        leading edge's motion), the power into the fluid, the actuator's
+        and the dampers' (``model``, a
+        :class:`flexfin.simulation.body_model.BodyModel`, in the chain
+        ``state``; ``pose`` with the leading-edge acceleration its actuator
+        works against), the trailing edge and the circulations."""
+        force = sol.force
+        moment = sol.moment_about(body.mid, body.chain_points[0])
+        _, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
+        self.time[n] = t
+        self.theta[n] = body.angles
+        self.force[n] = force
+        self.moment_le[n] = moment
+        self.power[n] = -(moment * pose.rate + force @ pose.le_vel)
+        self.power_fluid[n] = sol.power_into_fluid(body.panel_vel, body.length, body.normal)
+        self.power_actuator[n] = model.actuator_power(state, pose, el_forces, el_moments)
+        self.power_damping[n] = model.damping_power(state)
+        self.te[n] = body.te
+        self.bound_circulation[n] = -sol.mu_kutta
+        self.wake_circulation[n] = wake_circulation
+        self.fsi_iterations[n] = iterations
 
     def trimmed(self, n: int) -> "Record":
         return Record(**{k: None if v is None else v[:n] for k, v in self.__dict__.items()})

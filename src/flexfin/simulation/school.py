@@ -36,7 +36,6 @@ from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.panel_system import PanelSystem
 from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
 from flexfin.fluid.wake import Wake
-from flexfin.foil.body import generalized_forces
 from flexfin.foil.kinematics import placed_motion, rigid_te_amplitude
 from flexfin.results.metrics import coefficients, corrected_thrust, cycle_mean, periodic
 from flexfin.simulation.body_model import BodyModel
@@ -140,24 +139,10 @@ class SchoolSimulation:
 
     def _record(self, rec: Record, n: int, t: float, model: BodyModel, body, pose, sol,
                 wake: Wake) -> None:
-        """One body's step in its record (the quantities of
-        :meth:`Simulation._record`, its moment about its own leading edge)."""
-        state = rigid_chain_state(model.chain, pose)
-        force = sol.force
-        moment = sol.moment_about(body.mid, body.chain_points[0])
-        _, el_forces, el_moments = generalized_forces(body, model.layout, sol.panel_force)
-        rec.time[n] = t
-        rec.theta[n] = body.angles
-        rec.force[n] = force
-        rec.moment_le[n] = moment
-        rec.power[n] = -(moment * pose.rate + force @ pose.le_vel)
-        rec.power_fluid[n] = sol.power_into_fluid(body.panel_vel, body.length, body.normal)
-        rec.power_actuator[n] = model.actuator_power(state, pose, el_forces, el_moments)
-        rec.power_damping[n] = model.damping_power(state)
-        rec.te[n] = body.te
-        rec.bound_circulation[n] = -sol.mu_kutta
-        rec.wake_circulation[n] = wake.free_circulation()
-        rec.fsi_iterations[n] = 1
+        """One body's step in its record (:meth:`Record.write_step`; a rigid
+        body's chain moves with its driven element)."""
+        rec.write_step(n, t, model, body, pose, sol, rigid_chain_state(model.chain, pose),
+                       wake.free_circulation(), 1)
 
     def _check(self, n: int, t: float, solutions, records, n_done: int) -> None:
         """Stop with a clear message (and the record so far) on divergence."""

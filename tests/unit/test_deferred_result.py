@@ -13,7 +13,8 @@ import numpy as np
 
 from flexfin.case import load_case
 from flexfin.results.result import Result
-from flexfin.simulation.loop import DeferredResult, Simulation
+from flexfin.simulation.deferred import DeferredResult
+from flexfin.simulation.loop import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SMALL = {"foil.panels": 40, "solver.steps_per_cycle": 40, "solver.max_cycles": 2,

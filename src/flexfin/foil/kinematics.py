@@ -12,7 +12,7 @@ computation the foil's mean position is fixed and the stream U flows in +x.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -117,6 +117,20 @@ def placed_motion(case, rest: tuple[float, float], phase: float) -> PlacedPitchH
     return PlacedPitchHeave(frequency=m.frequency, pitch_amplitude=m.pitch_amplitude,
                             heave_amplitude=m.heave_amplitude, heave_phase=m.heave_phase,
                             pivot=m.pivot, phase=phase, rest=(float(rest[0]), float(rest[1])))
+
+
+def in_inertial_frame(pose: Pose, driven, rate_start: float, rate_end: float):
+    """The driven element's pose and a step's driven arrays
+    (:meth:`PitchHeave.driven_arrays`) with the leading-edge acceleration
+    seen from an inertial frame, a_LE - (dU/dt, 0), where the run's frame
+    (the free swimmer's body, which moves in -x at U) accelerates at -dU/dt
+    in x; dU/dt [m/s^2] linear across the step from ``rate_start`` to
+    ``rate_end``."""
+    th, thd, thdd, acc = driven
+    acc = acc.copy()
+    acc[:, 0] -= np.linspace(rate_start, rate_end, acc.shape[0])
+    pushed = replace(pose, le_acc=pose.le_acc - np.array([rate_end, 0.0]))
+    return pushed, (th, thd, thdd, acc)
 
 
 def motion_of(case) -> PitchHeave:

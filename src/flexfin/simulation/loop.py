@@ -13,7 +13,6 @@ import time as wallclock
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -27,8 +26,6 @@ from flexfin.errors import (
     not_periodic_message,
 )
 from flexfin.fluid.discretization import (
-    panel_error_estimates,
-    steady_drag_coefficient,
     surge_added_mass,
 )
 from flexfin.fluid.kutta import te_path_direction
@@ -38,18 +35,15 @@ from flexfin.fluid.rollup import SelfSumAhead
 from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, generalized_forces
-from flexfin.foil.kinematics import Pose, rigid_te_amplitude
+from flexfin.foil.kinematics import Pose, in_inertial_frame
 from flexfin.results.metrics import (
-    coefficients,
-    corrected_thrust,
     cycle_mean,
     periodic,
     step_oscillation,
-    swimming,
 )
-from flexfin.results.result import Result, history_dataset
-from flexfin.simulation.deferred import DeferredResult
+from flexfin.results.result import Result
 from flexfin.simulation.body_model import BodyModel
+from flexfin.simulation.outcome import run_result
 from flexfin.simulation.progress import step_bar
 from flexfin.simulation.record import Record, Step
 from flexfin.structure.chain import (
@@ -69,9 +63,6 @@ from flexfin.structure.swimmer import (
     surge_answer,
     surge_rate,
 )
-
-if TYPE_CHECKING:
-    import xarray as xr
 
 # The Kutta panel's direction with solver.kutta_direction = "freestream".
 _DOWNSTREAM = np.array([1.0, 0.0])
@@ -217,7 +208,8 @@ class Simulation:
         """One strongly coupled step: the hinge angles at t, the flow and the
         structure consistent to the coupling tolerance.
 
-        For a [beam] (``self.partitioned``) the structure carries the fluid's added mass M_a on both sides
+        For a [beam] (``self.partitioned``) the structure carries the fluid's added mass M_a
+        on both sides
         (docs/coupling.md, "Added mass in the structure"):
         (I + M_a) Theta'' = Q(x) + M_a A(x), A(x) the acceleration the
         pressure sees in the iterate's rates (:meth:`_reference_acceleration`):
@@ -281,7 +273,7 @@ class Simulation:
                 speed = float(x[-1]) * self.speed_scale
                 rate = surge_rate(speed, surge, dt)
                 self.fluid.freestream = np.array([speed, 0.0])
-                pushed, step_driven = self._in_inertial_frame(pose, driven, surge.rate, rate)
+                pushed, step_driven = in_inertial_frame(pose, driven, surge.rate, rate)
             if fixed_body:
                 body, sol = body0, self.fluid.solve(body0, wake, fixed_phi, history)
             else:
@@ -308,18 +300,6 @@ class Simulation:
             self._surge = surged
             self.fluid.freestream = np.array([surged.speed, 0.0])
         return body, pose, sol, new, out.iterations
-
-    @staticmethod
-    def _in_inertial_frame(pose: Pose, driven, rate_start: float, rate_end: float):
-        """The driven element's pose and the step's driven arrays with the
-        leading-edge acceleration of an inertial frame: a_LE - (dU/dt, 0),
-        dU/dt linear across the step from ``rate_start`` to ``rate_end``
-        (the moving frame accelerates at -dU/dt in x)."""
-        th, thd, thdd, acc = driven
-        acc = acc.copy()
-        acc[:, 0] -= np.linspace(rate_start, rate_end, acc.shape[0])
-        pushed = replace(pose, le_acc=pose.le_acc - np.array([rate_end, 0.0]))
-        return pushed, (th, thd, thdd, acc)
 
     def _predicted_body(self, t: float, wake: Wake, prev: ChainState):
         """(x0, body, pose): a coupled step's predicted state
@@ -545,8 +525,9 @@ class Simulation:
         if not np.isfinite(sol.mu).all():
             problem = ("surface potential", "is not finite (NaN or inf)")
         elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self._speed_reference():
-            problem = ("surface velocity", f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} "
-                       f"{'max(U, f c)' if self.swimmer is not None else 'U'}")
+            scale = "max(U, f c)" if self.swimmer is not None else "U"
+            problem = ("surface velocity",
+                       f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} {scale}")
         elif not np.isfinite(sol.force).all():
             problem = ("fluid force", "is not finite (NaN or inf)")
         elif chain is not None and not (np.isfinite(chain.th).all()
@@ -560,7 +541,8 @@ class Simulation:
                        f"motion)")
         if problem:
             partial = self._result(rec.trimmed(n_done), None, None, math.nan)
-            note = "" if chain is None or problem[0] == "hinge deflection" else folding_note(chain.th)
+            folding = chain is not None and problem[0] != "hinge deflection"
+            note = folding_note(chain.th) if folding else ""
             raise SimulationError(step=n, time=t, quantity=problem[0],
                                   message=f"{problem[0]} {problem[1]}; the run diverged{note}",
                                   partial=partial)
@@ -604,77 +586,8 @@ class Simulation:
 
     # ---- output ----------------------------------------------------------
     def _result(self, rec: Record, body, wake, wall_time) -> Result:
-        n = rec.time.size
-        case = self.case
-        speed = self._normalizing_speed(rec, n) if n >= self.steps_per_cycle else self.speed
-        if n >= self.steps_per_cycle:
-            metrics = coefficients(
-                thrust=-rec.force[:, 0], power=rec.power, power_fluid=rec.power_fluid,
-                power_actuator=rec.power_actuator, power_damping=rec.power_damping,
-                te_y=rec.te[:, 1],
-                steps_per_cycle=self.steps_per_cycle, density=self.density, speed=speed,
-                chord=case.foil.chord, frequency=self.frequency,
-                rigid_amplitude=rigid_te_amplitude(self.body.motion, case.foil.chord))
-            if self.swimmer is not None:
-                metrics.update(self._swimming_metrics(rec, metrics["A"]))
-        else:
-            metrics = {}
-        n_panels = self.body.geometry.n_panels
-        drag = steady_drag_coefficient(case.foil.section, case.foil.thickness, n_panels,
-                                       case.solver.collocation_shift)
-        if metrics:
-            metrics.update(corrected_thrust(metrics["Ct"], metrics["Cp"], drag))
-        info = {"cycles": n / self.steps_per_cycle, "steps": n,
-                "fsi_iterations_mean": float(np.mean(rec.fsi_iterations)) if n else math.nan,
-                "fsi_fallback_steps": self.coupler.fallback_steps,
-                "periodic": bool(n) and self._finished(rec, n),
-                # Mean lift over the last cycle, L / (rho U^2 c / 2): zero for a
-                # wake symmetric about the stroke, growing where it deflects
-                # (docs/studies/deflected_wake.md).
-                "Cl_mean": (cycle_mean(rec.force[:, 1], self.steps_per_cycle)
-                            / (0.5 * self.density * speed**2 * case.foil.chord)
-                            if n >= self.steps_per_cycle else math.nan),
-                "panels": n_panels,
-                "Cd_discretization": drag,
-                # Relative discretization errors of Cp and Ct (discretization.py).
-                **panel_error_estimates(case, n_panels,
-                                        metrics.get("Ct", math.nan), metrics.get("Cp", math.nan),
-                                        drag, speed if self.swimmer is not None else None),
-                "wall_time_s": wall_time}
-        return DeferredResult(metrics, info, lambda: self._dataset(rec, body, wake))
-
-    def _case_as_run(self):
-        """The case, its start speed written out (a free swimmer's file may
-        leave ``fluid.speed`` to the linear model: the file keeps the speed
-        this run started at, so that rerunning it repeats the run)."""
-        if self.swimmer is None or getattr(self.case, "speed_given", True):
-            return self.case
-        return self.case.with_updates({"fluid.speed": self.speed})
-
-    def _swimming_metrics(self, rec: Record, amplitude: float) -> dict[str, float]:
-        """The free swimmer's metrics (:func:`flexfin.results.metrics.swimming`)."""
-        sw = self.swimmer
-        drag = np.array([sw.drag(u) for u in rec.speed])
-        return swimming(speed=rec.speed, drag=drag, thrust=-rec.force[:, 0],
-                        power_fluid=rec.power_fluid, steps_per_cycle=self.steps_per_cycle,
-                        density=self.density, chord=self.case.foil.chord,
-                        frequency=self.frequency, amplitude=amplitude,
-                        swimmer_mass=sw.mass + sw.foil_mass,
-                        power_actuator_mean=cycle_mean(rec.power_actuator, self.steps_per_cycle),
-                        viscosity=self.case.fluid.viscosity)
-
-    def _dataset(self, rec: Record, body, wake) -> xr.Dataset:
-        n = rec.time.size
-        swim = {} if self.swimmer is None else {
-            "start_speed": self.speed, "swimmer_mass": self.swimmer.mass,
-            "foil_mass": self.swimmer.foil_mass}
-        speed = self._normalizing_speed(rec, n) if n >= self.steps_per_cycle else self.speed
-        return history_dataset(rec, body, wake, {
-            "chord": self.case.foil.chord, "frequency": self.frequency,
-            "speed": speed, **swim, "density": self.density, "fluid_density": self.density,
-            "structure_density": self.case.foil.density, "steps_per_cycle": self.steps_per_cycle,
-            "n_elements": self.body.geometry.n_elements, "case_toml": self._case_as_run().to_toml()},
-            breakpoints=self.body.geometry.breakpoints, stiffness=self.body.chain.stiffness[1:])
+        """The run's Result from its record (:func:`flexfin.simulation.outcome.run_result`)."""
+        return run_result(self, rec, body, wake, wall_time)
 
 
 def simulate(case, progress: bool | None = None,

@@ -15,8 +15,12 @@ N = sum_b N_b rows, its blocks D_ab, S_ab (``kernels.panel_potential_matrices``
 of body b's panels at body a's points) built afresh each step, since the
 bodies move relative to each other, and one LU solve (N ~ 300 for two
 bodies of 150 panels: the blocks and the solve take about a millisecond).
-A wake's potential on a body is :meth:`PanelMethod.wake_potential` on that
-body's own points (its cut moved off that body's polygon).
+A body's own wake's potential on it is :meth:`PanelMethod.wake_potential`
+(as for one body); another body's wake's is the same panel sum with the
+cut of a panel across this body moved onto rays away from the body's
+centre (:func:`flexfin.fluid.fence.radial_cut_correction`: single-valued on
+the body and continuous in time for wake nodes held outside it by the fence,
+docs/bodies.md, "The wake encounter").
 
 Each body's pressure and loads are those of one body
 (:func:`flexfin.fluid.surface_flow.surface_loads`), from its own d mu/ds,
@@ -36,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from flexfin import kernels
+from flexfin.fluid.fence import radial_cut_correction
 from flexfin.fluid.panel_method import PanelMethod
 from flexfin.fluid.surface_flow import FluidSolution, PotentialHistory, surface_loads
 from flexfin.fluid.wake import Wake
@@ -83,9 +88,24 @@ class PanelSystem:
         return doublet, source
 
     def wake_potential(self, bodies: list[BodyState], wakes: list[Wake]) -> np.ndarray:
-        """(N,) every wake's free panels' potential at every body's points."""
-        return np.concatenate([sum(PanelMethod.wake_potential(body.colloc, wake)
-                                   for wake in wakes) for body in bodies])
+        """(N,) every wake's free panels' potential at every body's points:
+        a body's own wake as for one body, another's with its cuts moved
+        off the body radially (module docstring)."""
+        return np.concatenate([sum(PanelMethod.wake_potential(body.colloc, wake) if w == b
+                                   else self.other_wake_potential(body.colloc, wake)
+                                   for w, wake in enumerate(wakes))
+                               for b, body in enumerate(bodies)])
+
+    @staticmethod
+    def other_wake_potential(colloc: np.ndarray, wake: Wake) -> np.ndarray:
+        """(n,) the potential [m^2/s] of another body's free wake panels at
+        a body's points ``colloc``, the cut of each panel across the body on
+        rays away from its centre (:func:`radial_cut_correction`)."""
+        q1, q2, mu = wake.free_panels()
+        if mu.size == 0:
+            return np.zeros(colloc.shape[0])
+        return (kernels.doublet_potential_sum(colloc, q1, q2, mu, wake.free_panel_order)
+                + radial_cut_correction(colloc, q1, q2, mu))
 
     def solve(self, bodies: list[BodyState], wakes: list[Wake],
               histories: list[PotentialHistory]) -> list[FluidSolution]:

@@ -31,6 +31,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from flexfin.errors import SimulationError
+from flexfin.fluid.fence import fence
 from flexfin.fluid.discretization import steady_drag_coefficient
 from flexfin.fluid.kutta import te_path_direction
 from flexfin.fluid.panel_system import PanelSystem
@@ -83,6 +84,13 @@ class SchoolSimulation:
                                  density=self.density, speed=self.speed)
         # Steps at which another body's wake reached a body (_encounters).
         self.encounter_steps = 0
+        # The fence (_fence, docs/bodies.md "The wake encounter"): another
+        # body's wake nodes are kept this far [m] outside a body's surface,
+        # one Rankine core radius; None turns the fence off (a measurement's
+        # reference, not a case key).
+        self.fence_distance: float | None = self.core_radius
+        # Wake nodes the fence moved, summed over the run's steps.
+        self.fenced_nodes = 0
 
     # ---- one step --------------------------------------------------------
     def _kutta_direction(self, body) -> np.ndarray:
@@ -120,6 +128,28 @@ class SchoolSimulation:
             speed = (trailing_edge_slip(sol, body) if solver.kutta_length == "slip"
                      or stream <= 0.0 else stream)
             wake.convect(vel, solver.kutta_fraction * speed * self.dt, self.dt)
+
+    def _fence(self, t: float, wakes: list[Wake]) -> int:
+        """Move every free node of each wake that lies inside another body
+        at time t, or within ``fence_distance`` of its surface, to that
+        distance outside it (:func:`flexfin.fluid.fence.fence`), keeping its
+        circulation; return the count moved.  A body's own wake is not
+        fenced against it (it leaves the body's trailing edge); the Kutta
+        panel's end, laid from the trailing edge at the next step, is not
+        moved."""
+        if self.fence_distance is None or len(self.bodies) < 2:
+            return 0
+        count = 0
+        for b, model in enumerate(self.bodies):
+            body = model.at(t)[0]
+            for w, wake in enumerate(wakes):
+                free = wake.n_nodes - 2
+                if w == b or free <= 0:
+                    continue
+                wake.nodes[:free], moved = fence(wake.nodes[:free], body.nodes[:-1],
+                                                 body.normal, self.fence_distance)
+                count += int(np.count_nonzero(moved))
+        return count
 
     def _encounters(self, states, wakes) -> bool:
         """Whether a free node of one body's wake lies within a core radius
@@ -204,6 +234,7 @@ class SchoolSimulation:
         bar = step_bar(first, self.steps_per_cycle, self.max_steps, show)
         n_done, states = 0, None
         self.encounter_steps = 0
+        self.fenced_nodes = 0
         try:
             for n in range(self.max_steps):
                 t = n * self.dt
@@ -219,6 +250,8 @@ class SchoolSimulation:
                 n_done = n + 1
                 self.encounter_steps += self._encounters(states, wakes)
                 self._convect(states, solutions, wakes)
+                # the next step's solve sees no node inside or at another body
+                self.fenced_nodes += self._fence(t + self.dt, wakes)
                 bar.advance()
                 if self._finished(records, n_done):
                     break
@@ -290,6 +323,9 @@ class SchoolSimulation:
                 # Steps at which another body's wake reached a body (_encounters):
                 # its loads are then not to be trusted.
                 "wake_encounter_steps": self.encounter_steps,
+                # Wake nodes moved out of or off another body (_fence), summed
+                # over the steps.
+                "wake_fenced_nodes": self.fenced_nodes,
                 "panels": sum(m["panels"] for m in per_body),
                 "bodies": per_body, "wall_time_s": wall_time}
         return DeferredResult(metrics, info, lambda: self._dataset(records, states, wakes))

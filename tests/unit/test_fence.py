@@ -1,0 +1,209 @@
+"""The wake encounter of several bodies (docs/bodies.md, "The wake
+encounter"): the fence's geometry against a circle's, the radial cut against
+the two end vortices' potential written with atan2, and a tandem pair run
+through the encounter (60 panels, 40 steps per cycle, 6 cycles: ~1 s once
+the kernels are compiled).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from matplotlib.path import Path
+
+from flexfin import kernels
+from flexfin.case import case_from_dict
+from flexfin.fluid.fence import fence, inside_outline, nearest_on_outline, radial_cut_correction
+from flexfin.simulation.loop import simulate
+from flexfin.simulation.school import SchoolSimulation
+
+BASE = {"motion": {"frequency": 2.87, "pitch_amplitude_deg": 5.0}, "foil": {"panels": 60},
+        "solver": {"steps_per_cycle": 40, "min_cycles": 6, "max_cycles": 6}}
+CHORD = 0.1
+STEPS = 40
+
+
+def circle(n: int = 400, radius: float = 1.0):
+    """A closed polygon of n vertices on a circle, counterclockwise, and its
+    segments' outward normals."""
+    angle = 2 * np.pi * np.arange(n) / n
+    outline = radius * np.column_stack([np.cos(angle), np.sin(angle)])
+    mid = angle + np.pi / n
+    return outline, np.column_stack([np.cos(mid), np.sin(mid)])
+
+
+# ---- the fence's geometry --------------------------------------------------
+
+def test_inside_and_nearest_against_the_circle():
+    outline, _ = circle()
+    rng = np.random.default_rng(1)
+    points = rng.uniform(-1.5, 1.5, size=(500, 2))
+    r = np.hypot(points[:, 0], points[:, 1])
+    clear = np.abs(r - 1.0) > 1e-3  # away from the polygon's chords (sagitta 3e-5)
+    assert np.array_equal(inside_outline(points, outline)[clear], (r < 1.0)[clear])
+    q, dist, _ = nearest_on_outline(points, outline)
+    # the polygon's distance is the circle's to within its sagitta 1 - cos(pi/n)
+    assert np.max(np.abs(dist - np.abs(r - 1.0))) <= 1 - math.cos(math.pi / 400) + 1e-12
+    assert np.allclose(np.hypot(q[:, 0], q[:, 1]), 1.0, atol=4e-5)
+
+
+def test_fence_puts_points_on_the_layer_outside():
+    outline, normals = circle()
+    delta = 0.05
+    angle = np.linspace(0.1, 6.0, 7)
+    radii = [0.0, 0.3, 0.99, 1.0, 1.02, 1.049]  # centre, inside, on, within delta
+    near = np.concatenate([rr * np.column_stack([np.cos(angle), np.sin(angle)])
+                           for rr in radii])
+    far = np.array([[1.2, 0.0], [0.0, -3.0], [1.06, 0.0]])
+    moved_to, moved = fence(np.vstack([near, far]), outline, normals, delta)
+    assert moved.tolist() == [True] * len(near) + [False] * len(far)
+    assert np.array_equal(moved_to[len(near):], far)  # farther away: untouched
+    r = np.hypot(moved_to[: len(near), 0], moved_to[: len(near), 1])
+    assert np.allclose(r, 1.0 + delta, atol=4e-5)  # the layer, within the sagitta
+    # off the centre each point moves along the normal of its nearest
+    # segment: its polar angle kept to within a segment's half-angle pi / n
+    off = np.hypot(near[:, 0], near[:, 1]) > 0
+    turned = np.angle(np.exp(1j * (np.arctan2(moved_to[: len(near), 1], moved_to[: len(near), 0])
+                                   - np.arctan2(near[:, 1], near[:, 0]))))
+    assert np.max(np.abs(turned[off])) <= math.pi / 400
+
+
+# ---- the cut of a panel across another body --------------------------------
+
+def subtended(points, a, b, center):
+    """The potential of a doublet panel a-b of unit strength with its cut on
+    the rays from a and b away from ``center``: (alpha_b - alpha_a) / (2 pi),
+    alpha the angle of p - q from the direction q -> center in (-pi, pi]
+    (atan2), up to a constant and the sign fixed below."""
+    def alpha(q):
+        ref, rel = center - q, points - q
+        return np.arctan2(ref[0] * rel[:, 1] - ref[1] * rel[:, 0], ref @ rel.T)
+    return (alpha(b) - alpha(a)) / (2 * np.pi)
+
+
+@pytest.mark.parametrize("a, b", [
+    ((-0.3, 1.4), (0.5, -1.3)),   # across the body, steep
+    ((-1.6, 0.2), (1.7, -0.1)),   # along it: both ends' rays to +-x meet the body
+    ((1.2, -0.3), (-0.2, 1.5)),
+])
+def test_radial_cut_makes_the_potential_single_valued(a, b):
+    """A panel across a thin ellipse (a foil's shape): its potential at the
+    body's points has a jump of mu; with the cut moved it is the two end
+    vortices' potential with cuts away from the centre, to rounding."""
+    t = 2 * np.pi * np.arange(120) / 120
+    points = np.column_stack([np.cos(t), 0.12 * np.sin(t)])
+    a, b, mu = np.array([a]), np.array([b]), np.array([0.7])
+    plain = kernels.doublet_potential_matrix(points, a, b)[:, 0] * mu[0]
+    moved = plain + radial_cut_correction(points, a, b, mu)
+    reference = subtended(points, a[0], b[0], points.mean(axis=0)) * mu[0]
+    sign = 1.0 if np.ptp(moved - reference) < np.ptp(moved + reference) else -1.0
+    assert np.ptp(plain - sign * reference) == pytest.approx(mu[0], rel=1e-9)  # the jump
+    assert np.ptp(moved - sign * reference) <= 1e-12 * mu[0]
+
+
+def test_radial_cut_leaves_a_panel_off_the_body_alone():
+    t = 2 * np.pi * np.arange(120) / 120
+    points = np.column_stack([np.cos(t), 0.12 * np.sin(t)])
+    a, b = np.array([[-0.5, 0.3], [1.3, 0.0]]), np.array([[0.6, 0.2], [2.0, 0.5]])
+    assert np.all(radial_cut_correction(points, a, b, np.array([1.0, -2.0])) == 0.0)
+
+
+# ---- a tandem through the encounter ---------------------------------------
+
+def tandem_case(gap_chords: float):
+    return case_from_dict({**BASE, "body": [{"x": 0.0, "y": 0.0},
+                                            {"x": gap_chords * CHORD, "y": 0.0}]})
+
+
+def cycle_means(series: np.ndarray) -> np.ndarray:
+    return series[: series.size // STEPS * STEPS].reshape(-1, STEPS).mean(axis=1)
+
+
+@pytest.fixture(scope="module")
+def lone():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return simulate(case_from_dict(BASE), progress=False)
+
+
+@pytest.fixture(scope="module")
+def tandem():
+    """Leading edges 1.5 chords apart, same motion, 6 cycles: the leader's
+    wake reaches the follower in cycle 2 (U / f = 3.5 chords a cycle)."""
+    sim = SchoolSimulation(tandem_case(1.5))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return sim, sim.run(progress=False)
+
+
+def test_tandem_follower_has_no_spike(lone, tandem):
+    # Measured: the follower's |Ct(t)| peaks at 3.41, 1.53 x the lone foil's
+    # 2.23 (without the treatment: 231); its cycle means 1.30 .. 1.53 against
+    # the lone foil's 1.14 (untreated: 1.30, 5.25, 0.94, 4.71, 5.41, 1.59).
+    _, result = tandem
+    assert result.info["wake_encounter_steps"] > 0 and result.info["wake_fenced_nodes"] > 0
+    follower = result.dataset.Ct.values[:, 1]
+    peak = float(np.max(np.abs(lone.dataset.Ct.values)))
+    assert np.all(np.isfinite(follower)) and follower.size == 6 * STEPS
+    assert np.max(np.abs(follower)) <= 3.0 * peak
+    means = cycle_means(follower)
+    assert np.all((means >= 0.5 * lone.metrics["Ct"]) & (means <= 2.0 * lone.metrics["Ct"]))
+    # periodic-ish: the last three cycles within 20 % (measured 5 %)
+    assert np.ptp(means[-3:]) <= 0.2 * np.mean(means[-3:])
+
+
+def test_tandem_leader_is_steady(lone, tandem):
+    # Measured: the leader's cycle means 1.237, 1.242, 1.241 in cycles 4-6
+    # (0.4 %), +9 % over the lone foil's (the follower upstream of it slows
+    # the flow at its trailing edge); without the treatment 1.27, 1.25, 1.27,
+    # its |Ct(t)| peaking at 15.5 against 2.40 with it.
+    _, result = tandem
+    leader = result.dataset.Ct.values[:, 0]
+    assert np.max(np.abs(leader)) <= 1.5 * float(np.max(np.abs(lone.dataset.Ct.values)))
+    means = cycle_means(leader)
+    assert np.ptp(means[-3:]) <= 0.02 * np.mean(means[-3:])
+    assert means[-1] == pytest.approx(lone.metrics["Ct"], rel=0.2)
+
+
+def test_fenced_nodes_are_outside_every_other_body(tandem):
+    """The run's final wakes against the bodies where the next step's solve
+    sees them: no node of one body's wake inside another's outline
+    (matplotlib's point-in-polygon), none nearer its surface than the fence
+    distance (point-segment distances written out here)."""
+    sim, result = tandem
+    ds = result.dataset
+    t_next = result.info["steps"] * sim.dt
+    for b, model in enumerate(sim.bodies):
+        outline = model.at(t_next)[0].nodes
+        for w in range(len(sim.bodies)):
+            if w == b:
+                continue
+            nodes = np.column_stack([ds.wake_x.values[w], ds.wake_y.values[w]])
+            nodes = nodes[np.isfinite(nodes[:, 0])][:-2]  # the free nodes, the Kutta end left
+            assert not np.any(Path(outline).contains_points(nodes))
+            a, s = outline[:-1], np.diff(outline, axis=0)
+            t = np.clip(((nodes[:, None] - a[None]) * s[None]).sum(2) / (s * s).sum(1), 0, 1)
+            gap = np.hypot(*(nodes[:, None] - a[None] - t[..., None] * s[None]).transpose(2, 0, 1))
+            assert gap.min() >= sim.fence_distance * (1 - 1e-9)
+
+
+def test_tandem_keeps_kelvin(tandem):
+    # The fence moves nodes, never their strengths: bodies and wakes together
+    # still carry no circulation.
+    ds = tandem[1].dataset
+    total = ds.bound_circulation.sum("body") + ds.wake_circulation.sum("body")
+    assert float(np.max(np.abs(total))) <= 1e-10 * float(np.max(np.abs(ds.bound_circulation)))
+
+
+def test_side_by_side_is_not_fenced():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pair = simulate(case_from_dict({**BASE, "solver": {**BASE["solver"], "max_cycles": 3,
+                                                            "min_cycles": 3},
+                                        "body": [{"x": 0.0, "y": 0.5 * CHORD},
+                                                 {"x": 0.0, "y": -0.5 * CHORD}]}),
+                        progress=False)
+    assert pair.info["wake_fenced_nodes"] == 0

@@ -123,8 +123,9 @@ def run(
     bodies = result.info.get("bodies")
     if result.info.get("wake_encounter_steps"):
         messages.append(f"wake encounter: in {result.info['wake_encounter_steps']} step(s) a "
-                        "body's wake reached another body, whose loads the model does not "
-                        "resolve then (docs/bodies.md); its metrics are not to be trusted")
+                        "body's wake reached another body; its vortices were held a core "
+                        "radius off that body's surface (the fence, docs/bodies.md, \"The wake "
+                        "encounter\"), on which its loads then depend")
         if not quiet:
             typer.echo(f"warning: {messages[-1]}", err=True)
     if as_json:

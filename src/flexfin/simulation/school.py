@@ -153,10 +153,12 @@ class SchoolSimulation:
 
     def _encounters(self, states, wakes) -> bool:
         """Whether a free node of one body's wake lies within a core radius
-        of another body's outline box: the vortex-body encounter, which
-        this model does not treat (docs/bodies.md, "Not in this model":
-        measured, a tandem's follower's thrust spiking to 800 times the
-        lone foil's as the leader's starting vortex reached it)."""
+        of another body's outline box: the vortex-body encounter, where
+        the fence (:meth:`_fence`) holds the wake off the body and its loads
+        depend on that choice (docs/bodies.md, "The wake encounter":
+        measured untreated, a tandem's follower's thrust spiking to 380
+        times the lone foil's peak as the leader's starting vortex reached
+        it)."""
         eps = self.core_radius
         for b, body in enumerate(states):
             low, high = body.nodes.min(axis=0) - eps, body.nodes.max(axis=0) + eps

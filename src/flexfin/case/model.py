@@ -18,6 +18,7 @@ from flexfin.case.fields import _case_error, _Config, _refuse
 from flexfin.case.flexibility import pi_k_from_stiffness, stiffness_from_pi_k
 from flexfin.case.limits import check_limits
 from flexfin.case.swim import SwimConfig
+from flexfin.case.wall import WallConfig, check_wall, swept_band
 from flexfin.case.tables import FluidConfig, FoilConfig, HingeConfig, MotionConfig, SolverConfig
 from flexfin.case.tomlmodel import read_toml
 from flexfin.case.updates import apply_updates, plain
@@ -43,12 +44,29 @@ class Case(_Config):
     swim: SwimConfig | None = None
     # A school of rigid foils (case/bodies.py, docs/bodies.md); empty: the one foil.
     body: list[BodyConfig] = Field(default_factory=list)
+    # A plane wall parallel to the stream, by images (case/wall.py).
+    wall: WallConfig | None = None
 
     @model_validator(mode="after")
     def _school_fits(self) -> Case:
         """[[body]] tables: rigid bodies that do not overlap (case/bodies.py)."""
         if self.body:
             check_bodies(self)
+        return self
+
+    @model_validator(mode="after")
+    def _wall_clear_of_the_bodies(self) -> Case:
+        """[wall]: every body on one side of it, clear of it over its motion."""
+        if self.wall is None:
+            return self
+        if self.body:
+            bands = []
+            for i, table in enumerate(self.body):
+                foil, motion, _ = body_tables(self, i)
+                bands.append((f"body[{i}].y", swept_band(foil, motion, table.y), foil.chord))
+        else:
+            bands = [("the origin", swept_band(self.foil, self.motion, 0.0), self.foil.chord)]
+        check_wall(self, bands)
         return self
 
     def body_case(self, index: int) -> Case:

@@ -52,7 +52,8 @@ class PanelSystem:
 
     density [kg/m^3]; speed U [m/s] of the stream in +x (``freestream``)."""
 
-    def __init__(self, n_panels: tuple[int, ...], density: float, speed: float):
+    def __init__(self, n_panels: tuple[int, ...], density: float, speed: float,
+                 wall: float | None = None):
         self.sizes = tuple(int(n) for n in n_panels)
         self.offsets = np.concatenate([[0], np.cumsum(self.sizes)]).astype(np.int64)
         self.density = density
@@ -64,6 +65,13 @@ class PanelSystem:
         # recomputed at every step (measured: a two-body run 2.86 -> 2.22 s).
         self._doublet: np.ndarray | None = None
         self._source: np.ndarray | None = None
+        # A plane wall y = wall [m] (None: none), by images: every panel and
+        # vortex has its mirror image across the wall, a doublet or source
+        # panel of the same strength on the mirrored panel (its ends
+        # swapped, so that its normal is the mirror of the body's), a
+        # vortex of the opposite circulation; the normal velocity on the
+        # wall is then zero (the images are in the kernels' sums below).
+        self.wall = wall
 
     @property
     def n(self) -> int:
@@ -89,20 +97,51 @@ class PanelSystem:
                     kernels.panel_potential_matrices(body_a.colloc, body_b.nodes[:-1],
                                                      body_b.nodes[1:])
         doublet, source = self._doublet.copy(), self._source
+        if self.wall is not None:
+            source = source.copy()
+            for a, body_a in enumerate(bodies):
+                rows = self._block(a)
+                for b, body_b in enumerate(bodies):
+                    d, s = kernels.panel_potential_matrices(
+                        body_a.colloc, self.mirrored(body_b.nodes[1:]),
+                        self.mirrored(body_b.nodes[:-1]))
+                    doublet[rows, self._block(b)] += d
+                    source[rows, self._block(b)] += s
         for b, wake in enumerate(wakes):
             kq1, kq2 = wake.kutta_panel()
             column = np.concatenate([kernels.doublet_potential_matrix(body.colloc, kq1, kq2)[:, 0]
                                      for body in bodies])
+            if self.wall is not None:
+                column += np.concatenate([kernels.doublet_potential_matrix(
+                    body.colloc, self.mirrored(kq2), self.mirrored(kq1))[:, 0]
+                    for body in bodies])
             doublet[:, self.offsets[b + 1] - 1] += column
             doublet[:, self.offsets[b]] -= column
         return doublet, source
+
+    def mirrored(self, points: np.ndarray) -> np.ndarray:
+        """``points`` (..., 2) [m] mirrored across the wall y = wall."""
+        out = np.array(points, dtype=float, copy=True)
+        out[..., 1] = 2.0 * self.wall - out[..., 1]
+        return out
+
+    def image_wake_potential(self, colloc: np.ndarray, wake: Wake) -> np.ndarray:
+        """(n,) the potential [m^2/s] at ``colloc`` of a wake's free panels'
+        images across the wall (below it, they never cross a body: no cut
+        to move)."""
+        q1, q2, mu = wake.free_panels()
+        if self.wall is None or mu.size == 0:
+            return np.zeros(colloc.shape[0])
+        return kernels.doublet_potential_sum(colloc, self.mirrored(q2), self.mirrored(q1), mu,
+                                             wake.free_panel_order)
 
     def wake_potential(self, bodies: list[BodyState], wakes: list[Wake]) -> np.ndarray:
         """(N,) every wake's free panels' potential at every body's points:
         a body's own wake as for one body, another's with its cuts moved
         off the body radially (module docstring)."""
-        return np.concatenate([sum(PanelMethod.wake_potential(body.colloc, wake) if w == b
-                                   else self.other_wake_potential(body.colloc, wake)
+        return np.concatenate([sum((PanelMethod.wake_potential(body.colloc, wake) if w == b
+                                    else self.other_wake_potential(body.colloc, wake))
+                                   + self.image_wake_potential(body.colloc, wake)
                                    for w, wake in enumerate(wakes))
                                for b, body in enumerate(bodies)])
 
@@ -148,6 +187,10 @@ class PanelSystem:
             for body, sol, (positions, gamma) in zip(bodies, solutions, vortices):
                 vel += kernels.body_velocity_sum(nodes, positions, body.nodes[1:], sol.sigma,
                                                  gamma)
+                if self.wall is not None:  # the sources' images, the vortices' opposite
+                    vel += kernels.body_velocity_sum(nodes, self.mirrored(positions),
+                                                     self.mirrored(body.nodes[1:]), sol.sigma,
+                                                     -gamma)
             for w, source in enumerate(wakes):
                 m = source.n_nodes
                 gamma = source.node_vortices()[: m - 1]
@@ -157,5 +200,8 @@ class PanelSystem:
                 else:
                     vel += kernels.vortex_velocity_sum(nodes, source.nodes[: m - 1], gamma,
                                                        core_radius, source.free_node_order)
+                if self.wall is not None:
+                    vel += kernels.vortex_velocity_sum(nodes, self.mirrored(source.nodes[: m - 1]),
+                                                       -gamma, core_radius, source.free_node_order)
             out.append(vel)
         return out

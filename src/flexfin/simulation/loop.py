@@ -599,7 +599,8 @@ def simulate(case, progress: bool | None = None,
     (``result.info["periodic"]`` False) also issues a
     :class:`flexfin.errors.NotPeriodicWarning` (:func:`not_periodic_message`)."""
     try:
-        if getattr(case, "body", None):  # a school ([[body]]): its own loop
+        if getattr(case, "body", None) or getattr(case, "wall", None) is not None:
+            # several bodies ([[body]]) or a wall: the school's loop
             from flexfin.simulation.school import SchoolSimulation
 
             simulation = SchoolSimulation(case)

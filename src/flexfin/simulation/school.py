@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from flexfin.case.bodies import BodyConfig
 from flexfin.errors import SimulationError
 from flexfin.fluid.fence import fence
 from flexfin.fluid.discretization import steady_drag_coefficient
@@ -65,11 +66,15 @@ class SchoolSimulation:
     def __init__(self, case):
         self.case = case
         solver = case.solver
-        self.cases = tuple(case.body_case(i) for i in range(len(case.body)))
+        # The bodies' tables: [[body]], or the one foil of a case with a
+        # [wall] and no [[body]] (at the origin, phase 0).
+        self.tables = tuple(case.body) if case.body else (BodyConfig(),)
+        self.cases = (tuple(case.body_case(i) for i in range(len(case.body))) if case.body
+                      else (case.with_updates({"wall": None}),))
         self.bodies: tuple[BodyModel, ...] = tuple(
             replace(BodyModel.of_case(one), motion=placed_motion(
                 one, (table.x, table.y), math.radians(table.phase_deg)))
-            for one, table in zip(self.cases, case.body))
+            for one, table in zip(self.cases, self.tables))
         self.chords = tuple(one.foil.chord for one in self.cases)
         self.frequency = case.motion.frequency
         self.speed = case.fluid.speed
@@ -79,8 +84,9 @@ class SchoolSimulation:
         self.max_steps = solver.max_cycles * solver.steps_per_cycle
         # The Rankine core scales with the smallest chord of the school.
         self.core_radius = solver.core_radius * min(self.chords)
+        self.wall = case.wall.y if case.wall is not None else None
         self.fluid = PanelSystem(tuple(b.geometry.n_panels for b in self.bodies),
-                                 density=self.density, speed=self.speed)
+                                 density=self.density, speed=self.speed, wall=self.wall)
         # Steps at which another body's wake reached a body (_encounters).
         self.encounter_steps = 0
         # The fence (_fence, docs/bodies.md "The wake encounter"): another
@@ -136,9 +142,9 @@ class SchoolSimulation:
         fenced against it (it leaves the body's trailing edge); the Kutta
         panel's end, laid from the trailing edge at the next step, is not
         moved."""
-        if self.fence_distance is None or len(self.bodies) < 2:
+        if self.fence_distance is None:
             return 0
-        count = 0
+        count = self._fence_wall(wakes)
         for b, model in enumerate(self.bodies):
             body = model.at(t)[0]
             for w, wake in enumerate(wakes):
@@ -148,6 +154,26 @@ class SchoolSimulation:
                 wake.nodes[:free], moved = fence(wake.nodes[:free], body.nodes[:-1],
                                                  body.normal, self.fence_distance)
                 count += int(np.count_nonzero(moved))
+        return count
+
+    def _fence_wall(self, wakes: list[Wake]) -> int:
+        """Hold every wake's free nodes on the bodies' side of the wall,
+        ``fence_distance`` from it at the least (the wall's images cancel
+        the flow through it, but a node's Euler step can still cross it);
+        the count moved."""
+        if self.wall is None:
+            return 0
+        side = 1.0 if self.bodies[0].at(0.0)[0].mid[0, 1] > self.wall else -1.0
+        limit = self.wall + side * self.fence_distance
+        count = 0
+        for wake in wakes:
+            free = wake.n_nodes - 2
+            if free <= 0:
+                continue
+            y = wake.nodes[:free, 1]
+            moved = side * (y - limit) < 0.0
+            y[moved] = limit
+            count += int(np.count_nonzero(moved))
         return count
 
     def _encounters(self, states, wakes) -> bool:
@@ -254,7 +280,7 @@ class SchoolSimulation:
             return False
         q = 0.5 * self.density * self.speed**2
         series, amplitude = {}, None
-        for b, (rec, chord, table) in enumerate(zip(records, self.chords, self.case.body)):
+        for b, (rec, chord, table) in enumerate(zip(records, self.chords, self.tables)):
             series[f"Ct{b}"] = -rec.force[:n_done, 0] / (q * chord)
             series[f"Cp{b}"] = rec.power[:n_done] / (q * chord * self.speed)
             if b == 0:
@@ -280,7 +306,7 @@ class SchoolSimulation:
                 rigid_amplitude=rigid_te_amplitude(model.motion, chord))
             out.update(corrected_thrust(out["Ct"], out["Cp"], drag))
             out["Cl_mean"] = cycle_mean(rec.force[:, 1], self.steps_per_cycle) / q
-        table = self.case.body[b]
+        table = self.tables[b]
         return {**out, "x": table.x, "y": table.y, "phase_deg": table.phase_deg,
                 "chord": chord, "panels": model.geometry.n_panels, "Cd_discretization": drag}
 
@@ -314,6 +340,8 @@ class SchoolSimulation:
                 # over the steps.
                 "wake_fenced_nodes": self.fenced_nodes,
                 "panels": sum(m["panels"] for m in per_body),
+                # The wall's height [m] ([wall]), None without one.
+                "wall_y": self.wall,
                 "bodies": per_body, "wall_time_s": wall_time}
         return DeferredResult(metrics, info, lambda: self._dataset(records, states, wakes))
 
@@ -326,5 +354,5 @@ class SchoolSimulation:
             "steps_per_cycle": self.steps_per_cycle, "n_bodies": len(self.bodies),
             "case_toml": self.case.to_toml()},
             chords=np.array(self.chords),
-            rest=np.array([[b.x, b.y] for b in self.case.body]),
-            phase_deg=np.array([b.phase_deg for b in self.case.body]))
+            rest=np.array([[b.x, b.y] for b in self.tables]),
+            phase_deg=np.array([b.phase_deg for b in self.tables]))

@@ -135,3 +135,15 @@ def te_path_direction(te_velocity: np.ndarray, freestream: np.ndarray) -> np.nda
     if norm == 0.0:
         return np.array([1.0, 0.0])
     return d / norm
+
+
+def kutta_panel_direction(kind: str, body, freestream: np.ndarray) -> np.ndarray:
+    """Unit vector along which the Kutta panel leaves ``body``'s trailing
+    edge (``solver.kutta_direction``): ``"bisector"`` its TE bisector,
+    ``"path"`` its TE's path through the stream (:func:`te_path_direction`),
+    ``"freestream"`` downstream (+x)."""
+    if kind == "bisector":
+        return body.te_bisector
+    if kind == "path":
+        return te_path_direction(body.node_vel[0], freestream)
+    return np.array([1.0, 0.0])

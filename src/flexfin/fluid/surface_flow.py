@@ -52,6 +52,11 @@ class FluidSolution:
         return float(np.sum(self.pressure * length * np.einsum("ij,ij->i", normal, panel_vel)))
 
 
+# A surface speed this many times the stream (a run's speed scale) is taken
+# as divergence: the time loops stop there with a SimulationError.
+DIVERGED_SPEED_RATIO = 1.0e3
+
+
 def surface_derivative(values: np.ndarray, length: np.ndarray) -> np.ndarray:
     """d(values)/ds at panel mid-points along the open surface loop.
 

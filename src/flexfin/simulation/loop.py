@@ -28,11 +28,15 @@ from flexfin.errors import (
 from flexfin.fluid.discretization import (
     surge_added_mass,
 )
-from flexfin.fluid.kutta import te_path_direction
+from flexfin.fluid.kutta import kutta_panel_direction
 from flexfin.fluid.near_wake import FrozenWake
 from flexfin.fluid.panel_method import PanelMethod
 from flexfin.fluid.rollup import SelfSumAhead
-from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
+from flexfin.fluid.surface_flow import (
+    DIVERGED_SPEED_RATIO,
+    PotentialHistory,
+    trailing_edge_slip,
+)
 from flexfin.fluid.wake import Wake
 from flexfin.foil.body import BodyState, generalized_forces
 from flexfin.foil.kinematics import Pose, in_inertial_frame
@@ -64,16 +68,12 @@ from flexfin.structure.swimmer import (
     surge_rate,
 )
 
-# The Kutta panel's direction with solver.kutta_direction = "freestream".
-_DOWNSTREAM = np.array([1.0, 0.0])
 # IQN-ILS reuses the secants of this many earlier steps.  With the added mass
 # in the structure the coupled map contracts by itself (by 1e-2 or more per
 # evaluation) and older secants mislead more than they help: iterations per
 # step, one-hinge example / 8-hinge plate S = 300: 2.1 / 4.0 reusing 8
 # steps, 2.0 / 3.1 reusing 1, 3.0 / 3.0 reusing none.
 _REUSE_STEPS = 1
-# A surface speed this many times the stream is taken as divergence.
-_DIVERGED_SPEED_RATIO = 1.0e3
 # What a numerical failure inside a step raises; see Simulation._numerics.
 _NUMERICAL_ERRORS = (np.linalg.LinAlgError, FloatingPointError, OverflowError,
                      ZeroDivisionError, ValueError)
@@ -178,14 +178,9 @@ class Simulation:
         return body, pose
 
     def _kutta_panel_direction(self, body: BodyState) -> np.ndarray:
-        """Unit vector along which the Kutta panel leaves the trailing edge
-        (solver.kutta_direction; kutta.py), for the body (the coupling
-        iterate) at hand: its TE bisector or its TE's path."""
-        if self.kutta_direction == "bisector":
-            return body.te_bisector
-        if self.kutta_direction == "path":
-            return te_path_direction(body.node_vel[0], self.fluid.freestream)
-        return _DOWNSTREAM
+        """The Kutta panel's direction for the body (the coupling iterate)
+        at hand (:func:`flexfin.fluid.kutta.kutta_panel_direction`)."""
+        return kutta_panel_direction(self.kutta_direction, body, self.fluid.freestream)
 
     def _flow_at(self, t: float, wake: Wake, history: PotentialHistory, passive=None,
                  pose=None, frozen: FrozenWake | None = None):
@@ -524,10 +519,10 @@ class Simulation:
         problem = None
         if not np.isfinite(sol.mu).all():
             problem = ("surface potential", "is not finite (NaN or inf)")
-        elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self._speed_reference():
+        elif not math.isfinite(speed) or speed > DIVERGED_SPEED_RATIO * self._speed_reference():
             scale = "max(U, f c)" if self.swimmer is not None else "U"
             problem = ("surface velocity",
-                       f"reached {speed:.3g} m/s, over {_DIVERGED_SPEED_RATIO:g} {scale}")
+                       f"reached {speed:.3g} m/s, over {DIVERGED_SPEED_RATIO:g} {scale}")
         elif not np.isfinite(sol.force).all():
             problem = ("fluid force", "is not finite (NaN or inf)")
         elif chain is not None and not (np.isfinite(chain.th).all()

@@ -32,11 +32,15 @@ from threadpoolctl import threadpool_limits
 
 from flexfin.case.bodies import BodyConfig
 from flexfin.errors import SimulationError
-from flexfin.fluid.fence import fence
 from flexfin.fluid.discretization import steady_drag_coefficient
-from flexfin.fluid.kutta import te_path_direction
+from flexfin.fluid.fence import fence
+from flexfin.fluid.kutta import kutta_panel_direction
 from flexfin.fluid.panel_system import PanelSystem
-from flexfin.fluid.surface_flow import PotentialHistory, trailing_edge_slip
+from flexfin.fluid.surface_flow import (
+    DIVERGED_SPEED_RATIO,
+    PotentialHistory,
+    trailing_edge_slip,
+)
 from flexfin.fluid.wake import Wake
 from flexfin.foil.kinematics import placed_motion, rigid_te_amplitude
 from flexfin.results.metrics import coefficients, corrected_thrust, cycle_mean, periodic
@@ -49,10 +53,6 @@ from flexfin.structure.chain import rigid_chain_state
 if TYPE_CHECKING:
     import xarray as xr
 
-_DOWNSTREAM = np.array([1.0, 0.0])
-# A surface speed this many times the stream is taken as divergence (as
-# for one body, simulation/loop.py).
-_DIVERGED_SPEED_RATIO = 1.0e3
 # The school's totals: sums over the bodies of these per-body coefficients
 # (each times its chord over the reference chord).
 _SUMMED = ("Ct", "Cp", "Cp_fluid", "Cp_actuator", "Cp_damping", "Ct_corrected")
@@ -100,12 +100,8 @@ class SchoolSimulation:
     # ---- one step --------------------------------------------------------
     def _kutta_direction(self, body) -> np.ndarray:
         """The Kutta panel's direction (solver.kutta_direction), as for one body."""
-        how = self.case.solver.kutta_direction
-        if how == "bisector":
-            return body.te_bisector
-        if how == "path":
-            return te_path_direction(body.node_vel[0], self.fluid.freestream)
-        return _DOWNSTREAM
+        return kutta_panel_direction(self.case.solver.kutta_direction, body,
+                                     self.fluid.freestream)
 
     def _place(self, t: float, wakes: list[Wake]):
         """Every body at t (rigid: the driven element's pose), its wake attached."""
@@ -209,9 +205,9 @@ class SchoolSimulation:
             problem = None
             if not np.isfinite(sol.mu).all():
                 problem = "surface potential is not finite (NaN or inf)"
-            elif not math.isfinite(speed) or speed > _DIVERGED_SPEED_RATIO * self.speed:
+            elif not math.isfinite(speed) or speed > DIVERGED_SPEED_RATIO * self.speed:
                 problem = (f"surface velocity reached {speed:.3g} m/s, over "
-                           f"{_DIVERGED_SPEED_RATIO:g} U")
+                           f"{DIVERGED_SPEED_RATIO:g} U")
             if problem:
                 partial = self._result([r.trimmed(n_done) for r in records], None, None,
                                        math.nan)

@@ -15,7 +15,8 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_compile.py"
 # The FMM's walk is compiled once per kind of source (doublet potential,
 # its gradient) on purpose: each version keeps only its own near-field sum.
 BY_KIND = {"flexfin.kernels.fmm._walk", "flexfin.kernels.fmm._walk_halves",
-           "flexfin.kernels.fmm._fmm", "flexfin.kernels.fmm._doublet_fmm"}
+           "flexfin.kernels.fmm._fmm", "flexfin.kernels.fmm._doublet_fmm",
+           "flexfin.kernels.fmm._fmm_serial", "flexfin.kernels.fmm._doublet_fmm_serial"}
 
 
 def _bench():
@@ -35,5 +36,7 @@ def test_a_cold_hinged_run_and_the_fmm_compile_each_kernel_once():
         kinds = {signature.split(",")[0] for signature in twice[name]}
         assert len(kinds) == len(twice[name]), (name, twice[name])  # one version per kind
     # the run's kernels and the FMM were compiled (the listener saw them)
-    assert "flexfin.kernels.fmm.doublet_potential_gradient_fmm" in result["kernels"]
+    assert "flexfin.kernels.fmm.doublet_potential_gradient_fmm_in_order_serial" in result["kernels"]
+    # a body's collocation points walk in one thread: no parallel walk compiled
+    assert "flexfin.kernels.fmm._walk_halves" not in result["kernels"]
     assert "flexfin.kernels.tree._walk_tree_serial" in result["kernels"]

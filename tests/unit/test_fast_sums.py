@@ -391,3 +391,51 @@ def test_the_rollup_in_one_parallel_region_gives_the_two_sums_bit_for_bit(monkey
     monkeypatch.setattr(dispatch, "SELF_FMM_NODES", 2401)
     small = kernels.rollup_sums(positions, gamma, 1e-3, order, q1, q2, sigma, body_gamma)
     assert np.array_equal(small[1], kernels.vortex_self_velocity(positions, gamma, 1e-3))
+
+
+def test_the_one_thread_entry_points_give_the_fmm_bit_for_bit(monkeypatch):
+    """The doublet FMM's ``*_serial`` entry points (no parallel walk to
+    compile) against the general ones where the walk is in one thread, and
+    the dispatcher's choice between them by size."""
+    from flexfin.kernels import fmm
+
+    nodes = _spiral_sheet(301)
+    q1, q2 = nodes[1:], nodes[:-1]
+    mu = np.random.default_rng(6).normal(size=300)
+    targets = np.random.default_rng(7).uniform(-0.2, 0.2, size=(50, 2))
+    order = fmm.panel_order(q1, q2)
+    assert fmm.serial_fmm(50, 300)
+    assert np.array_equal(fmm.doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL, order),
+                          kernels.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL, order))
+    serial = fmm.doublet_potential_gradient_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL, order)
+    general = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, FMM_TOL)
+    assert np.array_equal(serial[0], general[0]) and np.array_equal(serial[1], general[1])
+    # The dispatcher: the one-thread entry points below the parallel walk's
+    # size (as at a body's collocation points), the general ones from it.
+    called = []
+    for name in ("doublet_potential_fmm_in_order_serial", "doublet_potential_fmm_in_order",
+                 "doublet_potential_gradient_fmm_in_order_serial",
+                 "doublet_potential_gradient_fmm_in_order"):
+        kernel = getattr(fmm, name)
+        monkeypatch.setattr(fmm, name, lambda *a, _k=kernel, _n=name: called.append(_n) or _k(*a))
+    monkeypatch.setattr(dispatch, "DOUBLET_FMM_PAIRS", 0)
+    assert np.array_equal(kernels.doublet_potential_sum(targets, q1, q2, mu), general[0])
+    assert np.array_equal(kernels.doublet_potential_gradient_sum(targets, q1, q2, mu)[1], general[1])
+    many = np.random.default_rng(8).uniform(-0.2, 0.2, size=(fmm._PARALLEL_FMM_TARGETS, 2))
+    wide = np.concatenate([nodes, nodes[::-1] + 0.01])  # enough panels for the pairs' switch
+    w1, w2 = wide[1:], wide[:-1]
+    wmu = np.random.default_rng(9).normal(size=w1.shape[0])
+    assert not fmm.serial_fmm(many.shape[0], w1.shape[0])
+    phi = kernels.doublet_potential_sum(many, w1, w2, wmu)
+    phi_grad = kernels.doublet_potential_gradient_sum(many, w1, w2, wmu)
+    assert called == ["doublet_potential_fmm_in_order_serial",
+                      "doublet_potential_gradient_fmm_in_order_serial",
+                      "doublet_potential_fmm_in_order", "doublet_potential_gradient_fmm_in_order"]
+    # the two walks (two halves, one thread) pick their far pairs apart:
+    # each within the FMM's bound of the exact sum
+    one = fmm.doublet_potential_gradient_fmm_in_order_serial(many, w1, w2, wmu, FMM_TOL,
+                                                            fmm.panel_order(w1, w2))
+    exact = kernels.doublet_potential_tree(many, w1, w2, wmu)
+    scale = _panel_scale(many, w1, w2, wmu)
+    for potential in (phi, phi_grad[0], one[0]):
+        _assert_within_bound(potential, exact, scale, FMM_TOL)

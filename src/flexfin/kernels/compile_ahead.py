@@ -57,13 +57,15 @@ def _doublet_tree():
 
 
 def _doublet_gradient_fmm():
-    fmm.doublet_potential_gradient_fmm(*_few_panels(), FMM_TOL)
+    targets, q1, q2, mu = _few_panels()
+    fmm.doublet_potential_gradient_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL,
+                                                       fmm.panel_order(q1, q2))
 
 
 def _doublet_fmm_in_order():
     targets, q1, q2, mu = _few_panels()
     order = fmm.kd_order(0.5 * (q1 + q2))
-    fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL, order)
+    fmm.doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL, order)
 
 
 def _wake_self():
@@ -102,10 +104,12 @@ def _block_rows():
 KERNELS = {
     "body_tree": (tree._walk_tree_serial, _body_tree),  # the roll-up's body terms
     "doublet_tree": (tree.doublet_potential_tree, _doublet_tree),  # the wake on the body
-    # The frozen wake on a coupled step's body, past dispatch.DOUBLET_FMM_PAIRS.
-    "doublet_gradient_fmm": (fmm.doublet_potential_gradient_fmm, _doublet_gradient_fmm),
+    # The frozen wake on a coupled step's body, past dispatch.DOUBLET_FMM_PAIRS
+    # (walked in one thread: a body's collocation points, fmm.serial_fmm).
+    "doublet_gradient_fmm": (fmm.doublet_potential_gradient_fmm_in_order_serial,
+                             _doublet_gradient_fmm),
     # The wake on a rigid step's body, past the same size.
-    "doublet_fmm_in_order": (fmm.doublet_potential_fmm_in_order, _doublet_fmm_in_order),
+    "doublet_fmm_in_order": (fmm.doublet_potential_fmm_in_order_serial, _doublet_fmm_in_order),
 }
 
 

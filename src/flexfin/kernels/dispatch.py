@@ -12,7 +12,11 @@ order, ``fmm.kd_order``, made once a step by the wake:
 ``Wake.free_node_order``), or a function that makes it (called only when
 the sum takes the FMM: a default-resolution run, whose sums stay exact,
 makes none): the FMM then skips ordering them itself (a tenth of the
-roll-up's call at 6400 nodes).  The exact sums ignore it.
+roll-up's call at 6400 nodes).  The exact sums ignore it.  An FMM call
+that walks in one thread (``fmm.serial_fmm``: under 2,000 targets, as a
+body's collocation points at every default size) takes the FMM's
+``*_serial`` entry points: the same numbers, and a cold run compiles no
+parallel walk.
 The roll-up's two sums (the body's terms and the wake's own) come together
 from ``rollup_sums``, which runs them in one parallel region of two shares
 once the wake takes the FMM; the frozen wake's potential and gradient from
@@ -98,6 +102,13 @@ def _order_of(order):
     return order() if callable(order) else order
 
 
+def _panel_order_of(q1, q2, order):
+    """The k-d order of panels an FMM call takes: :func:`_order_of` where
+    one is given, else the panels' own (:func:`fmm.panel_order`, as the
+    FMM's entry points without an order make it)."""
+    return fmm.panel_order(q1, q2) if order is None else _order_of(order)
+
+
 def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
     """(P, 2) velocity [m/s] induced at each target by point vortices of
     circulation ``gamma`` [m^2/s] at ``positions``, each with a Rankine core
@@ -150,11 +161,12 @@ def doublet_potential_sum(targets, q1, q2, mu, order=None):
     to rounding) below ``DOUBLET_FMM_PAIRS`` pairs, the FMM beyond (the
     panels in ``order`` where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
-        if order is None:
-            return fmm.doublet_potential_fmm(targets, q1, q2, mu, FMM_TOL)
-        compile_ahead.wait_for(fmm.doublet_potential_fmm_in_order)
+        if fmm.serial_fmm(targets.shape[0], q1.shape[0]):
+            compile_ahead.wait_for(fmm.doublet_potential_fmm_in_order_serial)
+            return fmm.doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL,
+                                                             _panel_order_of(q1, q2, order))
         return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
-                                                  _order_of(order))
+                                                  _panel_order_of(q1, q2, order))
     compile_ahead.wait_for(doublet_potential_tree)
     return doublet_potential_tree(targets, q1, q2, mu)
 
@@ -168,11 +180,12 @@ def doublet_potential_gradient_sum(targets, q1, q2, mu, order=None):
     (:func:`fmm.doublet_potential_gradient_fmm`, the panels in ``order``
     where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
-        if order is None:
-            compile_ahead.wait_for(fmm.doublet_potential_gradient_fmm)
-            return fmm.doublet_potential_gradient_fmm(targets, q1, q2, mu, FMM_TOL)
+        if fmm.serial_fmm(targets.shape[0], q1.shape[0]):
+            compile_ahead.wait_for(fmm.doublet_potential_gradient_fmm_in_order_serial)
+            return fmm.doublet_potential_gradient_fmm_in_order_serial(
+                targets, q1, q2, mu, FMM_TOL, _panel_order_of(q1, q2, order))
         return fmm.doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
-                                                           _order_of(order))
+                                                           _panel_order_of(q1, q2, order))
     ends = np.concatenate([q2, q1])
     compile_ahead.wait_for(doublet_potential_tree)
     return (doublet_potential_tree(targets, q1, q2, mu),

@@ -193,32 +193,70 @@ def _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _fmm_setup(points, gradient, targets, q1, q2, coef, size):
+    """What the walk of :func:`_fmm` starts from: the zeroed outputs (F,
+    and F' where ``gradient``), the M2L matrix, the source and target
+    trees, the sources' multipole series and weights (upward pass; point
+    sources where ``points``), and the target clusters' zeroed local series
+    and term counts.  Typed flags, not the kind: one compiled version for
+    every kind."""
+    n_t = targets.shape[0]
+    out = np.zeros(n_t, dtype=np.complex128)
+    dout = np.zeros(n_t if gradient else 0, dtype=np.complex128)
+    leaf = np.int64(_FMM_LEAF)
+    stree = _panel_tree(q1, q2, leaf)
+    ttree = _panel_tree(targets, targets, leaf)
+    mult, weight = _upward(points, q1, q2, coef, size, stree, leaf,
+                           _binomials(np.int64(_P_MAX)))
+    n_ct = ttree[0].shape[0]
+    local = np.zeros((n_ct, _P_MAX), dtype=np.complex128)
+    terms = np.zeros(n_ct, dtype=np.int64)
+    return out, dout, _m2l_matrix(_P_MAX), stree, ttree, mult, weight, local, terms
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     """F at every target (targets and sources already in k-d order), and
     F' for ``KIND_DOUBLET_GRADIENT`` (else an empty array): upward pass,
     dual walk, downward pass (module docstring).  Large calls walk the
     target tree's two halves in two threads (they write to disjoint
     targets and clusters)."""
+    out, dout, m2l, stree, ttree, mult, weight, local, terms = _fmm_setup(
+        np.bool_(kind == KIND_VORTEX), np.bool_(kind == KIND_DOUBLET_GRADIENT), targets, q1, q2,
+        coef, size)
     n_t = targets.shape[0]
-    out = np.zeros(n_t, dtype=np.complex128)
-    dout = np.zeros(n_t if kind == KIND_DOUBLET_GRADIENT else 0, dtype=np.complex128)
-    m2l = _m2l_matrix(_P_MAX)
-    leaf = np.int64(_FMM_LEAF)
-    stree = _panel_tree(q1, q2, leaf)
-    ttree = _panel_tree(targets, targets, leaf)
-    mult, weight = _upward(np.bool_(kind == KIND_VORTEX), q1, q2, coef, size, stree, leaf,
-                           _binomials(np.int64(_P_MAX)))
-    n_ct = ttree[0].shape[0]
-    local = np.zeros((n_ct, _P_MAX), dtype=np.complex128)
-    terms = np.zeros(n_ct, dtype=np.int64)
-    if n_ct == 1 or n_t * q1.shape[0] < _PARALLEL_FMM_PAIRS or n_t < _PARALLEL_FMM_TARGETS:
-        _walk(kind, np.int64(0), targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
-              m2l, local, terms, out, dout)
+    if serial_fmm(n_t, q1.shape[0]) or ttree[0].shape[0] == 1:
+        _walk(kind, np.int64(0), targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
+              weight, m2l, local, terms, out, dout)
     else:
         _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
                      weight, m2l, local, terms, out, dout)
     _downward(targets, ttree, local, terms, out, dout)
     return out, dout
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _fmm_serial(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
+    """:func:`_fmm` walked in the calling thread alone, whatever the size:
+    the same numbers as :func:`_fmm` where :func:`serial_fmm` holds, and
+    its compiled code holds no parallel walk (a third less to compile)."""
+    out, dout, m2l, stree, ttree, mult, weight, local, terms = _fmm_setup(
+        np.bool_(kind == KIND_VORTEX), np.bool_(kind == KIND_DOUBLET_GRADIENT), targets, q1, q2,
+        coef, size)
+    _walk(kind, np.int64(0), targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
+          weight, m2l, local, terms, out, dout)
+    _downward(targets, ttree, local, terms, out, dout)
+    return out, dout
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def serial_fmm(n_targets, n_sources):
+    """True when an FMM call of ``n_targets`` targets and ``n_sources``
+    sources walks in one thread (:data:`_PARALLEL_FMM_PAIRS`,
+    :data:`_PARALLEL_FMM_TARGETS`): the calls the ``*_serial`` entry
+    points serve with the same numbers."""
+    return (n_targets * n_sources < _PARALLEL_FMM_PAIRS
+            or n_targets < _PARALLEL_FMM_TARGETS)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -290,8 +328,8 @@ def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, or
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _panel_order(q1, q2):
-    """k-d order of panels by mid-point."""
+def panel_order(q1, q2):
+    """(n,) the k-d order of panels by their mid-points (:func:`kd_order`)."""
     return _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]),
                           np.int64(_FMM_LEAF))
 
@@ -305,7 +343,7 @@ def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
     if n_t == 0 or q1.shape[0] == 0:
         return np.zeros((n_t, 2))
     t_order = kd_order(targets)
-    s_order = _panel_order(q1, q2)
+    s_order = panel_order(q1, q2)
     a = q1[s_order]
     b = q2[s_order]
     s = sigma[s_order]
@@ -323,14 +361,14 @@ def doublet_potential_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """(P,) potential at ``targets`` of doublet panels (strengths ``mu``
     [m^2/s]) by the FMM: within 2 tol sum_j |mu_j| l_j / (2 pi |z - z_j|)
     of the panel-by-panel sum at each target."""
-    return doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, _panel_order(q1, q2))
+    return doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, panel_order(q1, q2))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
-    """F (and F' for ``KIND_DOUBLET_GRADIENT``) of doublet panels taken in
-    ``order``, at the targets in their own order."""
-    t_order = kd_order(targets)
+def _doublet_sources(q1, q2, mu, order):
+    """Doublet panels taken in ``order`` as the FMM's sources: (ends a, b,
+    strengths, tangents tx, ty, coefficients c_j = -mu_j / (2 pi), bound
+    weights |mu_j| l_j / (2 pi))."""
     a = q1[order]
     b = q2[order]
     m = mu[order]
@@ -338,9 +376,32 @@ def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
     coef = np.empty(m.shape[0], dtype=np.complex128)
     for j in range(m.shape[0]):
         coef[j] = complex(-m[j] / TWO_PI, 0.0)
-    size = np.abs(m) * length / TWO_PI
-    f, df = _fmm(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
+    return a, b, m, tx, ty, coef, np.abs(m) * length / TWO_PI
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _unordered(t_order, f, df):
+    """F (and F' where it was summed) back in the targets' own order."""
     return _unorder(t_order, f), (_unorder(t_order, df) if df.shape[0] > 0 else df)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
+    """F (and F' for ``KIND_DOUBLET_GRADIENT``) of doublet panels taken in
+    ``order``, at the targets in their own order."""
+    t_order = kd_order(targets)
+    a, b, m, tx, ty, coef, size = _doublet_sources(q1, q2, mu, order)
+    f, df = _fmm(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
+    return _unordered(t_order, f, df)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _doublet_fmm_serial(kind, targets, q1, q2, mu, tol, order):
+    """:func:`_doublet_fmm` by :func:`_fmm_serial`."""
+    t_order = kd_order(targets)
+    a, b, m, tx, ty, coef, size = _doublet_sources(q1, q2, mu, order)
+    f, df = _fmm_serial(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
+    return _unordered(t_order, f, df)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -356,6 +417,18 @@ def doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, order):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, tol, order):
+    """:func:`doublet_potential_fmm_in_order` walked in one thread: its
+    numbers where :func:`serial_fmm` holds (``kernels.dispatch`` takes it
+    there), without a parallel walk to compile."""
+    n_t = targets.shape[0]
+    if n_t == 0 or q1.shape[0] == 0:
+        return np.zeros(n_t)
+    f, _ = _doublet_fmm_serial(KIND_DOUBLET, targets, q1, q2, mu, tol, order)
+    return f.imag.copy()
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_gradient_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """((P,) potential, (P, 2) its gradient [m/s]) at ``targets`` of doublet
     panels (strengths ``mu`` [m^2/s]) in one FMM pass: the potential within
@@ -365,7 +438,18 @@ def doublet_potential_gradient_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     direct sum, at each target (``kernels/fmm_expansions.py``, "The
     gradient")."""
     return doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol,
-                                                   _panel_order(q1, q2))
+                                                   panel_order(q1, q2))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _potential_and_gradient(f, df):
+    """(phi, (n, 2) grad phi) from F and F' of doublet panels."""
+    # W = -i F is the complex potential (Re W = Im F = phi): u - i v = W' = -i F'
+    grad = np.empty((f.shape[0], 2))
+    for i in range(f.shape[0]):
+        grad[i, 0] = df[i].imag
+        grad[i, 1] = df[i].real
+    return f.imag.copy(), grad
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -376,9 +460,15 @@ def doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol, order):
     if n_t == 0 or q1.shape[0] == 0:
         return np.zeros(n_t), np.zeros((n_t, 2))
     f, df = _doublet_fmm(KIND_DOUBLET_GRADIENT, targets, q1, q2, mu, tol, order)
-    # W = -i F is the complex potential (Re W = Im F = phi): u - i v = W' = -i F'
-    grad = np.empty((n_t, 2))
-    for i in range(n_t):
-        grad[i, 0] = df[i].imag
-        grad[i, 1] = df[i].real
-    return f.imag.copy(), grad
+    return _potential_and_gradient(f, df)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def doublet_potential_gradient_fmm_in_order_serial(targets, q1, q2, mu, tol, order):
+    """:func:`doublet_potential_gradient_fmm_in_order` walked in one thread
+    (as :func:`doublet_potential_fmm_in_order_serial`)."""
+    n_t = targets.shape[0]
+    if n_t == 0 or q1.shape[0] == 0:
+        return np.zeros(n_t), np.zeros((n_t, 2))
+    f, df = _doublet_fmm_serial(KIND_DOUBLET_GRADIENT, targets, q1, q2, mu, tol, order)
+    return _potential_and_gradient(f, df)

@@ -16,7 +16,7 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_compile.py"
 # its gradient) on purpose: each version keeps only its own near-field sum.
 BY_KIND = {"flexfin.kernels.fmm._walk", "flexfin.kernels.fmm._walk_halves",
            "flexfin.kernels.fmm._fmm", "flexfin.kernels.fmm._doublet_fmm",
-           "flexfin.kernels.fmm._fmm_serial", "flexfin.kernels.fmm._doublet_fmm_serial"}
+           "flexfin.kernels.fmm._doublet_fmm_serial"}
 
 
 def _bench():

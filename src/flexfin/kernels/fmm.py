@@ -236,25 +236,11 @@ def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _fmm_serial(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
-    """:func:`_fmm` walked in the calling thread alone, whatever the size:
-    the same numbers as :func:`_fmm` where :func:`serial_fmm` holds, and
-    its compiled code holds no parallel walk (a third less to compile)."""
-    out, dout, m2l, stree, ttree, mult, weight, local, terms = _fmm_setup(
-        np.bool_(kind == KIND_VORTEX), np.bool_(kind == KIND_DOUBLET_GRADIENT), targets, q1, q2,
-        coef, size)
-    _walk(kind, np.int64(0), targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
-          weight, m2l, local, terms, out, dout)
-    _downward(targets, ttree, local, terms, out, dout)
-    return out, dout
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def serial_fmm(n_targets, n_sources):
     """True when an FMM call of ``n_targets`` targets and ``n_sources``
     sources walks in one thread (:data:`_PARALLEL_FMM_PAIRS`,
-    :data:`_PARALLEL_FMM_TARGETS`): the calls the ``*_serial`` entry
-    points serve with the same numbers."""
+    :data:`_PARALLEL_FMM_TARGETS`): the calls the doublet FMM's
+    ``*_serial`` entry points serve with the same numbers."""
     return (n_targets * n_sources < _PARALLEL_FMM_PAIRS
             or n_targets < _PARALLEL_FMM_TARGETS)
 
@@ -397,11 +383,20 @@ def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _doublet_fmm_serial(kind, targets, q1, q2, mu, tol, order):
-    """:func:`_doublet_fmm` by :func:`_fmm_serial`."""
+    """:func:`_doublet_fmm` walked in the calling thread alone, whatever
+    the size: the same numbers where :func:`serial_fmm` holds, and no
+    parallel walk in its compiled code.  The passes are called from here,
+    not through :func:`_fmm`: numba compiles every callee's code into each
+    caller once more (a thin layer costs a fifth of what is under it)."""
     t_order = kd_order(targets)
     a, b, m, tx, ty, coef, size = _doublet_sources(q1, q2, mu, order)
-    f, df = _fmm_serial(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
-    return _unordered(t_order, f, df)
+    at = targets[t_order]
+    out, dout, m2l, stree, ttree, mult, weight, local, terms = _fmm_setup(
+        np.bool_(False), np.bool_(kind == KIND_DOUBLET_GRADIENT), at, a, b, coef, size)
+    _walk(kind, np.int64(0), at, a, b, m, tx, ty, 0.0, tol, ttree, stree, mult, weight, m2l,
+          local, terms, out, dout)
+    _downward(at, ttree, local, terms, out, dout)
+    return _unordered(t_order, out, dout)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -149,7 +149,10 @@ def _mass_matrix(th, lengths, mass, static, inertia):
         dd[f] = 1.0
         _residual_into(th, zero[:n], dd, zero[:2], zero[: n - 1], lengths, mass, static,
                        inertia, zero[:n], zero[:n], ap, r, res)
-        m[:, f - 1] = res
+        # element by element: an array assigned to a slice compiles numba's
+        # shape-mismatch message (its string formatting, ~2 s of a first run)
+        for p in range(n - 1):
+            m[p, f - 1] = res[p]
     return m
 
 
@@ -248,9 +251,10 @@ def _begin_substep(m, ns, h, th, dth, ddth, th_old, dth_old, ddth_old, drv_th, d
     frac = (m + 1) / ns
     for p in range(q.size):
         q[p] = (1.0 - frac) * q_start[p] + frac * q_end[p]
-    th_old[:] = th
-    dth_old[:] = dth
-    ddth_old[:] = ddth
+    for e in range(th.size):  # (a loop: see _mass_matrix)
+        th_old[e] = th[e]
+        dth_old[e] = dth[e]
+        ddth_old[e] = ddth[e]
     th[0] = drv_th[m + 1]
     dth[0] = drv_dth[m + 1]
     ddth[0] = drv_ddth[m + 1]

@@ -208,6 +208,26 @@ def test_optimize_onto_a_full_disk_says_one_line_exits_1_and_leaves_no_half_file
             json.loads((out / "summary.json").read_text())
 
 
+def test_optimize_gives_up_on_an_unreachable_scheduler_after_its_connect_timeout(tmp_path):
+    """--connect-timeout reaches the connection: exit 4 in one line that
+    names the time given."""
+    import socket
+
+    pytest.importorskip("distributed")
+    spec = opt_file(tmp_path)
+    spec.write_text(spec.read_text() + 'model = "nonlinear"\n')  # into [optimizer]
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    out = tmp_path / "o"
+    result = CliRunner().invoke(app, ["optimize", str(spec), "-o", str(out), "-q",
+                                      "--scheduler", f"tcp://127.0.0.1:{port}",
+                                      "--connect-timeout", "0.5"])
+    assert result.exit_code == 4, result.output
+    assert "cannot reach the Dask scheduler" in result.output
+    assert "within 0.5 s" in result.output, result.output
+
+
 @pytest.mark.parametrize("command", ["sweep", "optimize"])
 @pytest.mark.parametrize("kind", ["fifo", "device", "large"])
 def test_sweep_and_optimization_files_get_the_case_files_guard(tmp_path, command, kind):

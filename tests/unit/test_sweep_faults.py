@@ -136,17 +136,19 @@ def test_a_scheduler_address_that_is_no_scheduler_fails_in_one_line_with_exit_4(
     with where as port:
         address = port if server == "missing-file" else f"tcp://127.0.0.1:{port}"
         code, lines, seconds = flexfin("sweep", str(sweep), "-o", str(out),
-                                       "--scheduler", address, timeout=60)
+                                       "--scheduler", address, "--connect-timeout", "2",
+                                       timeout=60)
     assert code == 4, lines
     assert len(lines) == 1 and lines[0].startswith("scheduler error: "), lines
     if server != "missing-file":
         assert "cannot reach the Dask scheduler" in lines[0], lines
+        assert "within 2 s" in lines[0], lines  # the --connect-timeout given
     # "HTTP/1.1" read as a Dask frame length is 3.5e18 bytes: numpy's
     # MemoryError must not be the reason given.
     assert "MemoryError" not in lines[0] and "EiB" not in lines[0], lines
     if server == "proxy":
         assert "does not speak Dask's protocol" in lines[0], lines
-    # It gives up after the 5 s connect timeout instead of hanging (the
+    # It gives up after the 2 s connect timeout instead of hanging (the
     # subprocess would be killed at 60 s); the bound leaves a loaded
     # machine room for the interpreter's start-up (10.8 s seen at load 15).
     assert seconds < 30.0

@@ -243,7 +243,8 @@ def test_an_unreachable_scheduler_fails_fast_with_exit_4(tmp_path):
     out = tmp_path / "out"
     start = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep), "-o", str(out),
-                           "--scheduler", f"tcp://127.0.0.1:{unused_port()}"],
+                           "--scheduler", f"tcp://127.0.0.1:{unused_port()}",
+                           "--connect-timeout", "2"],
                           capture_output=True, text=True, timeout=60)
     elapsed = time.monotonic() - start
     assert proc.returncode == 4, proc.stderr
@@ -252,6 +253,7 @@ def test_an_unreachable_scheduler_fails_fast_with_exit_4(tmp_path):
     assert elapsed < 30.0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("scheduler error: cannot reach")
+    assert "within 2 s" in lines[0], lines  # the --connect-timeout given
     assert not out.exists()  # refused before anything was written
 
 

@@ -12,7 +12,11 @@ import typer
 from flexfin.cli.app import app
 from flexfin.cli.common import EXIT_CASE, fail, sigterm_as_interrupt
 from flexfin.cli.outputs import check_output_folder
-from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
+from flexfin.cli.sweep import (
+    ConnectTimeoutOption,
+    _no_workers_with_scheduler,
+    _sweep_exit_codes,
+)
 
 
 @app.command()
@@ -32,6 +36,7 @@ def optimize(
         "--scheduler",
         help="Run nonlinear evaluations on the Dask cluster of this scheduler "
              "(tcp://HOST:PORT, tls://HOST:PORT, or a scheduler file).")] = None,
+    connect_timeout: ConnectTimeoutOption = 5.0,
     figures: Annotated[bool, typer.Option(
         "--figures/--no-figures", help="Write front.png and deflection.png.")] = True,
     quiet: Annotated[bool, typer.Option(
@@ -63,7 +68,8 @@ def optimize(
         warnings.simplefilter("always")
         try:
             ds = run_optimization(opt_file, folder, workers=workers, scheduler=scheduler,
-                                  progress=None if not quiet else False, figures=figures)
+                                  progress=None if not quiet else False, figures=figures,
+                                  connect_timeout=connect_timeout)
         except OptimizeError as err:
             _say_warnings(caught)
             fail(str(err), EXIT_CASE)

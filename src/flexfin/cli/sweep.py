@@ -21,6 +21,12 @@ from flexfin.cli.common import (
 from flexfin.cli.outputs import check_output_folder
 from flexfin.errors import CaseError
 
+# --connect-timeout of the commands that take --scheduler (sweep, optimize).
+ConnectTimeoutOption = Annotated[float, typer.Option(
+    "--connect-timeout", min=0.1, metavar="SECONDS",
+    help="With --scheduler: how long to wait for the Dask scheduler to answer "
+         "before giving up (exit 4).")]
+
 
 @app.command()
 @sigterm_as_interrupt()
@@ -38,6 +44,7 @@ def sweep(
         "--scheduler",
         help="Run the cases on the Dask cluster of this scheduler "
              "(tcp://HOST:PORT, tls://HOST:PORT, or a scheduler file).")] = None,
+    connect_timeout: ConnectTimeoutOption = 5.0,
     tls_ca_file: Annotated[Optional[Path], typer.Option(
         "--tls-ca-file", help="TLS: the CA certificate(s) of the cluster (PEM).")] = None,
     tls_cert: Annotated[Optional[Path], typer.Option(
@@ -81,7 +88,8 @@ def sweep(
         security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
         ds = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler,
                        progress=False if quiet else None, retry_failed=retry_failed,
-                       security=security, max_cases=max_cases, force=force)
+                       security=security, max_cases=max_cases, force=force,
+                       connect_timeout=connect_timeout)
     _report_sweep(ds, folder, quiet)
 
 

@@ -33,3 +33,23 @@ def fake_log(tmp_path, monkeypatch) -> Path:
     path = tmp_path / "calls.log"
     monkeypatch.setenv("FLEXFIN_FAKE_LOG", str(path))
     return path
+
+
+@pytest.fixture(scope="session")
+def dask_cluster(tmp_path_factory):
+    """A Dask scheduler and 2 single-thread workers on 127.0.0.1, as
+    subprocesses (dask_cluster.Cluster), started once for the test process
+    and stopped at its end. A task is tried twice (once again after its
+    worker died); the stand-in solver logs into dask-calls.log of the
+    session's base folder. The tests that take it are in the xdist group
+    "dask-cluster" (--dist loadgroup), so one worker starts it."""
+    pytest.importorskip("distributed")
+    from dask_cluster import Cluster
+
+    cluster = Cluster(tmp_path_factory.mktemp("dask"), 2, env={
+        "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
+        "FLEXFIN_FAKE_LOG": str(tmp_path_factory.getbasetemp() / "dask-calls.log")})
+    try:
+        yield cluster
+    finally:
+        cluster.stop()

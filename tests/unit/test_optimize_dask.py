@@ -1,5 +1,6 @@
-"""flexfin optimize's time-domain evaluations on a Dask cluster (a local
-one: 2 single-thread worker processes) give what local workers give."""
+"""flexfin optimize's time-domain evaluations on a Dask cluster (the test
+session's: a scheduler and 2 single-thread worker processes on 127.0.0.1,
+tests/unit/conftest.py) give what local workers give."""
 
 from __future__ import annotations
 
@@ -15,18 +16,15 @@ from test_optimize import one_hinge_spec  # noqa: E402
 from flexfin.optimize import optimize  # noqa: E402
 
 
-def test_confirmations_on_a_dask_cluster_match_the_local_ones(tmp_path):
-    from dask.distributed import LocalCluster
-
+@pytest.mark.xdist_group("dask-cluster")
+def test_confirmations_on_a_dask_cluster_match_the_local_ones(dask_cluster, tmp_path):
     spec = one_hinge_spec(model="linear-then-nonlinear", confirm=2, refine=0, budget=20)
     spec["set"] = {"foil": {"panels": 40}, "solver": {"steps_per_cycle": 20, "max_cycles": 2,
                                                       "min_cycles": 1}}
     spec["objective"] = {"maximize": "eta_actuator", "constraints": ["Ct >= 0.3"]}
     local = optimize(spec, tmp_path / "local", workers=0, figures=False)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
-        remote = optimize(spec, tmp_path / "remote", scheduler=cluster.scheduler_address,
-                          figures=False)
+    remote = optimize(spec, tmp_path / "remote", scheduler=dask_cluster.address,
+                      figures=False)
     a, b = (json.loads(d.attrs["summary_json"])["confirmations"] for d in (local, remote))
     assert len(a) == len(b) == 2
     for x, y in zip(a, b):

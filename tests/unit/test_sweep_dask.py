@@ -3,8 +3,9 @@ processes started on this machine (the set-up of docs/cluster.md, with
 localhost for the cluster's nodes).
 
 The same tiny sweep runs locally (worker processes) and on the cluster; the
-metrics must agree to round-off. The cluster is started once for the module
-and its processes are killed by the fixture's finaliser.
+metrics must agree to round-off. The cluster is started once for the test
+session (tests/unit/conftest.py) and its processes are killed by the
+fixture's finaliser.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ import pytest
 
 pytest.importorskip("distributed")
 
+from dask_cluster import Cluster  # noqa: E402 (tests/unit is on the path)
+
 from flexfin.results.result import METRIC_KEYS  # noqa: E402
 from flexfin.sweep import open_sweep, plan_sweep, run_sweep  # noqa: E402
 
@@ -37,111 +40,17 @@ SWEEP = {
 }
 
 
-# Every listening socket on 127.0.0.1 (docs/cluster.md): ``--host`` alone
-# leaves the HTTP server (dashboard, /health), which runs even with
-# --no-dashboard, on all interfaces; a worker without ``--host`` binds its
-# comm port to 0.0.0.0 and :: too.
-SCHEDULER_LOOPBACK = ("--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                      "--dashboard-address", "127.0.0.1:0")
-WORKER_LOOPBACK = ("--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0")
+# Every test that takes it is in the xdist group "dask-cluster" (--dist
+# loadgroup): the session's cluster (tests/unit/conftest.py) starts once, in
+# one worker.
+@pytest.fixture
+def cluster(dask_cluster):
+    """A scheduler and 2 single-thread workers, as subprocesses (the
+    session's); a task is tried twice (once again after its worker died)."""
+    return dask_cluster
 
 
-def _stop(procs: list[subprocess.Popen]) -> None:
-    """SIGTERM every process group, then SIGKILL what is left."""
-    for proc in procs:
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-    deadline = time.monotonic() + 10
-    for proc in procs:
-        try:
-            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            pass
-        try:  # the group: the worker's nanny has a child process
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        if proc.poll() is None:
-            proc.wait(timeout=10)
-
-
-class Cluster:
-    """A ``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, with
-    the options given (TLS, ...); the scheduler file is ``.file``."""
-
-    def __init__(self, folder: Path, workers: int, options: list[str] = (),
-                 env: dict[str, str] | None = None, scheduler_options: list[str] = (),
-                 security=None):
-        self.folder = folder
-        self.file = str(folder / "scheduler.json")
-        self.env = dict(os.environ)
-        # The workers can import this folder's modules (the stand-in solver).
-        self.env["PYTHONPATH"] = os.pathsep.join(
-            [str(HERE), self.env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-        self.env.setdefault("NUMBA_NUM_THREADS", "1")
-        self.env.update(env or {})
-        self.options = list(options)
-        self.security = security
-        self.procs: list[subprocess.Popen] = []
-        self.logs = []
-        try:
-            self.start(["distributed.cli.dask_scheduler", *SCHEDULER_LOOPBACK,
-                        "--scheduler-file", self.file, *scheduler_options], "scheduler")
-            deadline = time.monotonic() + 60
-            while not Path(self.file).exists() or not Path(self.file).read_text().strip():
-                assert self.procs[0].poll() is None, (folder / "scheduler.log").read_text()
-                assert time.monotonic() < deadline, "the scheduler did not start in 60 s"
-                time.sleep(0.1)
-            for i in range(workers):
-                self.start(["distributed.cli.dask_worker", "--scheduler-file", self.file,
-                            "--nworkers", "1", "--nthreads", "1", *WORKER_LOOPBACK,
-                            "--local-directory", str(folder / f"w{i}")], f"worker{i}")
-            self.wait_for_workers(workers)
-        except BaseException:
-            self.stop()
-            raise
-
-    def start(self, args: list[str], name: str) -> None:
-        log = open(self.folder / f"{name}.log", "w")
-        self.logs.append(log)
-        self.procs.append(subprocess.Popen([sys.executable, "-m", *args, *self.options],
-                                           stdout=log, stderr=subprocess.STDOUT, env=self.env,
-                                           cwd=self.folder, start_new_session=True))
-
-    def client(self, **kwargs):
-        from dask.distributed import Client
-
-        return Client(scheduler_file=self.file, timeout=30, security=self.security, **kwargs)
-
-    def wait_for_workers(self, n: int) -> None:
-        with self.client() as client:
-            client.wait_for_workers(n, timeout=60)
-
-    def stop(self) -> None:
-        _stop(self.procs[::-1])
-        for log in self.logs:
-            log.close()
-
-
-# Every test that takes it is in one xdist group (--dist loadgroup): the
-# cluster starts once, in one worker.
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """A scheduler and 2 single-thread workers, as subprocesses; yields the
-    scheduler file. A task is tried twice (once again after its worker died)."""
-    the_cluster = Cluster(tmp_path_factory.mktemp("dask"), 2, env={
-        "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
-        "FLEXFIN_FAKE_LOG": str(tmp_path_factory.getbasetemp() / "dask-calls.log")})
-    try:
-        yield the_cluster
-    finally:
-        the_cluster.stop()
-
-
-@pytest.mark.xdist_group("sweep-dask-cluster")
+@pytest.mark.xdist_group("dask-cluster")
 def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path):
     local = run_sweep(SWEEP, tmp_path / "local", workers=2)
     remote = run_sweep(SWEEP, tmp_path / "cluster", scheduler=cluster.file)
@@ -160,7 +69,7 @@ def test_the_cluster_gives_the_same_metrics_as_local_processes(cluster, tmp_path
     assert again.attrs["cases_run"] == 0
 
 
-@pytest.mark.xdist_group("sweep-dask-cluster")
+@pytest.mark.xdist_group("dask-cluster")
 def test_a_failing_case_on_the_cluster_is_recorded_and_the_others_finish(cluster, tmp_path):
     from sweep_stand_in import FAIL_SIMULATION, fake_runner, freq_sweep
 
@@ -173,7 +82,7 @@ def test_a_failing_case_on_the_cluster_is_recorded_and_the_others_finish(cluster
     assert open_sweep(tmp_path / "out")["Ct"].values[2] == 2.0
 
 
-@pytest.mark.xdist_group("sweep-dask-cluster")
+@pytest.mark.xdist_group("dask-cluster")
 def test_the_command_runs_on_the_cluster(cluster, tmp_path):
     sweep = tmp_path / "s.toml"
     sweep.write_text("[base.foil]\npanels = 40\n"
@@ -207,7 +116,7 @@ def _calls(log: str, values) -> int:
     return sum(float(x) in values for x in path.read_text().split()) if path.exists() else 0
 
 
-@pytest.mark.xdist_group("sweep-dask-cluster")
+@pytest.mark.xdist_group("dask-cluster")
 def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster, tmp_path):
     import threading
 
@@ -239,7 +148,7 @@ def test_a_killed_worker_s_case_is_rerun_by_dask_and_the_sweep_completes(cluster
     cluster.wait_for_workers(2)  # its nanny started a new one
 
 
-@pytest.mark.xdist_group("sweep-dask-cluster")
+@pytest.mark.xdist_group("dask-cluster")
 def test_a_case_that_kills_every_worker_is_recorded_and_rerun_next_time(cluster, tmp_path):
     from sweep_stand_in import KILL_WORKER, fake_runner, freq_sweep
 

@@ -5,6 +5,7 @@ they computed is checked against the physics the page states."""
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import re
 from pathlib import Path
 
@@ -19,8 +20,9 @@ def python_blocks(page: Path) -> list[str]:
     return _BLOCK.findall(page.read_text())
 
 
-def run_tutorial(name: str, folder: Path, monkeypatch) -> dict:
-    """Execute the tutorial's blocks in ``folder``; return their namespace."""
+def run_tutorial(name: str, folder: Path, monkeypatch, after_block=None) -> dict:
+    """Execute the tutorial's blocks in ``folder``; return their namespace.
+    ``after_block(i, namespace)``, if given, is called after each block."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -30,6 +32,8 @@ def run_tutorial(name: str, folder: Path, monkeypatch) -> dict:
     assert len(blocks) >= 4, f"{name}.md: expected its code blocks"
     for i, block in enumerate(blocks):
         exec(compile(block, f"{name}.md[block {i}]", "exec"), namespace)
+        if after_block is not None:
+            after_block(i, namespace)
     return namespace
 
 
@@ -65,15 +69,38 @@ def test_first_flexible_foil(tmp_path, monkeypatch):
     assert again.dataset["time"].size == ns["result"].info["steps"]
 
 
-def test_a_sweep_on_a_dask_cluster(tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def dask_tutorial(tmp_path_factory) -> dict:
+    """The dask_sweep tutorial, run once for its two tests: its namespace,
+    its folder, and (``sockets``) what this process and its children listen
+    on once the tutorial's LocalCluster (its first block) has its 2 workers;
+    None without psutil."""
     pytest.importorskip("distributed")
+    import os
+
+    folder = tmp_path_factory.mktemp("dask_tutorial")
+    seen: dict = {}
+
+    def after_block(i: int, namespace: dict) -> None:
+        seen["namespace"] = namespace
+        if i == 0 and importlib.util.find_spec("psutil") is not None:
+            namespace["cluster"].wait_for_workers(2, timeout=60)
+            seen["sockets"] = listening(os.getpid(), own_session=True)
+
     try:
-        ns = run_tutorial("dask_sweep", tmp_path, monkeypatch)
+        with pytest.MonkeyPatch.context() as monkeypatch:
+            namespace = run_tutorial("dask_sweep", folder, monkeypatch, after_block)
     finally:
         # A block that failed must not leave the cluster's processes behind.
-        cluster = locals().get("ns", {}).get("cluster")
+        cluster = seen.get("namespace", {}).get("cluster")
         if cluster is not None:
             cluster.close()
+    return {"ns": namespace, "folder": folder, "sockets": seen.get("sockets")}
+
+
+@pytest.mark.xdist_group("dask-tutorial")  # one run of the tutorial for both
+def test_a_sweep_on_a_dask_cluster(dask_tutorial):
+    ns, tmp_path = dask_tutorial["ns"], dask_tutorial["folder"]
     ds, again, later = ns["ds"], ns["again"], ns["later"]
     assert ds.sizes == {"lambda_": 2, "pi_k": 2}
     assert (ds["status"] == "done").all()
@@ -128,18 +155,24 @@ def _free_port() -> str:
         return str(sock.getsockname()[1])
 
 
-def listening(pid: int) -> list[tuple[int, str, int]]:
+def listening(pid: int, own_session: bool = False) -> list[tuple[int, str, int]]:
     """(pid, address, port) of every TCP socket that the process ``pid`` and
-    its children listen on."""
+    its children listen on; with ``own_session``, only the children in its
+    session (not the processes started in a session of their own, such as
+    the test session's Dask cluster, tests/unit/dask_cluster.py)."""
+    import os
+
     import psutil
 
     root = psutil.Process(pid)
     found = []
     for proc in [root, *root.children(recursive=True)]:
         try:
+            if own_session and os.getsid(proc.pid) != os.getsid(pid):
+                continue
             conns = (proc.net_connections if hasattr(proc, "net_connections")
                      else proc.connections)(kind="tcp")
-        except psutil.NoSuchProcess:
+        except (psutil.NoSuchProcess, ProcessLookupError):
             continue
         found += [(proc.pid, c.laddr.ip, c.laddr.port) for c in conns
                   if c.status == psutil.CONN_LISTEN]
@@ -196,25 +229,14 @@ def test_the_tutorial_s_shell_cluster_listens_on_127_0_0_1_only(tmp_path):
     assert len(by_pid) >= 3 and len(sockets) >= 6, sockets
 
 
-def test_the_tutorial_s_local_cluster_listens_on_127_0_0_1_only(tmp_path, monkeypatch):
+@pytest.mark.xdist_group("dask-tutorial")
+def test_the_tutorial_s_local_cluster_listens_on_127_0_0_1_only(dask_tutorial):
     """The tutorial's LocalCluster (its first block): the scheduler in this
-    process, the workers and nannies in its children, all on 127.0.0.1."""
-    import os
-
-    pytest.importorskip("distributed")
+    process, the workers and nannies in its children, all on 127.0.0.1
+    (looked at once it has its 2 workers, before the next block runs)."""
     pytest.importorskip("psutil")
-    monkeypatch.chdir(tmp_path)
-    namespace: dict = {"__name__": "tutorial_dask_sweep"}
-    block = python_blocks(TUTORIALS / "dask_sweep.md")[0]
-    assert "LocalCluster(" in block
-    try:
-        exec(compile(block, "dask_sweep.md[block 0]", "exec"), namespace)
-        cluster = namespace["cluster"]
-        cluster.wait_for_workers(2, timeout=60)
-        sockets = listening(os.getpid())
-    finally:
-        if "cluster" in namespace:
-            namespace["cluster"].close()
+    assert "LocalCluster(" in python_blocks(TUTORIALS / "dask_sweep.md")[0]
+    sockets = dask_tutorial["sockets"]
     print(f"{len(sockets)} listening sockets: {sorted(s[1:] for s in sockets)}")
     assert {ip for _, ip, _ in sockets} == {"127.0.0.1"}, sockets
     assert len({pid for pid, _, _ in sockets}) >= 3, sockets

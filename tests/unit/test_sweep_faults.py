@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import pytest
-from sweep_stand_in import fake_runner, freq_sweep  # (tests/unit is on the path)
+from sweep_stand_in import fake_runner, freq_sweep, runner_cli  # (tests/unit is on the path)
 
 from flexfin.sweep import SweepError, plan_sweep, run_sweep
 
@@ -32,6 +32,24 @@ def flexfin(*args: str, cwd: Path | None = None, timeout: float = 120):
     proc = subprocess.run([sys.executable, "-m", "flexfin", *args], capture_output=True,
                           text=True, timeout=timeout, cwd=cwd)
     return proc.returncode, proc.stderr.strip().splitlines(), time.monotonic() - start
+
+
+def flexfin_here(*args: str, cwd: Path | None = None):
+    """The command in this process (typer's CliRunner), for the checks that
+    a process of its own adds nothing to (no Dask client, whose logs go to
+    the process's stderr; no interpreter exit): (exit code, stderr lines)."""
+    from flexfin.cli import app
+
+    old = os.getcwd()
+    if cwd is not None:
+        os.chdir(cwd)
+    try:
+        result = runner_cli().invoke(app, list(args))
+    finally:
+        os.chdir(old)
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        raise result.exception  # a traceback is never the command's one line
+    return result.exit_code, result.stderr.strip().splitlines()
 
 
 def tiny_sweep_file(folder: Path, n: int = 2, name: str = "s.toml") -> Path:
@@ -189,10 +207,10 @@ def test_o_dot_never_overwrites_the_users_files_and_o_empty_is_refused(tmp_path)
     base = tmp_path / "base.toml"
     base.write_text("# my own base case\n")
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    code, lines, _ = flexfin("sweep", "sweep.toml", "-o", ".", cwd=tmp_path)
+    code, lines = flexfin_here("sweep", "sweep.toml", "-o", ".", cwd=tmp_path)
     assert code == 2 and len(lines) == 1, lines
     assert "holds files that are not a sweep's (base.toml, sweep.toml)" in lines[0]
-    code, lines, _ = flexfin("sweep", "sweep.toml", "-o", "", cwd=tmp_path)
+    code, lines = flexfin_here("sweep", "sweep.toml", "-o", "", cwd=tmp_path)
     assert code == 2 and len(lines) == 1 and '-o ""' in lines[0], lines
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
@@ -256,7 +274,7 @@ def test_a_sweep_onto_a_full_disk_stops_with_one_line_and_leaves_no_temporary_fi
         assert not list(out.glob("*.tmp")) and not list(out.glob("*.error.json"))
         kept = len(list(out.glob("case-*.nc")))
         filler.unlink()  # space again: the same command resumes
-        code, lines, _ = flexfin("sweep", str(sweep), "-o", str(out), "--workers", "2")
+        code, lines = flexfin_here("sweep", str(sweep), "-o", str(out), "--workers", "2")
         assert code == 0, lines
         assert kept < 6 and f"6 of 6 cases done ({6 - kept} run now)" in lines[-1]
 
@@ -267,7 +285,7 @@ def test_run_onto_a_full_disk_says_cannot_write_and_exits_1(tmp_path):
     with mounted_tmpfs(tmp_path / "tiny", "2m") as disk:
         for leave in (0, 8_000, 20_000):  # no room at all, or a part of the file
             filler = fill(disk, leave)
-            code, lines, _ = flexfin("run", str(case), "-q", "-o", str(disk / "out.nc"))
+            code, lines = flexfin_here("run", str(case), "-q", "-o", str(disk / "out.nc"))
             assert code == 1, (leave, lines)
             assert len(lines) == 1 and lines[0].startswith(f"error: cannot write {disk}/out.nc")
             assert "the disk is full" in lines[0]
@@ -289,9 +307,9 @@ def test_tls_options_with_an_unencrypted_address_are_refused(tmp_path):
     sweep = tiny_sweep_file(tmp_path)
     pem = tmp_path / "x.pem"
     pem.write_text("")
-    code, lines, _ = flexfin("sweep", str(sweep), "-o", str(tmp_path / "out"), "--scheduler",
-                             "tcp://127.0.0.1:8786", "--tls-ca-file", str(pem),
-                             "--tls-cert", str(pem))
+    code, lines = flexfin_here("sweep", str(sweep), "-o", str(tmp_path / "out"), "--scheduler",
+                               "tcp://127.0.0.1:8786", "--tls-ca-file", str(pem),
+                               "--tls-cert", str(pem))
     assert code == 2 and len(lines) == 1 and "is not encrypted" in lines[0], lines
     assert not (tmp_path / "out").exists()
 

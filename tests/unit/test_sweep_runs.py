@@ -30,6 +30,7 @@ from sweep_stand_in import (  # (tests/unit is on the path)
     fake_runner,
     freq_sweep,
     logged,
+    runner_cli,
 )
 
 import flexfin
@@ -315,8 +316,12 @@ def test_a_killed_sweep_resumes_without_losing_or_redoing_a_case(tmp_path):
         assert np.isfinite(open_result(out / name).metrics["Ct"])
     assert open_sweep(out)["status"].values.tolist().count("done") == len(finished)
 
-    rerun = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    assert rerun.returncode == 0, rerun.stderr
+    # The same command again, in this process (typer's CliRunner).
+    from flexfin.cli import app
+
+    rerun = runner_cli().invoke(app, command[3:])
+    assert rerun.exception is None or isinstance(rerun.exception, SystemExit), rerun.exception
+    assert rerun.exit_code == 0, rerun.stderr
     assert f"({n - len(finished)} run now)" in rerun.stderr
 
     after = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns, p.stat().st_size)

@@ -18,6 +18,10 @@ from flexfin.cli import app
 from flexfin.linear import build_model, linear_metrics, solve_linear
 from flexfin.optimize import InfeasibleError, OptimizeError, OptimizeWarning, optimize
 
+# The linear model's per-evaluation LinearRangeWarning (outside its range of
+# validity, docs/linear.md) is not what these tests look at.
+pytestmark = pytest.mark.filterwarnings("ignore::flexfin.errors.LinearRangeWarning")
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 BASE = str(EXAMPLES / "one_hinge.toml")
 COARSE = {"foil": {"panels": 60}}

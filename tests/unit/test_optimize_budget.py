@@ -13,6 +13,10 @@ from flexfin.optimize import OptimizeError, load_problem, optimize
 from flexfin.optimize.budget import Budget, BudgetSpent, plan_budget
 from flexfin.optimize.report import summary_lines, variable_unit
 
+# The linear model's per-evaluation LinearRangeWarning (outside its range of
+# validity, docs/linear.md) is not what these tests look at.
+pytestmark = pytest.mark.filterwarnings("ignore::flexfin.errors.LinearRangeWarning")
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 BASE = str(EXAMPLES / "one_hinge.toml")
 # coarse time-domain runs (about a second each): what the limit needs, not accuracy

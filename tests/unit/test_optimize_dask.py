@@ -15,6 +15,10 @@ from test_optimize import one_hinge_spec  # noqa: E402
 
 from flexfin.optimize import optimize  # noqa: E402
 
+# The linear model's per-evaluation LinearRangeWarning (outside its range of
+# validity, docs/linear.md) is not what these tests look at.
+pytestmark = pytest.mark.filterwarnings("ignore::flexfin.errors.LinearRangeWarning")
+
 
 @pytest.mark.xdist_group("dask-cluster")
 def test_confirmations_on_a_dask_cluster_match_the_local_ones(dask_cluster, tmp_path):

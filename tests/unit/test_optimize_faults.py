@@ -16,6 +16,10 @@ from flexfin.cli import app
 from flexfin.optimize import OptimizeError
 from flexfin.optimize.driver import load_problem
 
+# The linear model's per-evaluation LinearRangeWarning (outside its range of
+# validity, docs/linear.md) is not what these tests look at.
+pytestmark = pytest.mark.filterwarnings("ignore::flexfin.errors.LinearRangeWarning")
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 BASE = str(EXAMPLES / "one_hinge.toml")
 

@@ -40,8 +40,8 @@ def dask_cluster(tmp_path_factory):
     """A Dask scheduler and 2 single-thread workers on 127.0.0.1, as
     subprocesses (dask_cluster.Cluster), started once for the test process
     and stopped at its end. A task is tried twice (once again after its
-    worker died); the stand-in solver logs into dask-calls.log of the
-    session's base folder. The tests that take it are in the xdist group
+    worker died); the stand-in solver logs into dask-calls.log of the run's
+    base temporary folder. The tests that take it are in the xdist group
     "dask-cluster" (--dist loadgroup), so one worker starts it."""
     pytest.importorskip("distributed")
     from dask_cluster import Cluster

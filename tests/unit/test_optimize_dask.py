@@ -1,6 +1,6 @@
-"""flexfin optimize's time-domain evaluations on a Dask cluster (the test
-session's: a scheduler and 2 single-thread worker processes on 127.0.0.1,
-tests/unit/conftest.py) give what local workers give."""
+"""flexfin optimize's time-domain evaluations on a Dask cluster (the one
+the tests share: a scheduler and 2 single-thread worker processes on
+127.0.0.1, tests/unit/conftest.py) give what local workers give."""
 
 from __future__ import annotations
 

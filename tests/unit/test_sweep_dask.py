@@ -3,8 +3,8 @@ processes started on this machine (the set-up of docs/cluster.md, with
 localhost for the cluster's nodes).
 
 The same tiny sweep runs locally (worker processes) and on the cluster; the
-metrics must agree to round-off. The cluster is started once for the test
-session (tests/unit/conftest.py) and its processes are killed by the
+metrics must agree to round-off. The cluster is started once for the whole
+test run (tests/unit/conftest.py) and its processes are killed by the
 fixture's finaliser.
 """
 
@@ -41,12 +41,12 @@ SWEEP = {
 
 
 # Every test that takes it is in the xdist group "dask-cluster" (--dist
-# loadgroup): the session's cluster (tests/unit/conftest.py) starts once, in
+# loadgroup): the shared cluster (tests/unit/conftest.py) starts once, in
 # one worker.
 @pytest.fixture
 def cluster(dask_cluster):
-    """A scheduler and 2 single-thread workers, as subprocesses (the
-    session's); a task is tried twice (once again after its worker died)."""
+    """A scheduler and 2 single-thread workers, as subprocesses (the shared
+    one); a task is tried twice (once again after its worker died)."""
     return dask_cluster
 
 

@@ -85,7 +85,7 @@ def dask_tutorial(tmp_path_factory) -> dict:
         seen["namespace"] = namespace
         if i == 0 and importlib.util.find_spec("psutil") is not None:
             namespace["cluster"].wait_for_workers(2, timeout=60)
-            seen["sockets"] = listening(os.getpid(), own_session=True)
+            seen["sockets"] = listening(os.getpid(), same_sid=True)
 
     try:
         with pytest.MonkeyPatch.context() as monkeypatch:
@@ -155,11 +155,11 @@ def _free_port() -> str:
         return str(sock.getsockname()[1])
 
 
-def listening(pid: int, own_session: bool = False) -> list[tuple[int, str, int]]:
+def listening(pid: int, same_sid: bool = False) -> list[tuple[int, str, int]]:
     """(pid, address, port) of every TCP socket that the process ``pid`` and
-    its children listen on; with ``own_session``, only the children in its
-    session (not the processes started in a session of their own, such as
-    the test session's Dask cluster, tests/unit/dask_cluster.py)."""
+    its children listen on; with ``same_sid``, only the children of its
+    POSIX session id (not those started with a new one, such as the Dask
+    cluster that the tests share, tests/unit/dask_cluster.py)."""
     import os
 
     import psutil
@@ -168,7 +168,7 @@ def listening(pid: int, own_session: bool = False) -> list[tuple[int, str, int]]
     found = []
     for proc in [root, *root.children(recursive=True)]:
         try:
-            if own_session and os.getsid(proc.pid) != os.getsid(pid):
+            if same_sid and os.getsid(proc.pid) != os.getsid(pid):
                 continue
             conns = (proc.net_connections if hasattr(proc, "net_connections")
                      else proc.connections)(kind="tcp")

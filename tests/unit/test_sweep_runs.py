@@ -30,6 +30,7 @@ from sweep_stand_in import (  # (tests/unit is on the path)
     fake_runner,
     freq_sweep,
     logged,
+    runner_cli,
 )
 
 import flexfin
@@ -243,7 +244,8 @@ def test_an_unreachable_scheduler_fails_fast_with_exit_4(tmp_path):
     out = tmp_path / "out"
     start = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "flexfin", "sweep", str(sweep), "-o", str(out),
-                           "--scheduler", f"tcp://127.0.0.1:{unused_port()}"],
+                           "--scheduler", f"tcp://127.0.0.1:{unused_port()}",
+                           "--connect-timeout", "2"],
                           capture_output=True, text=True, timeout=60)
     elapsed = time.monotonic() - start
     assert proc.returncode == 4, proc.stderr
@@ -252,6 +254,7 @@ def test_an_unreachable_scheduler_fails_fast_with_exit_4(tmp_path):
     assert elapsed < 30.0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("scheduler error: cannot reach")
+    assert "within 2 s" in lines[0], lines  # the --connect-timeout given
     assert not out.exists()  # refused before anything was written
 
 
@@ -313,8 +316,12 @@ def test_a_killed_sweep_resumes_without_losing_or_redoing_a_case(tmp_path):
         assert np.isfinite(open_result(out / name).metrics["Ct"])
     assert open_sweep(out)["status"].values.tolist().count("done") == len(finished)
 
-    rerun = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    assert rerun.returncode == 0, rerun.stderr
+    # The same command again, in this process (typer's CliRunner).
+    from flexfin.cli import app
+
+    rerun = runner_cli().invoke(app, command[3:])
+    assert rerun.exception is None or isinstance(rerun.exception, SystemExit), rerun.exception
+    assert rerun.exit_code == 0, rerun.stderr
     assert f"({n - len(finished)} run now)" in rerun.stderr
 
     after = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns, p.stat().st_size)

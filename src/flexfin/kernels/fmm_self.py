@@ -84,8 +84,9 @@ def _self_walk(seed_a, seed_b, pos, gamma, eps, tol, tree, mult, weight, m2l, ac
     stack_a = np.empty(_STACK, dtype=np.int64)
     stack_b = np.empty(_STACK, dtype=np.int64)
     top = seed_a.shape[0]
-    stack_a[:top] = seed_a
-    stack_b[:top] = seed_b
+    for k in range(top):  # (not a slice copy: that compiles numba's error message)
+        stack_a[k] = seed_a[k]
+        stack_b[k] = seed_b[k]
     while top > 0:
         top -= 1
         a = stack_a[top]

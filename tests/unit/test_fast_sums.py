@@ -439,3 +439,22 @@ def test_the_one_thread_entry_points_give_the_fmm_bit_for_bit(monkeypatch):
     scale = _panel_scale(many, w1, w2, wmu)
     for potential in (phi, phi_grad[0], one[0]):
         _assert_within_bound(potential, exact, scale, FMM_TOL)
+
+
+def test_the_one_thread_vortex_fmm_gives_the_fmm_bit_for_bit(monkeypatch):
+    """The vortex FMM's one-thread entry point against the general one, at
+    targets that walk in one thread, and taken by the dispatcher there."""
+    from flexfin.kernels import fmm
+
+    positions, gamma = _wavy_sheet(400, seed=11)
+    targets = np.random.default_rng(12).uniform(0.0, 10.0, size=(80, 2))
+    order = kernels.kd_order(positions)
+    serial = fmm.vortex_velocity_fmm_in_order_serial(targets, positions, gamma, 0.05, FMM_TOL, order)
+    assert np.array_equal(serial, kernels.vortex_velocity_fmm(targets, positions, gamma, 0.05, FMM_TOL))
+    monkeypatch.setattr(dispatch, "VORTEX_FMM_PAIRS", 0)
+    called = []
+    kernel = fmm.vortex_velocity_fmm_in_order_serial
+    monkeypatch.setattr(fmm, "vortex_velocity_fmm_in_order_serial",
+                        lambda *a: called.append(1) or kernel(*a))
+    assert np.array_equal(kernels.vortex_velocity_sum(targets, positions, gamma, 0.05), serial)
+    assert called == [1]

@@ -117,10 +117,12 @@ def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
     vortex) pairs, the FMM (:func:`fmm.vortex_velocity_fmm`) beyond, with
     the vortices in ``order`` where one is given."""
     if targets.shape[0] * positions.shape[0] >= VORTEX_FMM_PAIRS:
-        if order is None:
-            return fmm.vortex_velocity_fmm(targets, positions, gamma, core_radius, FMM_TOL)
+        order = fmm.kd_order(positions) if order is None else _order_of(order)
+        if fmm.serial_fmm(targets.shape[0], positions.shape[0]):
+            return fmm.vortex_velocity_fmm_in_order_serial(targets, positions, gamma,
+                                                           core_radius, FMM_TOL, order)
         return fmm.vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius,
-                                                FMM_TOL, _order_of(order))
+                                                FMM_TOL, order)
     return vortex_velocity_direct(targets, positions, gamma, core_radius)
 
 

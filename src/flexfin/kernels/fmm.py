@@ -314,6 +314,27 @@ def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, or
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def vortex_velocity_fmm_in_order_serial(targets, positions, gamma, core_radius, tol, order):
+    """:func:`vortex_velocity_fmm_in_order` walked in the calling thread
+    alone: its numbers where :func:`serial_fmm` holds (``kernels.dispatch``
+    takes it there), and no parallel walk in its compiled code (the passes
+    called from here, as in :func:`_doublet_fmm_serial`)."""
+    n_t = targets.shape[0]
+    if n_t == 0 or positions.shape[0] == 0:
+        return np.zeros((n_t, 2))
+    t_order = kd_order(targets)
+    s_sorted, g, coef, size = _ordered_vortices(positions, gamma, order)
+    at = targets[t_order]
+    dummy = np.empty(0)
+    out, dout, m2l, stree, ttree, mult, weight, local, terms = _fmm_setup(
+        np.bool_(True), np.bool_(False), at, s_sorted, s_sorted, coef, size)
+    _walk(KIND_VORTEX, np.int64(0), at, s_sorted, s_sorted, g, dummy, dummy, core_radius, tol,
+          ttree, stree, mult, weight, m2l, local, terms, out, dout)
+    _downward(at, ttree, local, terms, out, dout)
+    return _velocity(_unorder(t_order, out))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def panel_order(q1, q2):
     """(n,) the k-d order of panels by their mid-points (:func:`kd_order`)."""
     return _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]),

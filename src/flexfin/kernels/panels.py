@@ -217,11 +217,9 @@ def _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_
     """Rows i0 <= i < i1 of :func:`update_panel_potentials` (its runs of
     panels given), with work arrays of their own."""
     n_p = q1.shape[0]
-    rx = np.empty(n_p + 1)
-    ry = np.empty(n_p + 1)
+    nx, ny = _run_nodes(q1, q2, starts, stops)
     lg = np.empty(n_p + 1)
     work = np.empty(n_p + 1, dtype=np.int64)
-    far = np.empty(n_p, dtype=np.bool_)
     for i in range(i0, i1):
         own = group[i]
         px = targets[i, 0]
@@ -230,8 +228,8 @@ def _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_
             if own >= 0 and run_group[r] == own:
                 continue
             if run_chained[r]:
-                _potential_run(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
-                               rx, ry, lg, work, far, doublet[i], source[i])
+                _potential_run(px, py, nx, ny, starts[r] + r, length, tx, ty, starts[r],
+                               stops[r], lg, work, doublet[i], source[i])
             else:
                 _potential_span(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
                                 doublet[i], source[i])
@@ -302,48 +300,81 @@ def _potential_span(px, py, q1, q2, length, tx, ty, j0, j1, doublet, source):
         source[j] = (0.5 * u2 * log_r2sq - 0.5 * u1 * log_r1sq - length[j] + y * theta) * _INV_TWO_PI
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _potential_run(px, py, q1, q2, length, tx, ty, j0, j1, rx, ry, lg, work, far, doublet,
-                   source):
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _potential_run(px, py, nx, ny, o, length, tx, ty, j0, j1, lg, work, doublet, source):
     """Entries of the chained panels j0 .. j1 - 1 (panel j from node j to
     node j + 1 of the run) for the target (px, py), the formulas of
-    :func:`_potential_row` in three passes that vectorize: the nodes'
-    offsets and log r^2 (one per node, shared by the two panels that meet
-    there), every panel's entries with the angle from the arctangent's
-    series (:func:`_panel_angle`'s far branch), then atan2 for the few
-    panels that are not far.  ``rx``, ``ry``, ``lg``, ``work``, ``far``:
-    work arrays of at least j1 - j0 + 1 entries."""
+    :func:`_potential_row` in passes that vectorize: the nodes' log r^2
+    (one per node, shared by the two panels that meet there), every
+    panel's entries with the angle from the arctangent's series
+    (:func:`_panel_angle`'s far branch), counting the panels that are not
+    far, then atan2 for those few, where there are any.  The run's nodes
+    are (nx, ny)[o .. o + j1 - j0], contiguous (:func:`_run_nodes`).  The
+    loops index views of the run from 0: an index the compiler cannot
+    prove non-negative takes numpy's wrap-around of negative indices, a
+    select at every access that keeps the loop from vectorizing (twice
+    the time).  ``lg``, ``work``: work arrays of at least j1 - j0 + 1
+    entries."""
     n = j1 - j0
-    for k in range(n):
-        rx[k] = q1[j0 + k, 0] - px
-        ry[k] = q1[j0 + k, 1] - py
-    rx[n] = q2[j1 - 1, 0] - px
-    ry[n] = q2[j1 - 1, 1] - py
+    xs = nx[o:o + n + 1]
+    ys = ny[o:o + n + 1]
+    lt = length[j0:j1]
+    ux = tx[j0:j1]
+    uy = ty[j0:j1]
+    dj = doublet[j0:j1]
+    sj = source[j0:j1]
     for k in range(n + 1):
-        lg[k] = max(rx[k] * rx[k] + ry[k] * ry[k], _TINY_R2)
+        rx = xs[k] - px
+        ry = ys[k] - py
+        lg[k] = max(rx * rx + ry * ry, _TINY_R2)
     _log_inplace(lg, work, n + 1)
+    near = 0
     for k in range(n):
-        j = j0 + k
-        cross = rx[k] * ry[k + 1] - ry[k] * rx[k + 1]
-        dot = rx[k] * rx[k + 1] + ry[k] * ry[k + 1]
+        r1x = xs[k] - px
+        r1y = ys[k] - py
+        r2x = xs[k + 1] - px
+        r2y = ys[k + 1] - py
+        cross = r1x * r2y - r1y * r2x
+        dot = r1x * r2x + r1y * r2y
         theta = _far_angle(cross / dot)
-        far[k] = _is_far(cross, dot)
-        u1 = tx[j] * rx[k] + ty[j] * ry[k]
-        u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
-        y = ty[j] * rx[k] - tx[j] * ry[k]
-        doublet[j] = theta * _INV_TWO_PI
-        source[j] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - length[j] + y * theta) * _INV_TWO_PI
+        near += 0 if _is_far(cross, dot) else 1
+        u1 = ux[k] * r1x + uy[k] * r1y
+        u2 = ux[k] * r2x + uy[k] * r2y
+        y = uy[k] * r1x - ux[k] * r1y
+        dj[k] = theta * _INV_TWO_PI
+        sj[k] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - lt[k] + y * theta) * _INV_TWO_PI
+    if near == 0:
+        return
     for k in range(n):
-        if not far[k]:
-            j = j0 + k
-            theta = math.atan2(rx[k] * ry[k + 1] - ry[k] * rx[k + 1],
-                               rx[k] * rx[k + 1] + ry[k] * ry[k + 1])
-            u1 = tx[j] * rx[k] + ty[j] * ry[k]
-            u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
-            y = ty[j] * rx[k] - tx[j] * ry[k]
-            doublet[j] = theta * _INV_TWO_PI
-            source[j] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - length[j]
-                         + y * theta) * _INV_TWO_PI
+        r1x = xs[k] - px
+        r1y = ys[k] - py
+        r2x = xs[k + 1] - px
+        r2y = ys[k + 1] - py
+        cross = r1x * r2y - r1y * r2x
+        dot = r1x * r2x + r1y * r2y
+        if not _is_far(cross, dot):
+            theta = math.atan2(cross, dot)
+            u1 = ux[k] * r1x + uy[k] * r1y
+            u2 = ux[k] * r2x + uy[k] * r2y
+            y = uy[k] * r1x - ux[k] * r1y
+            dj[k] = theta * _INV_TWO_PI
+            sj[k] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - lt[k] + y * theta) * _INV_TWO_PI
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _run_nodes(q1, q2, starts, stops):
+    """(nx, ny) every run's nodes, contiguous: run r's panels' first ends
+    and its last panel's second end at starts[r] + r .. stops[r] + r."""
+    n_p = q1.shape[0]
+    nx = np.empty(n_p + starts.shape[0])
+    ny = np.empty(n_p + starts.shape[0])
+    for r in range(starts.shape[0]):
+        for j in range(starts[r], stops[r]):
+            nx[j + r] = q1[j, 0]
+            ny[j + r] = q1[j, 1]
+        nx[stops[r] + r] = q2[stops[r] - 1, 0]
+        ny[stops[r] + r] = q2[stops[r] - 1, 1]
+    return nx, ny
 
 
 # ln 2 in two parts (the first with trailing zero bits, so that e * _LN2_HI

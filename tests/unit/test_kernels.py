@@ -202,6 +202,27 @@ def test_sums_agree_with_matrices():
     assert np.max(np.abs(kernels.doublet_potential_sum(p, q1, q2, mu) - dm @ mu) / scale) < TOL
 
 
+def test_vectorized_doublet_tree_is_the_tree_to_rounding():
+    """doublet_potential_tree_vectorized (a school's wakes on its bodies:
+    the leaves' angles by the branchless arctangent) against
+    doublet_potential_tree, at targets on and around a body and in the
+    wake's path: the same sums to rounding of the terms' sizes."""
+    from flexfin.kernels.tree import doublet_potential_tree_vectorized
+
+    q1, q2 = panel_sets(23)["wake"]
+    rng = np.random.default_rng(26)
+    p = np.vstack([clockwise_body(100)[:-1], targets_around(q1, q2, rng)])
+    mu = rng.normal(size=q1.shape[0])
+    scale = np.abs(kernels.doublet_potential_matrix(p, q1, q2) * mu).sum(axis=1)
+    exact = kernels.doublet_potential_tree(p, q1, q2, mu)
+    fast = doublet_potential_tree_vectorized(p, q1, q2, mu)
+    assert np.max(np.abs(fast - exact) / scale) < 1e-15
+    few = p[:20]  # below dispatch.DOUBLET_FMM_PAIRS: the tree
+    np.testing.assert_array_equal(
+        kernels.doublet_potential_sum(few, q1, q2, mu, vectorized=True),
+        doublet_potential_tree_vectorized(few, q1, q2, mu))
+
+
 def test_source_velocity_is_gradient_of_source_potential():
     nodes = clockwise_body(80)
     q1, q2 = nodes[:-1], nodes[1:]

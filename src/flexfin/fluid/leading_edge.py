@@ -52,6 +52,7 @@ from numba import njit
 from flexfin import kernels
 from flexfin.fluid.surface_flow import FluidSolution, surface_loads
 from flexfin.foil.body import BodyState
+from flexfin.kernels.panels import _atan2
 
 # Far, old leading-edge vortices are merged pairwise (amalgamate): both
 # farther than AMALGAMATE_DISTANCE chords from the chord line, closer to
@@ -303,53 +304,6 @@ def _cut_directions(mids, positions, last_direction):
             out[k, 0], out[k, 1] = 1.0, 0.0
     out[m - 1, 0], out[m - 1, 1] = last_direction[0], last_direction[1]
     return out
-
-
-# _atan2: atan(t) = t P(t^2) on |t| <= tan(pi/8), P the Chebyshev series
-# of atan(sqrt z) / sqrt z on [0, tan^2(pi/8)] cut after z^11 (the terms
-# left out below 1.3e-18 of it), in powers of z.
-_ATAN_P = (1.0, -0.33333333333333126, 0.19999999999942342, -0.14285714279381564,
-           0.11111110751018727, -0.09090896974391927, 0.07692048125814824,
-           -0.06662982166188505, 0.05847090096609891, -0.05036020352571325,
-           0.03798774160996722, -0.017829184144146377)
-_TAN_PI_8 = 0.41421356237309503
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _atan2(y, x):
-    """atan2(y, x) in [-pi, pi] to within a few units in the last place,
-    without branches (the loops that call it vectorize, where the
-    library's atan2 is a call a loop cannot keep in registers): the ratio
-    t = min / max of |x|, |y| taken to |t| <= tan(pi/8) by
-    atan t = pi/4 + atan((t - 1) / (t + 1)), the polynomial _ATAN_P
-    there, and the octant's reflections."""
-    ax = abs(x)
-    ay = abs(y)
-    lo = min(ax, ay)
-    hi = max(ax, ay)
-    big = lo > _TAN_PI_8 * hi
-    top = lo - hi if big else lo
-    bottom = lo + hi if big else hi
-    t = top / bottom if bottom > 0.0 else 0.0
-    z = t * t
-    c = _ATAN_P
-    poly = c[11]
-    poly = poly * z + c[10]
-    poly = poly * z + c[9]
-    poly = poly * z + c[8]
-    poly = poly * z + c[7]
-    poly = poly * z + c[6]
-    poly = poly * z + c[5]
-    poly = poly * z + c[4]
-    poly = poly * z + c[3]
-    poly = poly * z + c[2]
-    poly = poly * z + c[1]
-    poly = poly * z + c[0]
-    r = t * poly
-    r = 0.25 * math.pi + r if big else r
-    r = 0.5 * math.pi - r if ay > ax else r
-    r = math.pi - r if x < 0.0 else r
-    return math.copysign(r, y)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -498,11 +498,12 @@ class PanelSystem:
         q1, q2, mu = wake.free_panels()
         if mu.size == 0:
             return None
-        phi = kernels.doublet_potential_sum(colloc, q1, q2, mu, wake.free_panel_order)
+        school = len(self.sizes) > 1  # one body: the one-body loop's sums, bit for bit
+        phi = kernels.doublet_potential_sum(colloc, q1, q2, mu, wake.free_panel_order, school)
         if self.wall is not None:  # the images, below the wall: no cut to move
             phi += kernels.doublet_potential_sum(colloc, self.mirrored(q2),
                                                  self.mirrored(q1), mu,
-                                                 wake.free_panel_order)
+                                                 wake.free_panel_order, school)
         for b, body in enumerate(bodies):
             correct = cut_correction if w == b else radial_cut_correction
             phi[self._block(b)] += correct(body.colloc, q1, q2, mu)

@@ -38,6 +38,7 @@ from flexfin.kernels.tree import (
     body_velocity_near_tree,
     body_velocity_tree,
     doublet_potential_tree,
+    doublet_potential_tree_vectorized,
     source_velocity_tree,
 )
 from flexfin.kernels.vortices import (
@@ -143,18 +144,22 @@ def vortex_self_sum_serial(positions, gamma, core_radius):
     return vortex_self_velocity_serial(positions, gamma, core_radius)
 
 
-def doublet_potential_sum(targets, q1, q2, mu, order=None):
+def doublet_potential_sum(targets, q1, q2, mu, order=None, vectorized=False):
     """(P,) potential at each target of doublet panels of strengths ``mu``
     [m^2/s]: the wake-on-body term of the Dirichlet condition, once per
     step.  The cluster tree (:func:`tree.doublet_potential_tree`, summed
-    to rounding) below ``DOUBLET_FMM_PAIRS`` pairs, the FMM beyond (the
-    panels in ``order`` where one is given)."""
+    to rounding; with ``vectorized`` :func:`tree.doublet_potential_tree_vectorized`,
+    its leaves' angles by the branchless arctangent, within rounding of
+    it) below ``DOUBLET_FMM_PAIRS`` pairs, the FMM beyond (the panels in
+    ``order`` where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
         if order is None:
             return fmm.doublet_potential_fmm(targets, q1, q2, mu, FMM_TOL)
         compile_ahead.wait_for(fmm.doublet_potential_fmm_in_order)
         return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
                                                   _order_of(order))
+    if vectorized:
+        return doublet_potential_tree_vectorized(targets, q1, q2, mu)
     compile_ahead.wait_for(doublet_potential_tree)
     return doublet_potential_tree(targets, q1, q2, mu)
 

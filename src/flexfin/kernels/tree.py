@@ -15,6 +15,7 @@ from numba import njit, prange
 from flexfin.kernels.panels import (
     _PARALLEL_PAIRS,
     TWO_PI,
+    _atan2,
     _panel_frames,
     _source_terms,
     _subtended_angle,
@@ -706,4 +707,80 @@ def doublet_potential_tree(targets, q1, q2, mu):
     else:
         for i in prange(n_t):
             out[i] = _doublet_potential_at(targets[i, 0], targets[i, 1], q1, q2, mu, tree, need, series)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _doublet_potential_at_vectorized(px, py, x1, y1, x2, y2, mu, tree, need, series, work):
+    """:func:`_doublet_potential_at` with each leaf's angles in a loop that
+    vectorizes (the branchless :func:`panels._atan2`, into ``work``), then
+    summed in the panels' order; (x1, y1), (x2, y2): the panels' end points'
+    coordinates, contiguous."""
+    start, stop, skip, centre, radius = tree
+    near = 0.0  # panel by panel, times 2 pi
+    far = 0.0
+    c = 0
+    while c < start.shape[0]:
+        used, value = _cluster_far(px, py, c, centre, radius, need, series)
+        if used:
+            far += value.imag
+            c = skip[c]
+        elif stop[c] - start[c] <= _LEAF:
+            j0 = start[c]
+            n = stop[c] - j0
+            ax = x1[j0:j0 + n]
+            ay = y1[j0:j0 + n]
+            bx = x2[j0:j0 + n]
+            by = y2[j0:j0 + n]
+            m = mu[j0:j0 + n]
+            for k in range(n):
+                r1x = ax[k] - px
+                r1y = ay[k] - py
+                r2x = bx[k] - px
+                r2y = by[k] - py
+                work[k] = m[k] * _atan2(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y)
+            for k in range(n):
+                near += work[k]
+            c = skip[c]
+        else:
+            c += 1
+    return near / TWO_PI + far
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def doublet_potential_tree_vectorized(targets, q1, q2, mu):
+    """:func:`doublet_potential_tree` with the panels of the leaves taken
+    panel by panel in loops that vectorize: each panel's angle by the
+    branchless arctangent (:func:`panels._atan2`, within a few units in
+    the last place of atan2), the same tree, series and order of the
+    sums otherwise, so within rounding of it.  For a school's wakes, one
+    body's wake passing another body near enough that most of its
+    leaves are taken panel by panel there (measured, a tandem 2 chords
+    apart after 3 cycles, 449 panels on 300 points: 0.63 against 1.00 ms;
+    a side-by-side pair 1 chord apart: 0.39 against 0.48 ms)."""
+    n_t = targets.shape[0]
+    n_p = q1.shape[0]
+    if n_p == 0 or n_t == 0:
+        return np.zeros(n_t)
+    out = np.empty(n_t)
+    order = _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]),
+                           np.int64(_LEAF))
+    q1 = q1[order]
+    q2 = q2[order]
+    mu = mu[order]
+    tree = _panel_tree(q1, q2, np.int64(_LEAF))
+    need = _needed_terms(targets, *tree, _SERIES_TOL)
+    coef = np.empty(n_p, dtype=np.complex128)
+    for j in range(n_p):
+        coef[j] = -mu[j] / TWO_PI
+    series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
+                          np.bool_(False))
+    x1 = q1[:, 0].copy()
+    y1 = q1[:, 1].copy()
+    x2 = q2[:, 0].copy()
+    y2 = q2[:, 1].copy()
+    work = np.empty(_LEAF)
+    for i in range(n_t):
+        out[i] = _doublet_potential_at_vectorized(targets[i, 0], targets[i, 1], x1, y1, x2, y2,
+                                                  mu, tree, need, series, work)
     return out

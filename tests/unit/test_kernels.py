@@ -216,7 +216,7 @@ def test_vectorized_doublet_tree_is_the_tree_to_rounding():
     scale = np.abs(kernels.doublet_potential_matrix(p, q1, q2) * mu).sum(axis=1)
     exact = kernels.doublet_potential_tree(p, q1, q2, mu)
     fast = doublet_potential_tree_vectorized(p, q1, q2, mu)
-    assert np.max(np.abs(fast - exact) / scale) < 1e-15
+    assert np.max(np.abs(fast - exact) / scale) < 1e-14  # rounding, as the series tests
     few = p[:20]  # below dispatch.DOUBLET_FMM_PAIRS: the tree
     np.testing.assert_array_equal(
         kernels.doublet_potential_sum(few, q1, q2, mu, vectorized=True),

@@ -54,9 +54,10 @@ def _targets_disc(targets):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL):
+def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL, leaf=_LEAF):
     """Number of series terms each cluster must carry for these targets,
-    for a truncation error under ``tol`` (relative, as _SERIES_TOL).
+    for a truncation error under ``tol`` (relative, as _SERIES_TOL); the
+    tree's leaves hold at most ``leaf`` panels.
 
     From the disc holding all targets: 0 where no target can be far enough
     (and no ancestor needs it), else enough terms for the nearest possible
@@ -71,7 +72,7 @@ def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL):
     tcx, tcy, spread = _targets_disc(targets)
     need = np.zeros(n_c, dtype=np.int64)
     for c in range(n_c):
-        if stop[c] - start[c] <= _LEAF:
+        if stop[c] - start[c] <= leaf:
             continue
         d = math.sqrt((centre[c, 0] - tcx) ** 2 + (centre[c, 1] - tcy) ** 2)
         own = 0
@@ -83,10 +84,10 @@ def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL):
                 own = _series_terms(_RHO_MAX, tol)
         need[c] = max(need[c], own)
         left = c + 1
-        if stop[left] - start[left] > _LEAF:
+        if stop[left] - start[left] > leaf:
             need[left] = max(need[left], need[c])
         right = skip[left]
-        if stop[right] - start[right] > _LEAF:
+        if stop[right] - start[right] > leaf:
             need[right] = max(need[right], need[c])
     return need
 
@@ -190,14 +191,15 @@ def _add_shifted_series(child, delta, binom, n_terms, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points=False):
+def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points=False, leaf=_LEAF):
     """(n_clusters, _N_TERMS) series coefficients B_k (k <= need[c]) of the
     clusters, children before parents; the rest of the table stays zero.
 
     ``points``: the elements are points q1 (q2 unused) with the series
     A_k = sum_j coef_j (z_j - z0)^k of sum_j coef_j / (z - z_j), k >= 0
     (point vortices); else panels, with :func:`_add_panel_series`.  Both
-    re-expand about a parent's centre the same way."""
+    re-expand about a parent's centre the same way.  The tree's leaves
+    hold at most ``leaf`` elements."""
     n_c = start.shape[0]
     series = np.zeros((n_c, _N_TERMS), dtype=np.complex128)
     binom = np.zeros((_N_TERMS, _N_TERMS))
@@ -213,9 +215,9 @@ def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points=False):
         cy = centre[c, 1]
         left = c + 1
         for child in (left, skip[left]):
-            if stop[child] - start[child] <= _LEAF and points:
+            if stop[child] - start[child] <= leaf and points:
                 _add_point_series(q1, coef, start[child], stop[child], cx, cy, p, series[c])
-            elif stop[child] - start[child] <= _LEAF:
+            elif stop[child] - start[child] <= leaf:
                 _add_panel_series(q1, q2, coef, start[child], stop[child], cx, cy, p, series[c])
             else:
                 delta = complex(centre[child, 0] - cx, centre[child, 1] - cy)

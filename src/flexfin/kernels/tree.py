@@ -710,12 +710,20 @@ def doublet_potential_tree(targets, q1, q2, mu):
     return out
 
 
+# doublet_potential_tree_vectorized's leaves: at most this many panels
+# (measured, 449 panels on the 300 points of a tandem 2 chords apart after
+# 3 cycles: 0.32 ms at 64, 0.59 at 16, 0.49 at 32, 0.33 at 128; the pair's
+# 0.19 against 0.39 at 16: a leaf's panels cost less in a vectorized loop
+# than a series of up to _N_TERMS terms).
+_VECTOR_LEAF = 64
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _doublet_potential_at_vectorized(px, py, x1, y1, x2, y2, mu, tree, need, series, work):
     """:func:`_doublet_potential_at` with each leaf's angles in a loop that
     vectorizes (the branchless :func:`panels._atan2`, into ``work``), then
     summed in the panels' order; (x1, y1), (x2, y2): the panels' end points'
-    coordinates, contiguous."""
+    coordinates, contiguous; leaves of at most ``_VECTOR_LEAF`` panels."""
     start, stop, skip, centre, radius = tree
     near = 0.0  # panel by panel, times 2 pi
     far = 0.0
@@ -725,7 +733,7 @@ def _doublet_potential_at_vectorized(px, py, x1, y1, x2, y2, mu, tree, need, ser
         if used:
             far += value.imag
             c = skip[c]
-        elif stop[c] - start[c] <= _LEAF:
+        elif stop[c] - start[c] <= _VECTOR_LEAF:
             j0 = start[c]
             n = stop[c] - j0
             ax = x1[j0:j0 + n]
@@ -752,34 +760,35 @@ def doublet_potential_tree_vectorized(targets, q1, q2, mu):
     """:func:`doublet_potential_tree` with the panels of the leaves taken
     panel by panel in loops that vectorize: each panel's angle by the
     branchless arctangent (:func:`panels._atan2`, within a few units in
-    the last place of atan2), the same tree, series and order of the
-    sums otherwise, so within rounding of it.  For a school's wakes, one
-    body's wake passing another body near enough that most of its
-    leaves are taken panel by panel there (measured, a tandem 2 chords
-    apart after 3 cycles, 449 panels on 300 points: 0.63 against 1.00 ms;
-    a side-by-side pair 1 chord apart: 0.39 against 0.48 ms)."""
+    the last place of atan2), leaves of at most ``_VECTOR_LEAF`` panels,
+    the series summed to rounding as there, so within rounding of it.
+    For a school's wakes, one body's wake passing another body near
+    enough that many of its leaves are taken panel by panel there
+    (measured, a tandem 2 chords apart after 3 cycles, 449 panels on 300
+    points: 0.32 against 1.00 ms; a side-by-side pair 1 chord apart: 0.19
+    against 0.48 ms)."""
     n_t = targets.shape[0]
     n_p = q1.shape[0]
     if n_p == 0 or n_t == 0:
         return np.zeros(n_t)
     out = np.empty(n_t)
-    order = _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]),
-                           np.int64(_LEAF))
+    leaf = np.int64(_VECTOR_LEAF)
+    order = _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]), leaf)
     q1 = q1[order]
     q2 = q2[order]
     mu = mu[order]
-    tree = _panel_tree(q1, q2, np.int64(_LEAF))
-    need = _needed_terms(targets, *tree, _SERIES_TOL)
+    tree = _panel_tree(q1, q2, leaf)
+    need = _needed_terms(targets, *tree, _SERIES_TOL, leaf)
     coef = np.empty(n_p, dtype=np.complex128)
     for j in range(n_p):
         coef[j] = -mu[j] / TWO_PI
     series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
-                          np.bool_(False))
+                          np.bool_(False), leaf)
     x1 = q1[:, 0].copy()
     y1 = q1[:, 1].copy()
     x2 = q2[:, 0].copy()
     y2 = q2[:, 1].copy()
-    work = np.empty(_LEAF)
+    work = np.empty(_VECTOR_LEAF)
     for i in range(n_t):
         out[i] = _doublet_potential_at_vectorized(targets[i, 0], targets[i, 1], x1, y1, x2, y2,
                                                   mu, tree, need, series, work)

@@ -54,7 +54,7 @@ def _targets_disc(targets):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _needed_terms(targets, start, stop, skip, centre, radius, tol=_SERIES_TOL, leaf=_LEAF):
+def _needed_terms(targets, start, stop, skip, centre, radius, tol, leaf):
     """Number of series terms each cluster must carry for these targets,
     for a truncation error under ``tol`` (relative, as _SERIES_TOL); the
     tree's leaves hold at most ``leaf`` panels.
@@ -191,7 +191,7 @@ def _add_shifted_series(child, delta, binom, n_terms, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points=False, leaf=_LEAF):
+def _tree_series(q1, q2, coef, start, stop, skip, centre, need, points, leaf):
     """(n_clusters, _N_TERMS) series coefficients B_k (k <= need[c]) of the
     clusters, children before parents; the rest of the table stays zero.
 

@@ -275,19 +275,19 @@ def _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     n_p = q1.shape[0]
     length, tx, ty = _panel_frames(q1, q2)
     tree = _panel_tree(q1, q2, np.int64(_LEAF))
-    need = _needed_terms(targets, *tree, tol)
+    need = _needed_terms(targets, *tree, tol, np.int64(_LEAF))
     coef = np.empty(n_p, dtype=np.complex128)
     for j in range(n_p):
         coef[j] = complex(sigma[j] * tx[j], -sigma[j] * ty[j]) / TWO_PI
     series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
-                          np.bool_(False))
+                          np.bool_(False), np.int64(_LEAF))
     if gamma.shape[0] > 0:
         vortex_coef = np.empty(n_p, dtype=np.complex128)
         for j in range(n_p):
             vortex_coef[j] = complex(0.0, -gamma[j] / TWO_PI)
         # the series are linear in the strengths: the two tables add
         series += _tree_series(q1, q2, vortex_coef, tree[0], tree[1], tree[2], tree[3], need,
-                               np.bool_(True))
+                               np.bool_(True), np.int64(_LEAF))
     return tx, ty, tree, need, series
 
 
@@ -385,7 +385,7 @@ def _near_series(targets, q1, q2, sigma, gamma, tol):
     length, tx, ty = _panel_frames(q1, q2)
     tree = _panel_tree(q1, q2, np.int64(_LEAF))
     start, stop, skip, centre, radius = tree
-    need = _needed_terms(targets, start, stop, skip, centre, radius, tol)
+    need = _needed_terms(targets, start, stop, skip, centre, radius, tol, np.int64(_LEAF))
     tcx, tcy, spread = _targets_disc(targets)
     n_c = start.shape[0]
     for c in range(n_c):
@@ -695,12 +695,12 @@ def doublet_potential_tree(targets, q1, q2, mu):
     q2 = q2[order]
     mu = mu[order]
     tree = _panel_tree(q1, q2, np.int64(_LEAF))
-    need = _needed_terms(targets, *tree, _SERIES_TOL)
+    need = _needed_terms(targets, *tree, _SERIES_TOL, np.int64(_LEAF))
     coef = np.empty(n_p, dtype=np.complex128)
     for j in range(n_p):
         coef[j] = -mu[j] / TWO_PI
     series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
-                          np.bool_(False))
+                          np.bool_(False), np.int64(_LEAF))
     if n_t * n_p < _PARALLEL_PAIRS:
         for i in range(n_t):
             out[i] = _doublet_potential_at(targets[i, 0], targets[i, 1], q1, q2, mu, tree, need, series)

@@ -279,12 +279,12 @@ def vortex_velocity_tree(targets, positions, gamma, core_radius):
     positions = positions[order]
     gamma = gamma[order]
     tree = _panel_tree(positions, positions, np.int64(_LEAF))
-    need = _needed_terms(targets, *tree, _SERIES_TOL)
+    need = _needed_terms(targets, *tree, _SERIES_TOL, np.int64(_LEAF))
     coef = np.empty(n_v, dtype=np.complex128)
     for j in range(n_v):
         coef[j] = complex(0.0, -gamma[j] / TWO_PI)
     series = _tree_series(positions, positions, coef, tree[0], tree[1], tree[2], tree[3],
-                          need, np.bool_(True))
+                          need, np.bool_(True), np.int64(_LEAF))
     eps = core_radius
     for i in prange(n_t):
         out[i, 0], out[i, 1] = _vortex_velocity_at(targets[i, 0], targets[i, 1], positions,

@@ -64,6 +64,53 @@ def _far_angle(t):
     return t + t * z * p
 
 
+# _atan2: atan(t) = t P(t^2) on |t| <= tan(pi/8), P the Chebyshev series
+# of atan(sqrt z) / sqrt z on [0, tan^2(pi/8)] cut after z^11 (the terms
+# left out below 1.3e-18 of it), in powers of z.
+_ATAN_P = (1.0, -0.33333333333333126, 0.19999999999942342, -0.14285714279381564,
+           0.11111110751018727, -0.09090896974391927, 0.07692048125814824,
+           -0.06662982166188505, 0.05847090096609891, -0.05036020352571325,
+           0.03798774160996722, -0.017829184144146377)
+_TAN_PI_8 = 0.41421356237309503
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _atan2(y, x):
+    """atan2(y, x) in [-pi, pi] to within a few units in the last place,
+    without branches (the loops that call it vectorize, where the
+    library's atan2 is a call a loop cannot keep in registers): the ratio
+    t = min / max of |x|, |y| taken to |t| <= tan(pi/8) by
+    atan t = pi/4 + atan((t - 1) / (t + 1)), the polynomial _ATAN_P
+    there, and the octant's reflections."""
+    ax = abs(x)
+    ay = abs(y)
+    lo = min(ax, ay)
+    hi = max(ax, ay)
+    big = lo > _TAN_PI_8 * hi
+    top = lo - hi if big else lo
+    bottom = lo + hi if big else hi
+    t = top / bottom if bottom > 0.0 else 0.0
+    z = t * t
+    c = _ATAN_P
+    poly = c[11]
+    poly = poly * z + c[10]
+    poly = poly * z + c[9]
+    poly = poly * z + c[8]
+    poly = poly * z + c[7]
+    poly = poly * z + c[6]
+    poly = poly * z + c[5]
+    poly = poly * z + c[4]
+    poly = poly * z + c[3]
+    poly = poly * z + c[2]
+    poly = poly * z + c[1]
+    poly = poly * z + c[0]
+    r = t * poly
+    r = 0.25 * math.pi + r if big else r
+    r = 0.5 * math.pi - r if ay > ax else r
+    r = math.pi - r if x < 0.0 else r
+    return math.copysign(r, y)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _subtended_angle(px, py, ax, ay, bx, by):
     """The angle the panel from (ax, ay) to (bx, by) subtends at (px, py),
@@ -217,11 +264,9 @@ def _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_
     """Rows i0 <= i < i1 of :func:`update_panel_potentials` (its runs of
     panels given), with work arrays of their own."""
     n_p = q1.shape[0]
-    rx = np.empty(n_p + 1)
-    ry = np.empty(n_p + 1)
+    nx, ny = _run_nodes(q1, q2, starts, stops)
     lg = np.empty(n_p + 1)
     work = np.empty(n_p + 1, dtype=np.int64)
-    far = np.empty(n_p, dtype=np.bool_)
     for i in range(i0, i1):
         own = group[i]
         px = targets[i, 0]
@@ -230,8 +275,8 @@ def _update_rows(targets, q1, q2, length, tx, ty, starts, stops, run_group, run_
             if own >= 0 and run_group[r] == own:
                 continue
             if run_chained[r]:
-                _potential_run(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
-                               rx, ry, lg, work, far, doublet[i], source[i])
+                _potential_run(px, py, nx, ny, starts[r] + r, length, tx, ty, starts[r],
+                               stops[r], lg, work, doublet[i], source[i])
             else:
                 _potential_span(px, py, q1, q2, length, tx, ty, starts[r], stops[r],
                                 doublet[i], source[i])
@@ -302,48 +347,81 @@ def _potential_span(px, py, q1, q2, length, tx, ty, j0, j1, doublet, source):
         source[j] = (0.5 * u2 * log_r2sq - 0.5 * u1 * log_r1sq - length[j] + y * theta) * _INV_TWO_PI
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _potential_run(px, py, q1, q2, length, tx, ty, j0, j1, rx, ry, lg, work, far, doublet,
-                   source):
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _potential_run(px, py, nx, ny, o, length, tx, ty, j0, j1, lg, work, doublet, source):
     """Entries of the chained panels j0 .. j1 - 1 (panel j from node j to
     node j + 1 of the run) for the target (px, py), the formulas of
-    :func:`_potential_row` in three passes that vectorize: the nodes'
-    offsets and log r^2 (one per node, shared by the two panels that meet
-    there), every panel's entries with the angle from the arctangent's
-    series (:func:`_panel_angle`'s far branch), then atan2 for the few
-    panels that are not far.  ``rx``, ``ry``, ``lg``, ``work``, ``far``:
-    work arrays of at least j1 - j0 + 1 entries."""
+    :func:`_potential_row` in passes that vectorize: the nodes' log r^2
+    (one per node, shared by the two panels that meet there), every
+    panel's entries with the angle from the arctangent's series
+    (:func:`_panel_angle`'s far branch), counting the panels that are not
+    far, then atan2 for those few, where there are any.  The run's nodes
+    are (nx, ny)[o .. o + j1 - j0], contiguous (:func:`_run_nodes`).  The
+    loops index views of the run from 0: an index the compiler cannot
+    prove non-negative takes numpy's wrap-around of negative indices, a
+    select at every access that keeps the loop from vectorizing (twice
+    the time).  ``lg``, ``work``: work arrays of at least j1 - j0 + 1
+    entries."""
     n = j1 - j0
-    for k in range(n):
-        rx[k] = q1[j0 + k, 0] - px
-        ry[k] = q1[j0 + k, 1] - py
-    rx[n] = q2[j1 - 1, 0] - px
-    ry[n] = q2[j1 - 1, 1] - py
+    xs = nx[o:o + n + 1]
+    ys = ny[o:o + n + 1]
+    lt = length[j0:j1]
+    ux = tx[j0:j1]
+    uy = ty[j0:j1]
+    dj = doublet[j0:j1]
+    sj = source[j0:j1]
     for k in range(n + 1):
-        lg[k] = max(rx[k] * rx[k] + ry[k] * ry[k], _TINY_R2)
+        rx = xs[k] - px
+        ry = ys[k] - py
+        lg[k] = max(rx * rx + ry * ry, _TINY_R2)
     _log_inplace(lg, work, n + 1)
+    near = 0
     for k in range(n):
-        j = j0 + k
-        cross = rx[k] * ry[k + 1] - ry[k] * rx[k + 1]
-        dot = rx[k] * rx[k + 1] + ry[k] * ry[k + 1]
+        r1x = xs[k] - px
+        r1y = ys[k] - py
+        r2x = xs[k + 1] - px
+        r2y = ys[k + 1] - py
+        cross = r1x * r2y - r1y * r2x
+        dot = r1x * r2x + r1y * r2y
         theta = _far_angle(cross / dot)
-        far[k] = _is_far(cross, dot)
-        u1 = tx[j] * rx[k] + ty[j] * ry[k]
-        u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
-        y = ty[j] * rx[k] - tx[j] * ry[k]
-        doublet[j] = theta * _INV_TWO_PI
-        source[j] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - length[j] + y * theta) * _INV_TWO_PI
+        near += 0 if _is_far(cross, dot) else 1
+        u1 = ux[k] * r1x + uy[k] * r1y
+        u2 = ux[k] * r2x + uy[k] * r2y
+        y = uy[k] * r1x - ux[k] * r1y
+        dj[k] = theta * _INV_TWO_PI
+        sj[k] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - lt[k] + y * theta) * _INV_TWO_PI
+    if near == 0:
+        return
     for k in range(n):
-        if not far[k]:
-            j = j0 + k
-            theta = math.atan2(rx[k] * ry[k + 1] - ry[k] * rx[k + 1],
-                               rx[k] * rx[k + 1] + ry[k] * ry[k + 1])
-            u1 = tx[j] * rx[k] + ty[j] * ry[k]
-            u2 = tx[j] * rx[k + 1] + ty[j] * ry[k + 1]
-            y = ty[j] * rx[k] - tx[j] * ry[k]
-            doublet[j] = theta * _INV_TWO_PI
-            source[j] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - length[j]
-                         + y * theta) * _INV_TWO_PI
+        r1x = xs[k] - px
+        r1y = ys[k] - py
+        r2x = xs[k + 1] - px
+        r2y = ys[k + 1] - py
+        cross = r1x * r2y - r1y * r2x
+        dot = r1x * r2x + r1y * r2y
+        if not _is_far(cross, dot):
+            theta = math.atan2(cross, dot)
+            u1 = ux[k] * r1x + uy[k] * r1y
+            u2 = ux[k] * r2x + uy[k] * r2y
+            y = uy[k] * r1x - ux[k] * r1y
+            dj[k] = theta * _INV_TWO_PI
+            sj[k] = (0.5 * u2 * lg[k + 1] - 0.5 * u1 * lg[k] - lt[k] + y * theta) * _INV_TWO_PI
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _run_nodes(q1, q2, starts, stops):
+    """(nx, ny) every run's nodes, contiguous: run r's panels' first ends
+    and its last panel's second end at starts[r] + r .. stops[r] + r."""
+    n_p = q1.shape[0]
+    nx = np.empty(n_p + starts.shape[0])
+    ny = np.empty(n_p + starts.shape[0])
+    for r in range(starts.shape[0]):
+        for j in range(starts[r], stops[r]):
+            nx[j + r] = q1[j, 0]
+            ny[j + r] = q1[j, 1]
+        nx[stops[r] + r] = q2[stops[r] - 1, 0]
+        ny[stops[r] + r] = q2[stops[r] - 1, 1]
+    return nx, ny
 
 
 # ln 2 in two parts (the first with trailing zero bits, so that e * _LN2_HI

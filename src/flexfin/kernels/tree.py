@@ -15,6 +15,7 @@ from numba import njit, prange
 from flexfin.kernels.panels import (
     _PARALLEL_PAIRS,
     TWO_PI,
+    _atan2,
     _panel_frames,
     _source_terms,
     _subtended_angle,
@@ -274,19 +275,19 @@ def _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol=_SERIES_TOL):
     n_p = q1.shape[0]
     length, tx, ty = _panel_frames(q1, q2)
     tree = _panel_tree(q1, q2, np.int64(_LEAF))
-    need = _needed_terms(targets, *tree, tol)
+    need = _needed_terms(targets, *tree, tol, np.int64(_LEAF))
     coef = np.empty(n_p, dtype=np.complex128)
     for j in range(n_p):
         coef[j] = complex(sigma[j] * tx[j], -sigma[j] * ty[j]) / TWO_PI
     series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
-                          np.bool_(False))
+                          np.bool_(False), np.int64(_LEAF))
     if gamma.shape[0] > 0:
         vortex_coef = np.empty(n_p, dtype=np.complex128)
         for j in range(n_p):
             vortex_coef[j] = complex(0.0, -gamma[j] / TWO_PI)
         # the series are linear in the strengths: the two tables add
         series += _tree_series(q1, q2, vortex_coef, tree[0], tree[1], tree[2], tree[3], need,
-                               np.bool_(True))
+                               np.bool_(True), np.int64(_LEAF))
     return tx, ty, tree, need, series
 
 
@@ -384,7 +385,7 @@ def _near_series(targets, q1, q2, sigma, gamma, tol):
     length, tx, ty = _panel_frames(q1, q2)
     tree = _panel_tree(q1, q2, np.int64(_LEAF))
     start, stop, skip, centre, radius = tree
-    need = _needed_terms(targets, start, stop, skip, centre, radius, tol)
+    need = _needed_terms(targets, start, stop, skip, centre, radius, tol, np.int64(_LEAF))
     tcx, tcy, spread = _targets_disc(targets)
     n_c = start.shape[0]
     for c in range(n_c):
@@ -694,16 +695,101 @@ def doublet_potential_tree(targets, q1, q2, mu):
     q2 = q2[order]
     mu = mu[order]
     tree = _panel_tree(q1, q2, np.int64(_LEAF))
-    need = _needed_terms(targets, *tree, _SERIES_TOL)
+    need = _needed_terms(targets, *tree, _SERIES_TOL, np.int64(_LEAF))
     coef = np.empty(n_p, dtype=np.complex128)
     for j in range(n_p):
         coef[j] = -mu[j] / TWO_PI
     series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
-                          np.bool_(False))
+                          np.bool_(False), np.int64(_LEAF))
     if n_t * n_p < _PARALLEL_PAIRS:
         for i in range(n_t):
             out[i] = _doublet_potential_at(targets[i, 0], targets[i, 1], q1, q2, mu, tree, need, series)
     else:
         for i in prange(n_t):
             out[i] = _doublet_potential_at(targets[i, 0], targets[i, 1], q1, q2, mu, tree, need, series)
+    return out
+
+
+# doublet_potential_tree_vectorized's leaves: at most this many panels
+# (measured, 449 panels on the 300 points of a tandem 2 chords apart after
+# 3 cycles: 0.32 ms at 64, 0.59 at 16, 0.49 at 32, 0.33 at 128; the pair's
+# 0.19 against 0.39 at 16: a leaf's panels cost less in a vectorized loop
+# than a series of up to _N_TERMS terms).
+_VECTOR_LEAF = 64
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _doublet_potential_at_vectorized(px, py, x1, y1, x2, y2, mu, tree, need, series, work):
+    """:func:`_doublet_potential_at` with each leaf's angles in a loop that
+    vectorizes (the branchless :func:`panels._atan2`, into ``work``), then
+    summed in the panels' order; (x1, y1), (x2, y2): the panels' end points'
+    coordinates, contiguous; leaves of at most ``_VECTOR_LEAF`` panels."""
+    start, stop, skip, centre, radius = tree
+    near = 0.0  # panel by panel, times 2 pi
+    far = 0.0
+    c = 0
+    while c < start.shape[0]:
+        used, value = _cluster_far(px, py, c, centre, radius, need, series)
+        if used:
+            far += value.imag
+            c = skip[c]
+        elif stop[c] - start[c] <= _VECTOR_LEAF:
+            j0 = start[c]
+            n = stop[c] - j0
+            ax = x1[j0:j0 + n]
+            ay = y1[j0:j0 + n]
+            bx = x2[j0:j0 + n]
+            by = y2[j0:j0 + n]
+            m = mu[j0:j0 + n]
+            for k in range(n):
+                r1x = ax[k] - px
+                r1y = ay[k] - py
+                r2x = bx[k] - px
+                r2y = by[k] - py
+                work[k] = m[k] * _atan2(r1x * r2y - r1y * r2x, r1x * r2x + r1y * r2y)
+            for k in range(n):
+                near += work[k]
+            c = skip[c]
+        else:
+            c += 1
+    return near / TWO_PI + far
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def doublet_potential_tree_vectorized(targets, q1, q2, mu):
+    """:func:`doublet_potential_tree` with the panels of the leaves taken
+    panel by panel in loops that vectorize: each panel's angle by the
+    branchless arctangent (:func:`panels._atan2`, within a few units in
+    the last place of atan2), leaves of at most ``_VECTOR_LEAF`` panels,
+    the series summed to rounding as there, so within rounding of it.
+    For a school's wakes, one body's wake passing another body near
+    enough that many of its leaves are taken panel by panel there
+    (measured, a tandem 2 chords apart after 3 cycles, 449 panels on 300
+    points: 0.32 against 1.00 ms; a side-by-side pair 1 chord apart: 0.19
+    against 0.48 ms)."""
+    n_t = targets.shape[0]
+    n_p = q1.shape[0]
+    if n_p == 0 or n_t == 0:
+        return np.zeros(n_t)
+    out = np.empty(n_t)
+    leaf = np.int64(_VECTOR_LEAF)
+    order = _spatial_order(0.5 * (q1[:, 0] + q2[:, 0]), 0.5 * (q1[:, 1] + q2[:, 1]), leaf)
+    q1 = q1[order]
+    q2 = q2[order]
+    mu = mu[order]
+    tree = _panel_tree(q1, q2, leaf)
+    need = _needed_terms(targets, *tree, _SERIES_TOL, leaf)
+    coef = np.empty(n_p, dtype=np.complex128)
+    for j in range(n_p):
+        coef[j] = -mu[j] / TWO_PI
+    series = _tree_series(q1, q2, coef, tree[0], tree[1], tree[2], tree[3], need,
+                          np.bool_(False), leaf)
+    x1 = q1[:, 0].copy()
+    y1 = q1[:, 1].copy()
+    x2 = q2[:, 0].copy()
+    y2 = q2[:, 1].copy()
+    work = np.empty(_VECTOR_LEAF)
+    for i in range(n_t):
+        out[i] = _doublet_potential_at_vectorized(targets[i, 0], targets[i, 1], x1, y1, x2, y2,
+                                                  mu, tree, need, series, work)
     return out

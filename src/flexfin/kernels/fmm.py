@@ -55,7 +55,10 @@ pairs and a slower call.  The ``*_in_order`` entry points take the order
 of their sources from the caller: a wake keeps one order of its nodes for
 the roll-up, its potential and its gradient on the body, and from step to
 step (``flexfin.fluid.wake``, ``Wake.free_node_order``); the other entry points
-order their sources themselves.
+order their sources themselves.  Those that take the ``*_in_order`` kernel
+with an order they make are Python functions, not kernels: numba compiles
+every callee's code once more into each kernel that calls it, so a kernel
+that only wraps another costs about a fifth of that one's compile again.
 
 Cost: p^2 per far pair, a leaf's pairs in the near field.  From
 ``_PARALLEL_FMM_PAIRS`` (target, source) pairs and ``_PARALLEL_FMM_TARGETS``
@@ -289,7 +292,6 @@ def _velocity(f):
     return res
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_velocity_fmm(targets, positions, gamma, core_radius, tol=FMM_TOL):
     """(P, 2) velocity [m/s] at ``targets`` of point vortices (circulation
     ``gamma`` [m^2/s], Rankine core ``core_radius`` [m]) by the FMM: within
@@ -363,7 +365,6 @@ def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
     return _velocity(_unorder(t_order, f))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """(P,) potential at ``targets`` of doublet panels (strengths ``mu``
     [m^2/s]) by the FMM: within 2 tol sum_j |mu_j| l_j / (2 pi |z - z_j|)
@@ -444,7 +445,6 @@ def doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, tol, order):
     return f.imag.copy()
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_gradient_fmm(targets, q1, q2, mu, tol=FMM_TOL):
     """((P,) potential, (P, 2) its gradient [m/s]) at ``targets`` of doublet
     panels (strengths ``mu`` [m^2/s]) in one FMM pass: the potential within

@@ -262,7 +262,6 @@ def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b, body_
     return _self_finish(pos, tree, parts, acc, local, terms), body
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_self_fmm(positions, gamma, core_radius, tol=FMM_TOL):
     """(M, 2) velocity [m/s] at each of M Rankine vortices induced by all
     of them (the roll-up; a vortex induces nothing on itself) by the FMM,

@@ -11,6 +11,11 @@ from flexfin.errors import CaseError
 from flexfin.fluid.leading_edge import lesp
 from flexfin.simulation.loop import Simulation
 
+# The leading-edge shedding kernels compile in one xdist worker, not in both
+# at once (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("numba-lesp")
+
+
 CHORD, SPEED = 0.1, 0.1
 
 

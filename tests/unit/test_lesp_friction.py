@@ -9,7 +9,9 @@ from flexfin.case import load_case
 from flexfin.simulation.loop import simulate
 from flexfin.studies.runner import examples_dir
 
-pytestmark = pytest.mark.filterwarnings("ignore::flexfin.errors.NotPeriodicWarning")
+# (the shedding kernels compile in one xdist worker: --dist loadgroup)
+pytestmark = [pytest.mark.filterwarnings("ignore::flexfin.errors.NotPeriodicWarning"),
+              pytest.mark.xdist_group("numba-lesp")]
 
 
 def _run(**updates):

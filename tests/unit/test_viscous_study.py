@@ -16,6 +16,11 @@ import pytest
 from flexfin.case import case_from_dict
 from flexfin.studies import viscous
 
+# The leading-edge shedding kernels compile in one xdist worker, not in both
+# at once (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("numba-lesp")
+
+
 # A variable name where a typeset symbol belongs (as tests/unit/test_figure_conventions.py).
 PLAIN = re.compile(r"Pi_k|Pi_eff|eta_actuator|A\*|\bC[tp]\b")
 BASE = case_from_dict({"foil": {"panels": 40}, "solver": {"steps_per_cycle": 40}})

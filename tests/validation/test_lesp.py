@@ -28,6 +28,11 @@ from flexfin.foil.body import body_state
 from flexfin.simulation.loop import Simulation
 from flexfin.theory.theodorsen import theodorsen
 
+# The leading-edge shedding kernels compile in one xdist worker, not in both
+# at once (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("numba-lesp")
+
+
 CHORD, SPEED = 0.1, 0.1
 
 

@@ -18,6 +18,11 @@ from flexfin.case import case_from_dict
 from flexfin.fluid import leading_edge
 from flexfin.simulation.loop import Simulation
 
+# The leading-edge shedding kernels compile in one xdist worker, not in both
+# at once (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("numba-lesp")
+
+
 
 def ramp():
     return case_from_dict({

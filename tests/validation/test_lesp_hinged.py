@@ -19,6 +19,11 @@ from test_energy_identity import SPC, identity_residual
 
 from flexfin.case import case_from_dict
 
+# The leading-edge shedding kernels compile in one xdist worker, not in both
+# at once (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("numba-lesp")
+
+
 
 def hinged_case(frequency, amplitude_deg, critical=None):
     d = {"foil": {"panels": 120},

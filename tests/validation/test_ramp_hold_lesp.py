@@ -29,6 +29,11 @@ import pytest
 from flexfin.case import case_from_dict
 from flexfin.simulation.loop import simulate
 
+# The leading-edge shedding kernels compile in one xdist worker, not in both
+# at once (--dist loadgroup).
+pytestmark = pytest.mark.xdist_group("numba-lesp")
+
+
 CFD_PEAK, CFD_HOLD = 6.03, 2.15
 
 

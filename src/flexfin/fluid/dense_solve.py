@@ -92,12 +92,21 @@ def _solve_single(lu, piv1, b, work, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _copy_into(out, values):
+    """out[:] = values, element by element: an array assigned to a slice or
+    a row compiles numba's shape-mismatch message with its string
+    formatting (seconds of a first run's compiling)."""
+    for i in range(values.shape[0]):
+        out[i] = values[i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _kutta_product(a, column, x, out):
     """out = (A + K e^T) x, e = e_(N-1) - e_0 (the explicit Kutta row)."""
-    out[:] = a @ x
+    ax = a @ x
     ex = x[-1] - x[0]
     for i in range(out.shape[0]):
-        out[i] += column[i] * ex
+        out[i] = ax[i] + column[i] * ex
 
 
 def preconditioned_gmres(a: np.ndarray, column: np.ndarray, pre, b: np.ndarray, tol: float,
@@ -154,7 +163,8 @@ def _rotated_column(basis, w, k, cos, sin, tri, g):
     radius = math.hypot(h[k], h[k + 1])
     cos[k] = h[k] / radius
     sin[k] = h[k + 1] / radius
-    tri[:k, k] = h[:k]
+    for i in range(k):
+        tri[i, k] = h[i]
     tri[k, k] = radius
     g[k + 1] = -sin[k] * g[k]
     g[k] = cos[k] * g[k]
@@ -195,12 +205,12 @@ def _gmres(a, column, lu, piv1, b, tol, max_iter, x0):
     sin = np.zeros(max_iter)
     g = np.zeros(max_iter + 1)  # the rotated beta e1
     g[0] = beta
-    basis[0] = r / beta
+    _copy_into(basis[0], r / beta)
     w = np.empty(n)
     for k in range(max_iter):
         _solve_single(lu, piv1, basis[k], work, directions[k])
         _kutta_product(a, column, directions[k], products[k])
-        w[:] = products[k]
+        _copy_into(w, products[k])
         h = _rotated_column(basis, w, k, cos, sin, tri, g)
         breakdown = h[k + 1] == 0.0
         if abs(g[k + 1]) <= target or breakdown or k == max_iter - 1:
@@ -212,7 +222,7 @@ def _gmres(a, column, lu, piv1, b, tol, max_iter, x0):
                 return x_new, m, True
             if breakdown or k == max_iter - 1:
                 return x_new, m, False
-        basis[k + 1] = w / h[k + 1]
+        _copy_into(basis[k + 1], w / h[k + 1])
     return x, max_iter, False
 
 
@@ -276,12 +286,12 @@ def _block_gmres(a, inverses, starts, offsets, z, scale, b, tol, max_iter, x0):
     sin = np.zeros(max_iter)
     g = np.zeros(max_iter + 1)
     g[0] = beta
-    basis[0] = r / beta
+    _copy_into(basis[0], r / beta)
     w = np.empty(n)
     for k in range(max_iter):
         _apply_blocks(inverses, starts, offsets, z, scale, basis[k], directions[k])
-        products[k] = a @ directions[k]
-        w[:] = products[k]
+        _copy_into(products[k], a @ directions[k])
+        _copy_into(w, products[k])
         h = _rotated_column(basis, w, k, cos, sin, tri, g)
         breakdown = h[k + 1] == 0.0
         if abs(g[k + 1]) <= target or breakdown or k == max_iter - 1:
@@ -293,5 +303,5 @@ def _block_gmres(a, inverses, starts, offsets, z, scale, b, tol, max_iter, x0):
                 return x_new, m, True
             if breakdown or k == max_iter - 1:
                 return x_new, m, False
-        basis[k + 1] = w / h[k + 1]
+        _copy_into(basis[k + 1], w / h[k + 1])
     return x, max_iter, False

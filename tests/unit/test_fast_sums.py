@@ -406,16 +406,18 @@ def test_the_one_thread_entry_points_give_the_fmm_bit_for_bit(monkeypatch):
     order = fmm.panel_order(q1, q2)
     assert fmm.serial_fmm(50, 300)
     assert np.array_equal(fmm.doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL, order),
-                          kernels.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL, order))
+                          fmm.doublet_potential_fmm_in_order_parallel(targets, q1, q2, mu, FMM_TOL,
+                                                                      order))
     serial = fmm.doublet_potential_gradient_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL, order)
-    general = kernels.doublet_potential_gradient_fmm(targets, q1, q2, mu, FMM_TOL)
+    general = fmm.doublet_potential_gradient_fmm_in_order_parallel(targets, q1, q2, mu, FMM_TOL,
+                                                                   order)
     assert np.array_equal(serial[0], general[0]) and np.array_equal(serial[1], general[1])
     # The dispatcher: the one-thread entry points below the parallel walk's
     # size (as at a body's collocation points), the general ones from it.
     called = []
-    for name in ("doublet_potential_fmm_in_order_serial", "doublet_potential_fmm_in_order",
+    for name in ("doublet_potential_fmm_in_order_serial", "doublet_potential_fmm_in_order_parallel",
                  "doublet_potential_gradient_fmm_in_order_serial",
-                 "doublet_potential_gradient_fmm_in_order"):
+                 "doublet_potential_gradient_fmm_in_order_parallel"):
         kernel = getattr(fmm, name)
         monkeypatch.setattr(fmm, name, lambda *a, _k=kernel, _n=name: called.append(_n) or _k(*a))
     monkeypatch.setattr(dispatch, "DOUBLET_FMM_PAIRS", 0)
@@ -430,7 +432,8 @@ def test_the_one_thread_entry_points_give_the_fmm_bit_for_bit(monkeypatch):
     phi_grad = kernels.doublet_potential_gradient_sum(many, w1, w2, wmu)
     assert called == ["doublet_potential_fmm_in_order_serial",
                       "doublet_potential_gradient_fmm_in_order_serial",
-                      "doublet_potential_fmm_in_order", "doublet_potential_gradient_fmm_in_order"]
+                      "doublet_potential_fmm_in_order_parallel",
+                      "doublet_potential_gradient_fmm_in_order_parallel"]
     # the two walks (two halves, one thread) pick their far pairs apart:
     # each within the FMM's bound of the exact sum
     one = fmm.doublet_potential_gradient_fmm_in_order_serial(many, w1, w2, wmu, FMM_TOL,
@@ -450,7 +453,8 @@ def test_the_one_thread_vortex_fmm_gives_the_fmm_bit_for_bit(monkeypatch):
     targets = np.random.default_rng(12).uniform(0.0, 10.0, size=(80, 2))
     order = kernels.kd_order(positions)
     serial = fmm.vortex_velocity_fmm_in_order_serial(targets, positions, gamma, 0.05, FMM_TOL, order)
-    assert np.array_equal(serial, kernels.vortex_velocity_fmm(targets, positions, gamma, 0.05, FMM_TOL))
+    assert np.array_equal(serial, fmm.vortex_velocity_fmm_in_order_parallel(targets, positions, gamma,
+                                                                            0.05, FMM_TOL, order))
     monkeypatch.setattr(dispatch, "VORTEX_FMM_PAIRS", 0)
     called = []
     kernel = fmm.vortex_velocity_fmm_in_order_serial

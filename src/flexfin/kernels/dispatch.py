@@ -15,8 +15,8 @@ makes none): the FMM then skips ordering them itself (a tenth of the
 roll-up's call at 6400 nodes).  The exact sums ignore it.  An FMM call
 that walks in one thread (``fmm.serial_fmm``: under 2,000 targets, as a
 body's collocation points at every default size) takes the FMM's
-``*_serial`` entry points: the same numbers, and a cold run compiles no
-parallel walk.
+``*_serial`` kernels (``fmm`` chooses by size): the same numbers, and a
+cold run compiles no parallel walk.
 The roll-up's two sums (the body's terms and the wake's own) come together
 from ``rollup_sums``, which runs them in one parallel region of two shares
 once the wake takes the FMM; the frozen wake's potential and gradient from
@@ -119,9 +119,6 @@ def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
     the vortices in ``order`` where one is given."""
     if targets.shape[0] * positions.shape[0] >= VORTEX_FMM_PAIRS:
         order = fmm.kd_order(positions) if order is None else _order_of(order)
-        if fmm.serial_fmm(targets.shape[0], positions.shape[0]):
-            return fmm.vortex_velocity_fmm_in_order_serial(targets, positions, gamma,
-                                                           core_radius, FMM_TOL, order)
         return fmm.vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius,
                                                 FMM_TOL, order)
     return vortex_velocity_direct(targets, positions, gamma, core_radius)
@@ -166,10 +163,7 @@ def doublet_potential_sum(targets, q1, q2, mu, order=None, vectorized=False):
     it) below ``DOUBLET_FMM_PAIRS`` pairs, the FMM beyond (the panels in
     ``order`` where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
-        if fmm.serial_fmm(targets.shape[0], q1.shape[0]):
-            compile_ahead.wait_for(fmm.doublet_potential_fmm_in_order_serial)
-            return fmm.doublet_potential_fmm_in_order_serial(targets, q1, q2, mu, FMM_TOL,
-                                                             _panel_order_of(q1, q2, order))
+        compile_ahead.wait_for(fmm.doublet_potential_fmm_in_order_serial)
         return fmm.doublet_potential_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
                                                   _panel_order_of(q1, q2, order))
     if vectorized:
@@ -187,10 +181,7 @@ def doublet_potential_gradient_sum(targets, q1, q2, mu, order=None):
     (:func:`fmm.doublet_potential_gradient_fmm`, the panels in ``order``
     where one is given)."""
     if targets.shape[0] * q1.shape[0] >= DOUBLET_FMM_PAIRS:
-        if fmm.serial_fmm(targets.shape[0], q1.shape[0]):
-            compile_ahead.wait_for(fmm.doublet_potential_gradient_fmm_in_order_serial)
-            return fmm.doublet_potential_gradient_fmm_in_order_serial(
-                targets, q1, q2, mu, FMM_TOL, _panel_order_of(q1, q2, order))
+        compile_ahead.wait_for(fmm.doublet_potential_gradient_fmm_in_order_serial)
         return fmm.doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, FMM_TOL,
                                                            _panel_order_of(q1, q2, order))
     ends = np.concatenate([q2, q1])

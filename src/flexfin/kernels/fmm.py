@@ -301,9 +301,10 @@ def vortex_velocity_fmm(targets, positions, gamma, core_radius, tol=FMM_TOL):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, order):
-    """:func:`vortex_velocity_fmm` with the vortices taken in ``order`` (a
-    permutation of them, :func:`kd_order`)."""
+def vortex_velocity_fmm_in_order_parallel(targets, positions, gamma, core_radius, tol, order):
+    """The kernel of :func:`vortex_velocity_fmm_in_order` that walks the
+    target tree's halves in two threads from ``_PARALLEL_FMM_PAIRS`` pairs
+    and ``_PARALLEL_FMM_TARGETS`` targets (:func:`_fmm`)."""
     n_t = targets.shape[0]
     if n_t == 0 or positions.shape[0] == 0:
         return np.zeros((n_t, 2))
@@ -422,10 +423,9 @@ def _doublet_fmm_serial(kind, targets, q1, q2, mu, tol, order):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, order):
-    """:func:`doublet_potential_fmm` with the panels taken in ``order`` (a
-    permutation of them: :func:`kd_order` of their mid-points or of one end
-    each, as a wake's panels share the order of its nodes)."""
+def doublet_potential_fmm_in_order_parallel(targets, q1, q2, mu, tol, order):
+    """The kernel of :func:`doublet_potential_fmm_in_order` that may walk in
+    two threads (as :func:`vortex_velocity_fmm_in_order_parallel`)."""
     n_t = targets.shape[0]
     if n_t == 0 or q1.shape[0] == 0:
         return np.zeros(n_t)
@@ -469,9 +469,9 @@ def _potential_and_gradient(f, df):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol, order):
-    """:func:`doublet_potential_gradient_fmm` with the panels taken in
-    ``order`` (as :func:`doublet_potential_fmm_in_order`)."""
+def doublet_potential_gradient_fmm_in_order_parallel(targets, q1, q2, mu, tol, order):
+    """The kernel of :func:`doublet_potential_gradient_fmm_in_order` that
+    may walk in two threads (as :func:`vortex_velocity_fmm_in_order_parallel`)."""
     n_t = targets.shape[0]
     if n_t == 0 or q1.shape[0] == 0:
         return np.zeros(n_t), np.zeros((n_t, 2))
@@ -488,3 +488,37 @@ def doublet_potential_gradient_fmm_in_order_serial(targets, q1, q2, mu, tol, ord
         return np.zeros(n_t), np.zeros((n_t, 2))
     f, df = _doublet_fmm_serial(KIND_DOUBLET_GRADIENT, targets, q1, q2, mu, tol, order)
     return _potential_and_gradient(f, df)
+
+
+def _by_size(serial, parallel, n_targets, n_sources):
+    """The kernel of an FMM call: ``serial`` where :func:`serial_fmm` holds
+    (the same numbers; no parallel walk to compile), else ``parallel``."""
+    return serial if serial_fmm(n_targets, n_sources) else parallel
+
+
+def vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius, tol, order):
+    """:func:`vortex_velocity_fmm` with the vortices taken in ``order`` (a
+    permutation of them, :func:`kd_order`): the one-thread kernel or the one
+    that may walk in two threads, by size (:func:`_by_size`)."""
+    kernel = _by_size(vortex_velocity_fmm_in_order_serial, vortex_velocity_fmm_in_order_parallel,
+                      targets.shape[0], positions.shape[0])
+    return kernel(targets, positions, gamma, core_radius, tol, order)
+
+
+def doublet_potential_fmm_in_order(targets, q1, q2, mu, tol, order):
+    """:func:`doublet_potential_fmm` with the panels taken in ``order`` (a
+    permutation of them: :func:`kd_order` of their mid-points or of one end
+    each, as a wake's panels share the order of its nodes), by size as
+    :func:`vortex_velocity_fmm_in_order`."""
+    kernel = _by_size(doublet_potential_fmm_in_order_serial,
+                      doublet_potential_fmm_in_order_parallel, targets.shape[0], q1.shape[0])
+    return kernel(targets, q1, q2, mu, tol, order)
+
+
+def doublet_potential_gradient_fmm_in_order(targets, q1, q2, mu, tol, order):
+    """:func:`doublet_potential_gradient_fmm` with the panels taken in
+    ``order`` (as :func:`doublet_potential_fmm_in_order`)."""
+    kernel = _by_size(doublet_potential_gradient_fmm_in_order_serial,
+                      doublet_potential_gradient_fmm_in_order_parallel, targets.shape[0],
+                      q1.shape[0])
+    return kernel(targets, q1, q2, mu, tol, order)

@@ -34,11 +34,11 @@ WARMUP_CASES = ("baseline.toml", "one_hinge.toml")
 WARMUP_CYCLES = 3
 # The notice's estimate of a first run's compiling [s] (measured on 2 idle
 # cores, the body's tree walk and the FMM compiled on the second core: the
-# rigid example 11.8 s in all, the one-hinge one 25-30 s).
-COMPILE_SECONDS = (10, 30)
+# rigid example 12-14 s in all, the one-hinge one 25-33 s).
+COMPILE_SECONDS = (10, 35)
 # The warmup's own estimate [s] (measured on a fresh clone, 2 idle cores:
-# 28 s, the FMM compiled on the second core meanwhile).
-WARMUP_SECONDS = 30
+# 28-38 s over days, the FMM compiled on the second core meanwhile).
+WARMUP_SECONDS = 35
 
 
 def kernels_cached() -> bool:

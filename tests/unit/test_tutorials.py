@@ -157,8 +157,8 @@ def _free_port() -> str:
 
 def listening(pid: int, same_sid: bool = False) -> list[tuple[int, str, int]]:
     """(pid, address, port) of every TCP socket that the process ``pid`` and
-    its children listen on; with ``same_sid``, only the children of its
-    POSIX session id (not those started with a new one, such as the Dask
+    its children listen on; with ``same_sid``, only the children that share
+    its sid (``os.getsid``; not those detached by setsid, such as the Dask
     cluster that the tests share, tests/unit/dask_cluster.py)."""
     import os
 

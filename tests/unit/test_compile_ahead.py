@@ -47,11 +47,44 @@ def test_the_kernels_ahead_follow_the_run():
     assert ahead_for(_case("baseline.toml")) == ("body_tree",)
     assert set(fill_ins_for(_case("baseline.toml"))) < set(fill_ins_for(_case("one_hinge.toml")))
     assert set(fill_ins_for(_case("one_hinge.toml"))) == set(compile_ahead.FILL_INS)
-    # The examples at their own resolution grow past the FMM's size.
-    rigid = load_case(examples_dir() / "baseline.toml").with_updates(
-        {"foil.panels": 150, "solver.steps_per_cycle": 150, "solver.max_cycles": 10})
+    # The one-hinge example stays under the FMM's size: the second process
+    # makes the wake's tree and the cut's search after the walk.
+    hinged = load_case(examples_dir() / "one_hinge.toml")
+    assert ahead_for(hinged) == ("body_tree", "doublet_tree", "cut_search")
+    # Twice as many cycles grow past it.
+    longer = {"foil.panels": 150, "solver.steps_per_cycle": 150, "solver.max_cycles": 20}
+    rigid = load_case(examples_dir() / "baseline.toml").with_updates(longer)
     assert ahead_for(rigid)[-1] == "doublet_fmm_in_order"
-    assert ahead_for(load_case(examples_dir() / "one_hinge.toml"))[-1] == "doublet_gradient_fmm"
+    assert ahead_for(hinged.with_updates(longer))[-1] == "doublet_gradient_fmm"
+
+
+class _Running:
+    """A stand-in for the second process that runs until stopped."""
+
+    def __init__(self, *args, **kwargs):
+        self.ended = False
+
+    def poll(self):
+        return 0 if self.ended else None
+
+    def terminate(self):
+        self.ended = True
+
+    def wait(self):
+        return 0
+
+
+def test_a_kernel_made_ahead_is_no_fill_in_of_the_run(monkeypatch, tmp_path):
+    monkeypatch.setattr(compile_ahead.subprocess, "Popen", _Running)
+    monkeypatch.setattr(compile_ahead, "index_path", lambda kernel: tmp_path / "none.nbi")
+    monkeypatch.setattr(compile_ahead, "_uncached", lambda kernel: True)
+    hinged = load_case(examples_dir() / "one_hinge.toml")
+    try:
+        assert compile_ahead.start(ahead_for(hinged), fill_ins_for(hinged))
+        assert compile_ahead._fill_ins == ["wake_self", "near_panels", "block_rows",
+                                           "chain_step", "wake_direct"]
+    finally:
+        compile_ahead.stop()
 
 
 def test_nothing_starts_when_switched_off_or_all_cached(monkeypatch, tmp_path):

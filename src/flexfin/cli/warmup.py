@@ -113,12 +113,20 @@ def ahead_for(case) -> tuple[str, ...]:
     per_body = case.foil.panels if isinstance(case.foil.panels, int) else 150
     panels = per_body * max(1, len(case.body))
     wake_panels = solver.steps_per_cycle * solver.max_cycles * max(1, len(case.body))
+    coupled = _coupled(case)
     if panels * wake_panels < DOUBLET_FMM_PAIRS:
-        return ("body_tree",)
+        # A coupled run compiles its structure and the hinged body's blocks
+        # meanwhile: the wake's tree and the cut's search, which it needs
+        # next, even out the two cores' shares.
+        return ("body_tree", "doublet_tree", "cut_search") if coupled else ("body_tree",)
     # With the FMM (~15 s of compiling) the second process has the longer
     # share: the wake's tree stays with the run (a fill-in).
-    coupled = bool(case.hinge or case.beam or any(b.hinge for b in case.body))
     return ("body_tree", "doublet_gradient_fmm" if coupled else "doublet_fmm_in_order")
+
+
+def _coupled(case) -> bool:
+    """True when a run of ``case`` couples a structure to the flow."""
+    return bool(case.hinge or case.beam or any(b.hinge for b in case.body))
 
 
 def compile_ahead(case) -> bool:
@@ -133,9 +141,13 @@ def fill_ins_for(case) -> tuple[str, ...]:
     """The kernels (``kernels.compile_ahead.FILL_INS``) that a cold run of
     ``case`` compiles itself while it waits for the second process: the
     wake's sums and searches every run calls, and a hinged body's blocks."""
-    coupled = bool(case.hinge or case.beam or any(b.hinge for b in case.body))
-    own = ("wake_self", "near_panels", "block_rows") if coupled else ("wake_self",)
-    return own + ("doublet_tree", "wake_direct", "cut_search")
+    import flexfin.structure.chain  # noqa: F401  (registers the chain's fill-in)
+
+    own = ("wake_self", "near_panels", "block_rows") if _coupled(case) else ("wake_self",)
+    if case.hinge or any(b.hinge for b in case.body):
+        own += ("chain_step",)  # a hinged chain's plain sub-steps (a beam's go by BDF2)
+    # a kernel that the second process makes (ahead_for) is left out at start
+    return own + ("wake_direct", "doublet_tree", "cut_search")
 
 
 @app.command()

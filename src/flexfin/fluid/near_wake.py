@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexfin import kernels
+from flexfin.kernels import compile_ahead
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,9 @@ def cut_correction(points: np.ndarray, q1: np.ndarray, q2: np.ndarray,
     if q1.shape[0] == 0:
         return out
     # one compiled pass over the panels (a step's whole free wake): those
-    # whose box overlaps the body's, tested against its polygon
+    # whose box overlaps the body's, tested against its polygon (a cold
+    # run may have it compiled on the second core: wait for it there)
+    compile_ahead.wait_for(kernels.panels_across_loop)
     across = kernels.panels_across_loop(q1, q2, mu, points)
     if across.size == 0:
         return out

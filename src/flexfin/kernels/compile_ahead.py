@@ -14,7 +14,11 @@ second time.  While it waits, the run compiles the kernels it calls later
 itself (:data:`FILL_INS`, each by a call on a few panels of the run's
 argument types), so that the wait is not idle: a rigid run's first roll-up
 waits for the body's tree walk, the largest kernel, while the wake's own
-sums, its tree on the body and the cut's search compile meanwhile.
+sums, its tree on the body and the cut's search compile meanwhile.  A
+hinged run has more of its own to compile (its structure, the blocks of
+its elements): the second process makes the wake's tree and the cut's
+search after the walk, and the run's structure (registered by the package
+above, :func:`register_fill_in`) is among its fill-ins.
 
 Nothing about the numbers changes: which kernel a sum takes still depends
 only on its size (``dispatch``), and a kernel loaded from the cache is the
@@ -110,6 +114,7 @@ KERNELS = {
                              _doublet_gradient_fmm),
     # The wake on a rigid step's body, past the same size.
     "doublet_fmm_in_order": (fmm.doublet_potential_fmm_in_order_serial, _doublet_fmm_in_order),
+    "cut_search": (panels.panels_across_loop, _cut_search),  # the wake's cut across the body
 }
 
 
@@ -124,6 +129,13 @@ FILL_INS = {
     "wake_direct": (vortices.vortex_velocity_direct, _wake_direct),  # the wake's gradient
     "cut_search": (panels.panels_across_loop, _cut_search),  # the wake's cut across the body
 }
+
+
+def register_fill_in(name: str, kernel, call) -> None:
+    """Add a kernel of a package above this one (``kernel``, compiled by
+    ``call()`` in the version a run calls) to :data:`FILL_INS` as
+    ``name``: the structure's sub-step kernel registers itself so."""
+    FILL_INS[name] = (kernel, call)
 
 
 # The second process, and the index files [path] of the kernels still to
@@ -150,9 +162,10 @@ def index_path(kernel) -> Path | None:
 def start(names, fill_ins=()) -> bool:
     """Start compiling the uncached kernels ``names`` (keys of
     :data:`KERNELS`, in that order) in a second process, and note the
-    uncached ``fill_ins`` (keys of :data:`FILL_INS`) for the run to
-    compile while it waits; True when it was started (False: all cached,
-    already started, or their cache paths unknown)."""
+    uncached ``fill_ins`` (keys of :data:`FILL_INS`; a name not registered,
+    or a kernel among ``names``, is left out) for the run to compile while
+    it waits; True when it was started (False: all cached, already started,
+    or their cache paths unknown)."""
     global _process
     if _process is not None or os.environ.get(SWITCH, "1") == "0":
         return False
@@ -165,7 +178,9 @@ def start(names, fill_ins=()) -> bool:
          "compile_kernels; compile_kernels(sys.argv[1:])", *missing],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _pending.update({id(KERNELS[name][0]): paths[name] for name in missing})
-    _fill_ins[:] = [name for name in fill_ins if _uncached(FILL_INS[name][0])]
+    # a fill-in that the second process makes is waited for, not compiled twice
+    _fill_ins[:] = [name for name in fill_ins if name in FILL_INS
+                    and id(FILL_INS[name][0]) not in _pending and _uncached(FILL_INS[name][0])]
     atexit.register(stop)
     return True
 

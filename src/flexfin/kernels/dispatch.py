@@ -59,8 +59,13 @@ SELF_FMM_NODES = 2000
 # FMM / direct 0.92 at M = 500, 0.69 at 1000).
 VORTEX_FMM_PAIRS = 500_000
 # The wake's potential on the body from this many (target, panel) pairs
-# (700 collocation points: FMM / tree 0.57 at M = 500).
-DOUBLET_FMM_PAIRS = 200_000
+# (700 collocation points: FMM / tree 0.57 at M = 500; 150 points, the
+# potential and gradient of a coupled step: FMM / exact 0.53 at M = 500,
+# 0.72 at 1500).  Set above a 10-cycle run at the examples' resolution
+# (150 panels, 150 steps a cycle: 225,000 pairs at its end), which thus
+# stays exact and compiles no FMM: that run's last cycle costs ~0.2 ms a
+# step more, where the FMM's compile is 5-11 s of a first run's CPU.
+DOUBLET_FMM_PAIRS = 250_000
 # The body's sources on the wake: the tree stays (its cost grows as M^0.3
 # on real wakes, and the FMM's per-target ordering and evaluation made it
 # the slower from ~5000 nodes: 1.11 at M = 6400).  The FMM is kept

@@ -73,6 +73,7 @@ import numpy as np
 from numba import njit
 
 from flexfin.foil.geometry import section_area_properties
+from flexfin.kernels import compile_ahead
 from flexfin.structure.beam import uniform_mass_properties
 from flexfin.structure.chain_solve import (
     _joint_accelerations,
@@ -366,6 +367,23 @@ def _advance_backward(chain: Chain, prev: ChainState, driven, q_end, dt: float, 
                       reference_acc=np.array(acc_end, dtype=float),
                       previous_rates=prev.dth[1:].copy(), previous_angles=prev.th[1:].copy())
 
+
+
+def _compile_plain_step() -> None:
+    """One plain-scheme step of a two-element chain at rest: compiles the
+    version of :func:`integrate_added` a hinged run's steps call (a fill-in
+    of ``kernels.compile_ahead``, made while a cold run waits for the
+    second core)."""
+    # the mass properties as columns of one table, as make_chain has them
+    props = np.array([[1.0, 0.01, 1e-3], [1.0, 0.01, 1e-3]])
+    chain = Chain(lengths=np.full(2, 0.05), mass=props[:, 0], static=props[:, 1],
+                  inertia=props[:, 2], stiffness=np.array([0.0, 1.0]), damping=np.zeros(2))
+    rest = ChainState(np.zeros(2), np.zeros(2), np.zeros(2), load=np.zeros(1))
+    still = np.zeros(3)
+    advance_chain(chain, rest, (still, still, still, np.zeros((3, 2))), np.zeros(1), 0.01)
+
+
+compile_ahead.register_fill_in("chain_step", integrate_added, _compile_plain_step)
 
 def load_across_step(q_start, q_end, q_before=None, weight: float = 1.0):
     """End values of the (linear) fluid load the structure sees across one

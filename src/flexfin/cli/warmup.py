@@ -11,9 +11,9 @@ user makes finds the cache built.  The kernels are compiled by running the
 bundled rigid and one-hinge examples for three cycles (enough vortices,
 450, that the runs cross the sizes at which the direct sums switch to
 their two-thread kernels), then the boundary layer's marches (skin
-friction), and, in a second process meanwhile, the FMM
-that the one-hinge example reaches in its ninth cycle: the full examples
-then compile nothing more.
+friction), and, in a second process meanwhile, the FMM of the wake's
+potential and gradient on a hinged body, which a run twice the one-hinge
+example's length reaches: the full examples then compile nothing more.
 """
 
 from __future__ import annotations
@@ -32,10 +32,10 @@ from flexfin.cli.app import app
 # The examples whose kernels are compiled, and the cycles each is run for.
 WARMUP_CASES = ("baseline.toml", "one_hinge.toml")
 WARMUP_CYCLES = 3
-# The notice's estimate of a first run's compiling [s] (measured on 2 idle
-# cores, the body's tree walk and the FMM compiled on the second core: the
-# rigid example 12-14 s in all, the one-hinge one 25-33 s).
-COMPILE_SECONDS = (10, 35)
+# The notice's estimate of a first run's compiling [s] (measured on 2
+# cores, the body's tree walk and the wake's tree compiled on the second
+# core: the rigid example 12-14 s in all, the one-hinge one 19-26 s).
+COMPILE_SECONDS = (10, 30)
 # The warmup's own estimate [s] (measured on a fresh clone, 2 idle cores:
 # 28-38 s over days, the FMM compiled on the second core meanwhile).
 WARMUP_SECONDS = 35

@@ -115,10 +115,13 @@ def ahead_for(case) -> tuple[str, ...]:
     wake_panels = solver.steps_per_cycle * solver.max_cycles * max(1, len(case.body))
     coupled = _coupled(case)
     if panels * wake_panels < DOUBLET_FMM_PAIRS:
-        # A coupled run compiles its structure and the hinged body's blocks
-        # meanwhile: the wake's tree and the cut's search, which it needs
-        # next, even out the two cores' shares.
-        return ("body_tree", "doublet_tree", "cut_search") if coupled else ("body_tree",)
+        # A coupled body compiles its structure and its blocks meanwhile:
+        # the wake's tree and the cut's search, which it needs next, even
+        # out the two cores' shares (several bodies take the wake's
+        # vectorized tree instead).
+        if coupled and len(case.body) <= 1:
+            return ("body_tree", "doublet_tree", "cut_search")
+        return ("body_tree",)
     # With the FMM (~15 s of compiling) the second process has the longer
     # share: the wake's tree stays with the run (a fill-in).
     return ("body_tree", "doublet_gradient_fmm" if coupled else "doublet_fmm_in_order")

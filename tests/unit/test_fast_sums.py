@@ -365,7 +365,7 @@ def test_the_frozen_wake_sum_switches_to_the_fmm_by_size(monkeypatch):
     assert np.array_equal(phi, fast[0]) and np.array_equal(grad, fast[1])
 
 
-def test_the_rollup_in_one_parallel_region_gives_the_two_sums_bit_for_bit(monkeypatch):
+def test_the_rollup_in_two_shares_gives_the_two_sums_bit_for_bit(monkeypatch):
     """rollup_sums (the body's terms and the wake's self FMM sharing two
     threads) against the two sums apart, with one thread and with two."""
     import numba

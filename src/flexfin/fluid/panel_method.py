@@ -517,7 +517,7 @@ class PanelMethod:
         wake panels' end vortices, each with a Rankine core of radius
         ``core_radius`` [m] (the nodes in the wake's order of the step,
         :meth:`Wake.free_node_order`).  At the wake's own nodes (the
-        roll-up) the body's and the wake's sums share one parallel region
+        roll-up) the body's and the wake's sums share two threads
         (``kernels.rollup_sums``).  A run's roll-up comes from
         :meth:`rollup_velocity` instead wherever the wake's sum was started
         ahead in a second thread (:mod:`flexfin.fluid.rollup`); this is the

@@ -72,9 +72,11 @@ pass), the k-d order of the sources (``kd_order``) and entry points that
 take it from the caller (``*_in_order``);
 ``fmm_self``: the fast multipole sum of a wake's vortices on themselves,
 and the roll-up's two sums (the wake on itself, the body on the wake) in
-one parallel region;
+two shares, one per thread;
 ``dispatch``: the public sums, which pick the exact or the fast method by
-the call's size (switches measured on real wakes).
+the call's size (switches measured on real wakes);
+``two_threads``: two shares of a sum at once, in the calling thread and
+a worker thread (the fast sums' largest calls).
 
 Implementation notes
 --------------------
@@ -84,7 +86,11 @@ Implementation notes
   same bits as the plain loops.
 * Every kernel runs in parallel (prange over targets) only when the work is
   large enough to pay for waking the threads; small calls (the Kutta panel's
-  column, short wakes) run serially.  Importing this module sets
+  column, short wakes) run serially.  The fast sums (the FMM, the body's
+  tree walks) split their large calls into two shares that two Python
+  threads run with the one-thread kernels (``two_threads``), not in a
+  parallel loop: a ``parallel=True`` kernel compiles everything it calls
+  once more, and theirs took 59 s of a cold compile, against 4 s now.  Importing this module sets
   ``OMP_WAIT_POLICY=PASSIVE`` unless it is set already (reasons at the
   top of the code).
 * Every kernel releases the GIL while it runs (``nogil=True``), so that a

@@ -18,8 +18,8 @@ body's collocation points at every default size) takes the FMM's
 ``*_serial`` kernels (``fmm`` chooses by size): the same numbers, and a
 cold run compiles no parallel walk.
 The roll-up's two sums (the body's terms and the wake's own) come together
-from ``rollup_sums``, which runs them in one parallel region of two shares
-once the wake takes the FMM; the frozen wake's potential and gradient from
+from ``rollup_sums``, which runs them in two shares, one per thread
+(``two_threads``), once the wake takes the FMM; the frozen wake's potential and gradient from
 ``doublet_potential_gradient_sum``, in one FMM pass.  A run's roll-up
 takes the wake's own sum from ``vortex_self_sum_serial`` instead, in a
 second Python thread while the step's solve runs (``flexfin.fluid.rollup``),
@@ -211,7 +211,7 @@ def rollup_sums(positions, gamma, core_radius, order, q1, q2, sigma, body_gamma)
     core ``core_radius``, k-d ``order``): :func:`body_velocity_sum` of the
     body's source panels (q1, q2, ``sigma``) and end vortices
     ``body_gamma``, and :func:`vortex_self_sum`.  From ``SELF_FMM_NODES``
-    both in one parallel region (:func:`fmm_self.rollup_velocity_fmm_in_order`,
+    both in two shares (:func:`fmm_self.rollup_velocity_fmm_in_order`,
     the same numbers, two threads shared by the two sums), else apart."""
     if positions.shape[0] >= SELF_FMM_NODES and q1.shape[0] > 0:
         wake, body = fmm_self.rollup_velocity_fmm_in_order(positions, gamma, core_radius,

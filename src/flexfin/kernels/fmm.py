@@ -76,7 +76,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from flexfin.kernels.fmm_expansions import (
     _FMM_LEAF,
@@ -98,6 +98,7 @@ from flexfin.kernels.near import (
 )
 from flexfin.kernels.panels import TWO_PI, _panel_frames
 from flexfin.kernels.tree import _panel_tree, _spatial_order
+from flexfin.kernels.two_threads import in_two
 
 KIND_VORTEX = 0
 KIND_SOURCE = 1
@@ -181,20 +182,6 @@ def _walk(kind, root_t, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stre
         top += 2
 
 
-@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
-                 m2l, local, terms, out, dout):
-    """The dual walk of the target tree's two halves, one per thread (they
-    write to disjoint targets and clusters).  Nothing else in this parallel
-    function: every array expression of a ``parallel=True`` function is a
-    parallel loop of its own, which wakes the threads (on a busy machine a
-    wait of milliseconds each)."""
-    for part in prange(2):
-        root = 1 if part == 0 else ttree[2][1]
-        _walk(kind, root, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult, weight,
-              m2l, local, terms, out, dout)
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def _fmm_setup(points, gradient, targets, q1, q2, coef, size):
     """What the walk of :func:`_fmm` starts from: the zeroed outputs (F,
@@ -217,23 +204,28 @@ def _fmm_setup(points, gradient, targets, q1, q2, coef, size):
     return out, dout, _m2l_matrix(_P_MAX), stree, ttree, mult, weight, local, terms
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _fmm(kind, targets, q1, q2, strength, tx, ty, coef, size, eps, tol):
     """F at every target (targets and sources already in k-d order), and
     F' for ``KIND_DOUBLET_GRADIENT`` (else an empty array): upward pass,
     dual walk, downward pass (module docstring).  Large calls walk the
     target tree's two halves in two threads (they write to disjoint
-    targets and clusters)."""
+    targets and clusters; ``two_threads.in_two``: the compiled walk of
+    one thread for each half, no parallel region to compile)."""
     out, dout, m2l, stree, ttree, mult, weight, local, terms = _fmm_setup(
         np.bool_(kind == KIND_VORTEX), np.bool_(kind == KIND_DOUBLET_GRADIENT), targets, q1, q2,
         coef, size)
-    n_t = targets.shape[0]
-    if serial_fmm(n_t, q1.shape[0]) or ttree[0].shape[0] == 1:
-        _walk(kind, np.int64(0), targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
-              weight, m2l, local, terms, out, dout)
+    kind = np.int64(kind)
+    eps = float(eps)
+    tol = float(tol)
+
+    def walk(root):
+        _walk(kind, np.int64(root), targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree,
+              mult, weight, m2l, local, terms, out, dout)
+
+    if serial_fmm(targets.shape[0], q1.shape[0]) or ttree[0].shape[0] == 1:
+        walk(0)
     else:
-        _walk_halves(kind, targets, q1, q2, strength, tx, ty, eps, tol, ttree, stree, mult,
-                     weight, m2l, local, terms, out, dout)
+        in_two(lambda: walk(1), lambda: walk(ttree[2][1]))
     _downward(targets, ttree, local, terms, out, dout)
     return out, dout
 
@@ -300,19 +292,20 @@ def vortex_velocity_fmm(targets, positions, gamma, core_radius, tol=FMM_TOL):
                                         kd_order(positions))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_velocity_fmm_in_order_parallel(targets, positions, gamma, core_radius, tol, order):
     """The kernel of :func:`vortex_velocity_fmm_in_order` that walks the
     target tree's halves in two threads from ``_PARALLEL_FMM_PAIRS`` pairs
-    and ``_PARALLEL_FMM_TARGETS`` targets (:func:`_fmm`)."""
+    and ``_PARALLEL_FMM_TARGETS`` targets (:func:`_fmm`; a Python function
+    over the compiled passes, as every FMM entry point that may walk in
+    two threads)."""
     n_t = targets.shape[0]
     if n_t == 0 or positions.shape[0] == 0:
         return np.zeros((n_t, 2))
     t_order = kd_order(targets)
     s_sorted, g, coef, size = _ordered_vortices(positions, gamma, order)
     dummy = np.empty(0)
-    f, _ = _fmm(KIND_VORTEX, targets[t_order], s_sorted, s_sorted, g, dummy, dummy, coef, size,
-                core_radius, tol)
+    f, _ = _fmm(KIND_VORTEX, np.ascontiguousarray(targets[t_order]), s_sorted, s_sorted, g,
+                dummy, dummy, coef, size, core_radius, tol)
     return _velocity(_unorder(t_order, f))
 
 
@@ -345,14 +338,10 @@ def panel_order(q1, q2):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
-    """(P, 2) velocity [m/s] at ``targets`` of source panels (strengths
-    ``sigma`` [m/s]) by the FMM: within 2 tol sum_j |sigma_j| l_j /
-    (2 pi |z - z_j|) of the panel-by-panel sum at each target."""
-    n_t = targets.shape[0]
-    if n_t == 0 or q1.shape[0] == 0:
-        return np.zeros((n_t, 2))
-    t_order = kd_order(targets)
+def _source_panels(q1, q2, sigma):
+    """Source panels in their k-d order as the FMM's sources: (ends a, b,
+    strengths, tangents tx, ty, coefficients c_j = sigma_j conj(t_j) /
+    (2 pi), bound weights |sigma_j| l_j / (2 pi))."""
     s_order = panel_order(q1, q2)
     a = q1[s_order]
     b = q2[s_order]
@@ -361,8 +350,20 @@ def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
     coef = np.empty(s.shape[0], dtype=np.complex128)
     for j in range(s.shape[0]):
         coef[j] = complex(s[j] * tx[j], -s[j] * ty[j]) / TWO_PI
-    size = np.abs(s) * length / TWO_PI
-    f, _ = _fmm(KIND_SOURCE, targets[t_order], a, b, s, tx, ty, coef, size, 0.0, tol)
+    return a, b, s, tx, ty, coef, np.abs(s) * length / TWO_PI
+
+
+def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
+    """(P, 2) velocity [m/s] at ``targets`` of source panels (strengths
+    ``sigma`` [m/s]) by the FMM: within 2 tol sum_j |sigma_j| l_j /
+    (2 pi |z - z_j|) of the panel-by-panel sum at each target."""
+    n_t = targets.shape[0]
+    if n_t == 0 or q1.shape[0] == 0:
+        return np.zeros((n_t, 2))
+    t_order = kd_order(targets)
+    a, b, s, tx, ty, coef, size = _source_panels(q1, q2, sigma)
+    f, _ = _fmm(KIND_SOURCE, np.ascontiguousarray(targets[t_order]), a, b, s, tx, ty, coef, size,
+                0.0, tol)
     return _velocity(_unorder(t_order, f))
 
 
@@ -394,13 +395,13 @@ def _unordered(t_order, f, df):
     return _unorder(t_order, f), (_unorder(t_order, df) if df.shape[0] > 0 else df)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
     """F (and F' for ``KIND_DOUBLET_GRADIENT``) of doublet panels taken in
     ``order``, at the targets in their own order."""
     t_order = kd_order(targets)
     a, b, m, tx, ty, coef, size = _doublet_sources(q1, q2, mu, order)
-    f, df = _fmm(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
+    f, df = _fmm(kind, np.ascontiguousarray(targets[t_order]), a, b, m, tx, ty, coef, size, 0.0,
+                 tol)
     return _unordered(t_order, f, df)
 
 
@@ -422,7 +423,6 @@ def _doublet_fmm_serial(kind, targets, q1, q2, mu, tol, order):
     return _unordered(t_order, out, dout)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_fmm_in_order_parallel(targets, q1, q2, mu, tol, order):
     """The kernel of :func:`doublet_potential_fmm_in_order` that may walk in
     two threads (as :func:`vortex_velocity_fmm_in_order_parallel`)."""
@@ -468,7 +468,6 @@ def _potential_and_gradient(f, df):
     return f.imag.copy(), grad
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def doublet_potential_gradient_fmm_in_order_parallel(targets, q1, q2, mu, tol, order):
     """The kernel of :func:`doublet_potential_gradient_fmm_in_order` that
     may walk in two threads (as :func:`vortex_velocity_fmm_in_order_parallel`)."""

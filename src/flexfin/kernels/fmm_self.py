@@ -3,7 +3,7 @@ roll-up): one k-d tree for targets and sources and a symmetric walk that
 takes each pair of clusters once, both ways (the far-pair bound of
 ``kernels/fmm_expansions.py`` is symmetric in the two radii: one p serves
 the two M2L), and the roll-up's two sums (the wake on itself, the body on
-the wake) in one parallel region of two balanced shares.  Within the bound
+the wake) in two balanced shares, one per thread.  Within the bound
 of ``kernels/fmm.py``: 2 tol sum_j |Gamma_j| / (2 pi |z - z_j|) of the
 direct sum at each vortex.
 """
@@ -11,7 +11,7 @@ direct sum at each vortex.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from flexfin.kernels.fmm import (
     _PARALLEL_FMM_PAIRS,
@@ -35,6 +35,7 @@ from flexfin.kernels.fmm_expansions import (
 from flexfin.kernels.near import _cross_pairs, _leaf_pairs
 from flexfin.kernels.panels import TWO_PI
 from flexfin.kernels.tree import _panel_tree, _panels_and_vortices_series, _walk_targets
+from flexfin.kernels.two_threads import in_two
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -154,35 +155,31 @@ def _self_seeds(tree, n_seeds):
     return sa[:count].copy(), sb[:count].copy(), share
 
 
-@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, m2l,
-                      acc, local, terms):
+def _walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, acc,
+                 local, terms, also=None):
     """The symmetric walk's ``parts`` shares of seed pairs (share 0 the
-    first ``n0``), one per thread, each into its own accumulators.  Only
-    the loop over the shares in this parallel function (see
-    :func:`_walk_halves`)."""
-    for part in prange(parts):
-        lo = 0 if part == 0 else n0
-        hi = n0 if part == 0 else seed_a.shape[0]
-        _self_walk(seed_a[lo:hi], seed_b[lo:hi], pos, gamma, eps, tol, tree, mult, weight, m2l,
-                   acc[part], local[part], terms[part])
+    first ``n0``), each into its own accumulators, two at once
+    (``two_threads.in_two``: the one-thread walk for each share, so that
+    nothing of the walk compiles twice); ``also(part)``, where given, is
+    called after share ``part``'s walk in its thread, for parts 0 and 1
+    even where ``parts`` is 1 (the roll-up's body sum)."""
+    m2l = _m2l_matrix(np.int64(_P_MAX))
+    eps = float(eps)
+    tol = float(tol)
 
-
-@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def _rollup_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, m2l,
-                   acc, local, terms, targets, b1, b2, sigma, gamma_b, tx, ty, btree, need,
-                   series, body):
-    """:func:`_self_walk_shares` in two shares (one of them empty where
-    ``parts`` is 1), each share also summing the body's velocity at every
-    other chunk of targets (``tree.body_velocity_tree``'s walk, serial)."""
-    for part in prange(2):
+    def share(part):
         if part < parts:
             lo = 0 if part == 0 else n0
             hi = n0 if part == 0 else seed_a.shape[0]
             _self_walk(seed_a[lo:hi], seed_b[lo:hi], pos, gamma, eps, tol, tree, mult, weight,
                        m2l, acc[part], local[part], terms[part])
-        _walk_targets(part, 2, targets, b1, b2, sigma, tx, ty, gamma_b, btree, need, series,
-                      body)
+        if also is not None:
+            also(part)
+
+    if parts == 1 and also is None:
+        share(0)
+    else:
+        in_two(lambda: share(0), lambda: share(1))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -226,39 +223,40 @@ def _self_finish(pos, tree, parts, acc, local, terms):
     return out
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _fmm_self(pos, gamma, coef, size, eps, tol):
     """u - i v at each vortex of all of them (k-d order): one tree, and a
     symmetric walk that takes each pair of clusters once, both ways (the
     bound is symmetric in r_s, r_t: one p serves the two M2L).  Large sums
     split the walk into seed pairs shared by two threads, each with its
     own accumulators (summed at the end)."""
-    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef,
-                                                                                   size, 2)
-    _self_walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight,
-                      _m2l_matrix(_P_MAX), acc, local, terms)
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(
+        pos, coef, size, np.int64(2))
+    _walk_shares(parts, seed_a, seed_b, n0, pos, gamma, eps, tol, tree, mult, weight, acc, local,
+                 terms)
     return _self_finish(pos, tree, parts, acc, local, terms)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b, body_tol):
-    """The roll-up's two sums in one parallel region: (F = u - i v at the
+    """The roll-up's two sums in two threads: (F = u - i v at the
     vortices ``pos`` (k-d order) of all of them, as :func:`_fmm_self`;
     (n, 2) velocity at ``targets`` (the same vortices in the caller's
     order) of the body's source panels and end vortices, as
-    ``tree.body_velocity_tree``).  Two shares, each in one thread and each
-    with serial kernels only (numba's workqueue layer aborts on nested
-    parallel regions): the self walk's seed pairs split by estimated work
-    (:func:`_self_seeds`) and every other target of the body's sum.  The
-    same arithmetic as the two calls apart, at any number of threads."""
-    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(pos, coef,
-                                                                                   size, 2)
+    ``tree.body_velocity_tree``).  Two shares, each in one thread: the
+    self walk's seed pairs split by estimated work (:func:`_self_seeds`)
+    and every other chunk of targets of the body's sum.  The same
+    arithmetic as the two calls apart, at any number of threads."""
+    tree, mult, weight, parts, seed_a, seed_b, n0, acc, local, terms = _self_setup(
+        pos, coef, size, np.int64(2))
     tx, ty, btree, need, series = _panels_and_vortices_series(targets, b1, b2, sigma, gamma_b,
-                                                              body_tol)
+                                                              float(body_tol))
     body = np.empty((targets.shape[0], 2))
-    _rollup_shares(parts, seed_a, seed_b, n0, pos, g, eps, tol, tree, mult, weight,
-                   _m2l_matrix(_P_MAX), acc, local, terms, targets, b1, b2, sigma, gamma_b, tx, ty,
-                   btree, need, series, body)
+
+    def body_share(part):
+        _walk_targets(np.int64(part), np.int64(2), targets, b1, b2, sigma, tx, ty, gamma_b, btree,
+                      need, series, body)
+
+    _walk_shares(parts, seed_a, seed_b, n0, pos, g, eps, tol, tree, mult, weight, acc, local,
+                 terms, also=body_share)
     return _self_finish(pos, tree, parts, acc, local, terms), body
 
 
@@ -270,7 +268,6 @@ def vortex_self_fmm(positions, gamma, core_radius, tol=FMM_TOL):
     return vortex_self_fmm_in_order(positions, gamma, core_radius, tol, kd_order(positions))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def vortex_self_fmm_in_order(positions, gamma, core_radius, tol, order):
     """:func:`vortex_self_fmm` with the vortices taken in ``order`` (a
     permutation of them, :func:`kd_order`)."""
@@ -300,16 +297,15 @@ def vortex_self_fmm_serial(positions, gamma, core_radius, tol=FMM_TOL):
     return _velocity(_unorder(order, _self_finish(p, tree, parts, acc, local, terms)))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def rollup_velocity_fmm_in_order(positions, gamma, core_radius, tol, order, q1, q2, sigma,
                                  body_gamma, body_tol=1e-16):
     """((M, 2) the velocity [m/s] at each of M Rankine vortices of all of
     them, as :func:`vortex_self_fmm_in_order`; (M, 2) the velocity there of
     a body's source panels (q1, q2, ``sigma`` [m/s]) and its end vortices
     ``body_gamma`` [m^2/s] at q1 (no core), as ``tree.body_velocity_tree``
-    with its series bound ``body_tol``) in one parallel region of two
-    balanced shares (:func:`_rollup`): the same numbers as the two calls,
-    faster in two threads.  At least one vortex and one body panel."""
+    with its series bound ``body_tol``) in two balanced shares, one per
+    thread (:func:`_rollup`): the same numbers as the two calls, faster
+    in two threads.  At least one vortex and one body panel."""
     p, g, coef, size = _ordered_vortices(positions, gamma, order)
     f, body = _rollup(p, g, coef, size, core_radius, tol, positions, q1, q2, sigma, body_gamma,
                       body_tol)

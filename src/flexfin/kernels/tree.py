@@ -34,6 +34,7 @@ from flexfin.kernels.series import (
     _targets_disc,
     _tree_series,
 )
+from flexfin.kernels.two_threads import in_two
 
 # The body's velocity on the wake (the roll-up's body terms) walks its
 # targets in two threads from this many (target, panel) pairs.
@@ -361,13 +362,20 @@ def _walk_tree_serial(targets, q1, q2, sigma, gamma, tol):
     return out
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _walk_tree_in_two(targets, q1, q2, sigma, gamma, tol):
-    """:func:`_panels_and_vortices_tree` in two threads (at least one panel
-    and one target)."""
+    """:func:`_panels_and_vortices_tree` in two threads, every other chunk
+    of targets each (the wake's nodes run downstream, so both get near and
+    far ones; ``two_threads.in_two``: the one-thread walk for each share,
+    no parallel region to compile).  At least one panel and one target."""
     out = np.empty((targets.shape[0], 2))
-    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
-    _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
+    tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma,
+                                                             float(tol))
+
+    def share(first):
+        _walk_targets(np.int64(first), np.int64(2), targets, q1, q2, sigma, tx, ty, gamma, tree,
+                      need, series, out)
+
+    in_two(lambda: share(0), lambda: share(1))
     return out
 
 
@@ -455,24 +463,18 @@ def _walk_near_tree_serial(targets, q1, q2, sigma, gamma, tol, limits):
     return out
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def _walk_near_tree_in_two(targets, q1, q2, sigma, gamma, tol, limits):
-    """:func:`body_velocity_near_tree` in two threads."""
+    """:func:`body_velocity_near_tree` in two threads, every other chunk
+    each (as :func:`_walk_tree_in_two`)."""
     out = np.empty((targets.shape[0], 2))
-    tx, ty, tree, need, series = _near_series(targets, q1, q2, sigma, gamma, tol)
-    _walk_near_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, limits,
-                              out)
+    tx, ty, tree, need, series = _near_series(targets, q1, q2, sigma, gamma, float(tol))
+
+    def share(first):
+        _walk_near_targets(np.int64(first), np.int64(2), targets, q1, q2, sigma, tx, ty, gamma,
+                           tree, need, series, limits, out)
+
+    in_two(lambda: share(0), lambda: share(1))
     return out
-
-
-@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def _walk_near_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, limits,
-                              out):
-    """:func:`_walk_near_targets` in two threads, every other chunk each
-    (as :func:`_walk_targets_in_two`)."""
-    for part in prange(2):
-        _walk_near_targets(part, np.int64(2), targets, q1, q2, sigma, tx, ty, gamma, tree, need,
-                           series, limits, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -641,15 +643,6 @@ def _root_series_at(targets, i0, i1, centre, series, p, acc, out):
         # F = acc / w = u - i v
         out[i0 + k, 0] = ar[k] * qr[k] - ai[k] * qi[k]
         out[i0 + k, 1] = -(ar[k] * qi[k] + ai[k] * qr[k])
-
-
-@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def _walk_targets_in_two(targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out):
-    """:func:`_walk_targets` in two threads, every other chunk each (the
-    wake's nodes run downstream, so both get near and far ones).  Nothing
-    else in this parallel function (see ``fmm._walk_halves``)."""
-    for part in prange(2):
-        _walk_targets(part, 2, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

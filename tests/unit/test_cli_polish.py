@@ -300,6 +300,27 @@ def test_a_scheduler_without_dask_distributed_is_one_line(monkeypatch, tmp_path,
         "pip install 'flexfin[cluster]'"]
 
 
+@pytest.mark.parametrize("command", ["figures", "validate"])
+def test_the_studies_give_up_on_an_unreachable_scheduler_after_their_connect_timeout(
+        tmp_path, command):
+    """--connect-timeout of figures and validate reaches the connection:
+    exit 4 in one line that names the time given, no case run."""
+    import socket
+
+    pytest.importorskip("distributed")
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    out = tmp_path / "o"
+    result = invoke(command, "--quick", "-o", out, "-q", "--scheduler",
+                    f"tcp://127.0.0.1:{port}", "--connect-timeout", "0.5")
+    assert result.exit_code == EXIT_SCHEDULER, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("scheduler error: cannot reach"), lines
+    assert "within 0.5 s" in lines[0], lines
+    assert not list(out.rglob("*.nc"))
+
+
 def test_pyproject_dask_is_the_cluster_extra_and_urls_are_given():
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     assert not any(d.startswith("dask") for d in meta["dependencies"])

@@ -23,7 +23,7 @@ from flexfin.cli.outputs import (
     check_output_file,
     check_output_folder,
 )
-from flexfin.cli.sweep import _no_workers_with_scheduler, _sweep_exit_codes
+from flexfin.cli.sweep import ConnectTimeoutOption, _no_workers_with_scheduler, _sweep_exit_codes
 from flexfin.errors import CaseError, SimulationError
 
 # Options shared by the study commands (figures, validate).
@@ -75,7 +75,8 @@ def _figures_folder(output: Optional[Path], into_docs: bool) -> Path:
 
 
 def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: str,
-           retry_failed: bool, sweeps: Optional[Path], quiet: bool) -> None:
+           retry_failed: bool, sweeps: Optional[Path], quiet: bool,
+           connect_timeout: float) -> None:
     """``flexfin figures`` and ``flexfin validate``: run the study ``what``
     with the sweep command's exit codes; exit 3 when some cases failed."""
     from flexfin.studies import paper as paper_figures
@@ -97,7 +98,7 @@ def _study(what: str, quick: bool, output: Path, workers, scheduler, coupling: s
     with _sweep_exit_codes(output, what, sweeps if sweeps is not None else output / "sweeps"):
         data = run_all(output, config, workers=workers, scheduler=scheduler,
                        progress=False if quiet else None, log=log, retry_failed=retry_failed,
-                       sweeps_dir=sweeps)
+                       sweeps_dir=sweeps, connect_timeout=connect_timeout)
     if data["failed_cases"]:
         typer.echo(f"{len(data['failed_cases'])} cases not done; see {see}", err=True)
         raise typer.Exit(EXIT_SIMULATION)
@@ -142,6 +143,7 @@ def figures(
     scheduler: Annotated[Optional[str], typer.Option(
         "--scheduler", help="Run the cases on this Dask cluster (tcp://HOST:PORT or a "
                             "scheduler file).")] = None,
+    connect_timeout: ConnectTimeoutOption = 5.0,
     coupling: CouplingOption = "iqn",
     retry_failed: RetryOption = False,
     sweeps: SweepsOption = None,
@@ -177,7 +179,8 @@ def figures(
     3 when some cases failed (the figures are drawn with gaps).
     """
     folder = _figures_folder(output, into_docs)
-    _study("figures", quick, folder, workers, scheduler, coupling, retry_failed, sweeps, quiet)
+    _study("figures", quick, folder, workers, scheduler, coupling, retry_failed, sweeps, quiet,
+           connect_timeout)
 
 
 @app.command()
@@ -191,6 +194,7 @@ def validate(
     workers: WorkersOption = None,
     scheduler: Annotated[Optional[str], typer.Option(
         "--scheduler", help="Run the cases on this Dask cluster.")] = None,
+    connect_timeout: ConnectTimeoutOption = 5.0,
     coupling: CouplingOption = "iqn",
     retry_failed: RetryOption = False,
     sweeps: SweepsOption = None,
@@ -211,7 +215,8 @@ def validate(
     2 %; eta's follows from Ct's and Cp's. Exit codes as for sweep, and 5
     when a check is outside its tolerance.
     """
-    _study("validation", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet)
+    _study("validation", quick, output, workers, scheduler, coupling, retry_failed, sweeps, quiet,
+           connect_timeout)
 
 
 def _saved_animation(from_nc: Path, cycles: int, say):

@@ -21,7 +21,8 @@ from flexfin.cli.common import (
 from flexfin.cli.outputs import check_output_folder
 from flexfin.errors import CaseError
 
-# --connect-timeout of the commands that take --scheduler (sweep, optimize).
+# --connect-timeout of the commands that take --scheduler (sweep, optimize,
+# figures, validate).
 ConnectTimeoutOption = Annotated[float, typer.Option(
     "--connect-timeout", min=0.1, metavar="SECONDS",
     help="With --scheduler: how long to wait for the Dask scheduler to answer "

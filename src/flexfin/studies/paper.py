@@ -90,12 +90,14 @@ class _Paper:
 def make_figures(out_dir, config: StudyConfig | None = None, *, workers: int | None = None,
                  scheduler: str | None = None, progress: bool | None = None,
                  log: Callable[[str], None] | None = None,
-                 retry_failed: bool = False, sweeps_dir=None) -> dict[str, Any]:
+                 retry_failed: bool = False, sweeps_dir=None,
+                 connect_timeout: float = 5.0) -> dict[str, Any]:
     """Run what is missing and write the figures and ``figures_data.json``
     into ``out_dir``; return the data written to the JSON file.
 
     ``config``: default :func:`flexfin.studies.runner.full_config`. ``workers``,
-    ``scheduler`` and ``progress`` go to :func:`flexfin.sweep.run_sweep`;
+    ``scheduler``, ``connect_timeout`` and ``progress`` go to
+    :func:`flexfin.sweep.run_sweep`;
     ``retry_failed`` reruns cases that failed before (else they are kept as
     failed). The sweeps go into ``sweeps_dir`` (default ``out_dir/sweeps``).
     A failed case leaves a gap in its curve and is listed under
@@ -104,7 +106,7 @@ def make_figures(out_dir, config: StudyConfig | None = None, *, workers: int | N
     cfg = config or full_config()
     out, runner = StudyRunner.open(out_dir, cfg, workers=workers, scheduler=scheduler,
                                    progress=progress, log=log, retry_failed=retry_failed,
-                                   sweeps_dir=sweeps_dir)
+                                   sweeps_dir=sweeps_dir, connect_timeout=connect_timeout)
     ex = examples_dir(cfg.examples)
     paper = _Paper(cfg, runner, out, {**dict(cfg.resolution), "solver.coupling": cfg.coupling})
     one_grid, one, one_sweeps = fig4_5_one_hinge(paper, ex / "paper_one_hinge.toml")

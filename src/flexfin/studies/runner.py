@@ -254,8 +254,10 @@ class StudyRunner:
     (``fallbacks``) and the counts of cases run and reused."""
 
     def __init__(self, root: Path, tag: str, workers, scheduler, progress, log,
-                 fallback: bool = True, retry_failed: bool = False):
+                 fallback: bool = True, retry_failed: bool = False,
+                 connect_timeout: float = 5.0):
         self.retry_failed = retry_failed
+        self.connect_timeout = connect_timeout
         self.root = Path(root)
         self.runner = simulate_with_fallback if fallback else None
         self.fallbacks: list[dict[str, Any]] = []
@@ -270,15 +272,17 @@ class StudyRunner:
 
     @classmethod
     def open(cls, out_dir, cfg: _RunConfig, *, workers, scheduler, progress, log,
-             retry_failed: bool, sweeps_dir) -> tuple[Path, StudyRunner]:
+             retry_failed: bool, sweeps_dir,
+             connect_timeout: float = 5.0) -> tuple[Path, StudyRunner]:
         """The output folder ``out_dir`` (made) and a runner for ``cfg``'s
         studies into ``sweeps_dir`` (default ``out_dir/sweeps``); ``log``
-        None prints to stderr."""
+        None prints to stderr; ``connect_timeout`` [s]: how long a
+        ``scheduler`` has to answer (:func:`flexfin.sweep.run_sweep`)."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         root = Path(sweeps_dir) if sweeps_dir is not None else out / "sweeps"
         runner = cls(root, cfg.tag, workers, scheduler, progress, log or _stderr_log,
-                     cfg.coupling_fallback, retry_failed)
+                     cfg.coupling_fallback, retry_failed, connect_timeout)
         return out, runner
 
     def name(self, study: str) -> str:
@@ -296,7 +300,7 @@ class StudyRunner:
         self.log(f"[{name}] -> {folder}")
         ds = run_sweep(spec, folder, workers=self.workers, scheduler=self.scheduler,
                        progress=self.progress, runner=self.runner,
-                       retry_failed=self.retry_failed)
+                       retry_failed=self.retry_failed, connect_timeout=self.connect_timeout)
         self.cases_run += int(ds.attrs.get("cases_run", 0))
         self.cases_reused += int(ds.attrs.get("cases_reused", 0))
         self._note(name, spec, ds, folder)

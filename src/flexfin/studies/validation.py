@@ -38,16 +38,19 @@ VALIDATION_FILES = ("validation_report.md", "validation_data.json",
 def run_validation(out_dir, config: ValidationConfig | None = None, *, workers: int | None = None,
                    scheduler: str | None = None, progress: bool | None = None,
                    log: Callable[[str], None] | None = None,
-                   retry_failed: bool = False, sweeps_dir=None) -> dict[str, Any]:
+                   retry_failed: bool = False, sweeps_dir=None,
+                   connect_timeout: float = 5.0) -> dict[str, Any]:
     """Run the validation suite into ``out_dir`` (sweeps under
     ``sweeps_dir``, default ``out_dir/sweeps``) and write ``validation_report.md``,
-    ``validation_data.json`` and the two PNG plots; return the data."""
+    ``validation_data.json`` and the two PNG plots; return the data.
+    ``workers``, ``scheduler``, ``connect_timeout`` and ``progress`` go to
+    :func:`flexfin.sweep.run_sweep`."""
     from flexfin.plots import plot_garrick_validation
 
     cfg = config or full_validation_config()
     out, runner = StudyRunner.open(out_dir, cfg, workers=workers, scheduler=scheduler,
                                    progress=progress, log=log, retry_failed=retry_failed,
-                                   sweeps_dir=sweeps_dir)
+                                   sweeps_dir=sweeps_dir, connect_timeout=connect_timeout)
     ex = examples_dir(cfg.examples)
     garrick = {kind: _garrick_study(kind, cfg, runner) for kind in ("heave", "pitch")}
     plot_garrick_validation({kind: g["plot"] for kind, g in garrick.items()},

@@ -48,9 +48,10 @@ def test_the_kernels_ahead_follow_the_run():
     assert set(fill_ins_for(_case("baseline.toml"))) < set(fill_ins_for(_case("one_hinge.toml")))
     assert set(fill_ins_for(_case("one_hinge.toml"))) == set(compile_ahead.FILL_INS)
     # The one-hinge example stays under the FMM's size: the second process
-    # makes the wake's tree and the cut's search after the walk.
+    # makes the wake's tree, the cut's search and the wake's direct
+    # gradient after the walk.
     hinged = load_case(examples_dir() / "one_hinge.toml")
-    assert ahead_for(hinged) == ("body_tree", "doublet_tree", "cut_search")
+    assert ahead_for(hinged) == ("body_tree", "doublet_tree", "cut_search", "wake_direct")
     # Twice as many cycles grow past it.
     longer = {"foil.panels": 150, "solver.steps_per_cycle": 150, "solver.max_cycles": 20}
     rigid = load_case(examples_dir() / "baseline.toml").with_updates(longer)
@@ -82,7 +83,7 @@ def test_a_kernel_made_ahead_is_no_fill_in_of_the_run(monkeypatch, tmp_path):
     try:
         assert compile_ahead.start(ahead_for(hinged), fill_ins_for(hinged))
         assert compile_ahead._fill_ins == ["wake_self", "near_panels", "block_rows",
-                                           "chain_step", "wake_direct"]
+                                           "chain_step"]
     finally:
         compile_ahead.stop()
 

@@ -116,11 +116,12 @@ def ahead_for(case) -> tuple[str, ...]:
     coupled = _coupled(case)
     if panels * wake_panels < DOUBLET_FMM_PAIRS:
         # A coupled body compiles its structure and its blocks meanwhile:
-        # the wake's tree and the cut's search, which it needs next, even
-        # out the two cores' shares (several bodies take the wake's
-        # vectorized tree instead).
+        # the wake's tree, the cut's search and the wake's direct gradient,
+        # which it needs next, even out the two cores' shares (the run
+        # compiles its chain's sub-step while it waits for the last;
+        # several bodies take the wake's vectorized tree instead).
         if coupled and len(case.body) <= 1:
-            return ("body_tree", "doublet_tree", "cut_search")
+            return ("body_tree", "doublet_tree", "cut_search", "wake_direct")
         return ("body_tree",)
     # With the FMM (~15 s of compiling) the second process has the longer
     # share: the wake's tree stays with the run (a fill-in).

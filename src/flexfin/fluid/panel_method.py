@@ -52,6 +52,7 @@ from flexfin.fluid.rigid_solve import RigidSolve
 from flexfin.fluid.row_share import RowShare
 from flexfin.fluid.surface_flow import FluidSolution, PotentialHistory, surface_loads
 from flexfin.foil.body import BodyState
+from flexfin.kernels import compile_ahead
 
 
 def rigid_groups(geometry):
@@ -556,6 +557,7 @@ class PanelMethod:
         vel = self.rollup_body_terms(body, sol, wake) if from_body is None else from_body.copy()
         vel += self.freestream
         vel[:k] += fixed
+        compile_ahead.wait_for(kernels.vortex_velocity_direct)
         vel[:k] += kernels.vortex_velocity_direct(nodes[:k], nodes[k:], gamma[k:], core_radius)
         vel[k:] += kernels.vortex_velocity_direct(nodes[k:], nodes[:k], gamma[:k], core_radius)
         return vel

@@ -115,6 +115,7 @@ KERNELS = {
     # The wake on a rigid step's body, past the same size.
     "doublet_fmm_in_order": (fmm.doublet_potential_fmm_in_order_serial, _doublet_fmm_in_order),
     "cut_search": (panels.panels_across_loop, _cut_search),  # the wake's cut across the body
+    "wake_direct": (vortices.vortex_velocity_direct, _wake_direct),  # the wake's gradient
 }
 
 

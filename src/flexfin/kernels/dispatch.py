@@ -126,6 +126,7 @@ def vortex_velocity_sum(targets, positions, gamma, core_radius, order=None):
         order = fmm.kd_order(positions) if order is None else _order_of(order)
         return fmm.vortex_velocity_fmm_in_order(targets, positions, gamma, core_radius,
                                                 FMM_TOL, order)
+    compile_ahead.wait_for(vortex_velocity_direct)
     return vortex_velocity_direct(targets, positions, gamma, core_radius)
 
 
@@ -191,6 +192,7 @@ def doublet_potential_gradient_sum(targets, q1, q2, mu, order=None):
                                                            _panel_order_of(q1, q2, order))
     ends = np.concatenate([q2, q1])
     compile_ahead.wait_for(doublet_potential_tree)
+    compile_ahead.wait_for(vortex_velocity_direct)
     return (doublet_potential_tree(targets, q1, q2, mu),
             vortex_velocity_direct(targets, ends, np.concatenate([mu, -mu]), 0.0))
 

@@ -34,7 +34,7 @@ WARMUP_CASES = ("baseline.toml", "one_hinge.toml")
 WARMUP_CYCLES = 3
 # The notice's estimate of a first run's compiling [s] (measured on 2
 # cores, the body's tree walk and the wake's tree compiled on the second
-# core: the rigid example 12-14 s in all, the one-hinge one 19-26 s).
+# core: the rigid example 12-14 s in all, the one-hinge one 19-31 s).
 COMPILE_SECONDS = (10, 30)
 # The warmup's own estimate [s] (measured on a fresh clone, 2 idle cores:
 # 28-38 s over days, the FMM compiled on the second core meanwhile).

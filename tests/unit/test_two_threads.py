@@ -123,3 +123,25 @@ def test_the_two_share_sums_give_the_one_thread_numbers_bit_for_bit():
     assert np.array_equal(sums["body walk near"](),
                           tree._walk_near_tree_serial(nodes, b1, b2, sigma, body_gamma, 1e-10,
                                                       limits))
+
+
+def test_a_forked_child_makes_its_own_worker():
+    import os
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one numba thread: no worker")
+    parent_pool = two_threads._worker()
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: both shares come back, the second from a new worker
+        try:
+            ok = _with_threads(2, lambda: two_threads.in_two(lambda: 1, lambda: 2)) == (1, 2)
+            ok = ok and two_threads._pool is not parent_pool
+            os.write(write, b"1" if ok else b"0")
+        finally:
+            os._exit(0)
+    os.close(write)
+    answer = os.read(read, 1)
+    os.waitpid(pid, 0)
+    os.close(read)
+    assert answer == b"1"

@@ -37,9 +37,20 @@ def _mark_worker() -> None:
     _state.worker = True
 
 
+def _forget_pool() -> None:
+    """In a forked child: the parent's worker thread does not exist there,
+    and its lock may have been held by another thread at the fork."""
+    global _pool, _pool_lock
+    _pool = None
+    _pool_lock = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
 def _worker() -> ThreadPoolExecutor:
     """The worker thread's pool, made once per process (a forked child
-    gets a new one: the parent's thread does not exist there)."""
+    makes its own: :func:`_forget_pool`)."""
     global _pool, _pool_pid
     with _pool_lock:
         if _pool is None or _pool_pid != os.getpid():

@@ -16,9 +16,10 @@ argument types), so that the wait is not idle: a rigid run's first roll-up
 waits for the body's tree walk, the largest kernel, while the wake's own
 sums, its tree on the body and the cut's search compile meanwhile.  A
 hinged run has more of its own to compile (its structure, the blocks of
-its elements): the second process makes the wake's tree and the cut's
-search after the walk, and the run's structure (registered by the package
-above, :func:`register_fill_in`) is among its fill-ins.
+its elements): the second process makes the wake's tree, the cut's
+search and the wake's direct gradient after the walk, and the run's
+structure (registered by the package above, :func:`register_fill_in`) is
+among its fill-ins.
 
 Nothing about the numbers changes: which kernel a sum takes still depends
 only on its size (``dispatch``), and a kernel loaded from the cache is the

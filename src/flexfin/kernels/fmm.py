@@ -304,8 +304,8 @@ def vortex_velocity_fmm_in_order_parallel(targets, positions, gamma, core_radius
     t_order = kd_order(targets)
     s_sorted, g, coef, size = _ordered_vortices(positions, gamma, order)
     dummy = np.empty(0)
-    f, _ = _fmm(KIND_VORTEX, np.ascontiguousarray(targets[t_order]), s_sorted, s_sorted, g,
-                dummy, dummy, coef, size, core_radius, tol)
+    f, _ = _fmm(KIND_VORTEX, targets[t_order], s_sorted, s_sorted, g, dummy, dummy, coef, size,
+                core_radius, tol)
     return _velocity(_unorder(t_order, f))
 
 
@@ -362,8 +362,7 @@ def source_velocity_fmm(targets, q1, q2, sigma, tol=FMM_TOL):
         return np.zeros((n_t, 2))
     t_order = kd_order(targets)
     a, b, s, tx, ty, coef, size = _source_panels(q1, q2, sigma)
-    f, _ = _fmm(KIND_SOURCE, np.ascontiguousarray(targets[t_order]), a, b, s, tx, ty, coef, size,
-                0.0, tol)
+    f, _ = _fmm(KIND_SOURCE, targets[t_order], a, b, s, tx, ty, coef, size, 0.0, tol)
     return _velocity(_unorder(t_order, f))
 
 
@@ -400,8 +399,7 @@ def _doublet_fmm(kind, targets, q1, q2, mu, tol, order):
     ``order``, at the targets in their own order."""
     t_order = kd_order(targets)
     a, b, m, tx, ty, coef, size = _doublet_sources(q1, q2, mu, order)
-    f, df = _fmm(kind, np.ascontiguousarray(targets[t_order]), a, b, m, tx, ty, coef, size, 0.0,
-                 tol)
+    f, df = _fmm(kind, targets[t_order], a, b, m, tx, ty, coef, size, 0.0, tol)
     return _unordered(t_order, f, df)
 
 

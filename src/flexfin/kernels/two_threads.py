@@ -29,7 +29,6 @@ import numba
 
 _state = threading.local()
 _pool: ThreadPoolExecutor | None = None
-_pool_pid = -1
 _pool_lock = threading.Lock()
 
 
@@ -51,12 +50,11 @@ os.register_at_fork(after_in_child=_forget_pool)
 def _worker() -> ThreadPoolExecutor:
     """The worker thread's pool, made once per process (a forked child
     makes its own: :func:`_forget_pool`)."""
-    global _pool, _pool_pid
+    global _pool
     with _pool_lock:
-        if _pool is None or _pool_pid != os.getpid():
+        if _pool is None:
             _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexfin-share",
                                        initializer=_mark_worker)
-            _pool_pid = os.getpid()
         return _pool
 
 

@@ -368,7 +368,6 @@ def _advance_backward(chain: Chain, prev: ChainState, driven, q_end, dt: float, 
                       previous_rates=prev.dth[1:].copy(), previous_angles=prev.th[1:].copy())
 
 
-
 def _compile_plain_step() -> None:
     """One plain-scheme step of a two-element chain at rest: compiles the
     version of :func:`integrate_added` a hinged run's steps call (a fill-in
@@ -384,6 +383,7 @@ def _compile_plain_step() -> None:
 
 
 compile_ahead.register_fill_in("chain_step", integrate_added, _compile_plain_step)
+
 
 def load_across_step(q_start, q_end, q_before=None, weight: float = 1.0):
     """End values of the (linear) fluid load the structure sees across one

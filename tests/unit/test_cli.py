@@ -294,7 +294,7 @@ def test_a_real_run_writes_netcdf_png_and_json(tiny_case, tmp_path):
     assert set(METRIC_KEYS) | set(INFO_KEYS) <= set(data)
     assert math.isfinite(data["Ct"]) and math.isfinite(data["Cp"])
     assert data["steps"] <= 40 and data["cycles"] <= 2
-    with xr.open_dataset(out, engine="h5netcdf") as ds:
+    with xr.open_dataset(out, engine="netcdf4") as ds:
         assert "thrust" in ds and ds.sizes["time"] == data["steps"]
     assert png.read_bytes()[:8] == PNG_MAGIC
 

@@ -75,7 +75,7 @@ def test_the_corrected_thrust_is_in_run_json_and_in_the_netcdf_metrics(tmp_path)
     assert data["Ct_corrected"] == pytest.approx(data["Ct"] + drag, abs=1e-15)
     assert abs(data["Ct_corrected"]) < AT_REST_TOLERANCE
     assert "eta_corrected" in data  # a number or null (with its reason) at rest
-    with xr.open_dataset(out, engine="h5netcdf") as ds:
+    with xr.open_dataset(out, engine="netcdf4") as ds:
         assert float(ds["metric_Ct_corrected"]) == data["Ct_corrected"]
         assert ds.attrs["metric_Ct_corrected"] == data["Ct_corrected"]
         assert "Cd_discretization" in ds["metric_Ct_corrected"].attrs["long_name"]

@@ -145,7 +145,7 @@ def test_result_writes_netcdf_with_real_and_imaginary_parts(tmp_path):
     res = solve_linear(small_case(TWO_HINGES))
     path = tmp_path / "linear.nc"
     res.to_netcdf(path)
-    back = xr.open_dataset(path, engine="h5netcdf")
+    back = xr.open_dataset(path, engine="netcdf4")
     assert float(back["Ct"]) == pytest.approx(res.metrics["Ct"])
     d = back["deflection_real"].values + 1j * back["deflection_imag"].values
     assert np.allclose(d, [h.deflection for h in res.hinges])

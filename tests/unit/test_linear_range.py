@@ -51,7 +51,7 @@ def test_the_5_deg_example_carries_the_warning_everywhere(tmp_path):
     assert len(result.warnings) == 2 and "hinge 0 amplitude 34.5 deg" in result.warnings[1]
     path = tmp_path / "lin.nc"
     result.to_netcdf(path)
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
+    with xr.open_dataset(path, engine="netcdf4") as ds:
         assert ds.attrs["warnings"].split("\n") == list(result.warnings)
 
 

@@ -315,5 +315,5 @@ def test_linear_command_prints_a_line_per_body(tmp_path):
     assert data["Ct_energy"] == pytest.approx(data["Ct"], rel=1e-2)
     import xarray as xr
 
-    with xr.open_dataset(tmp_path / "pair.nc", engine="h5netcdf") as ds:
+    with xr.open_dataset(tmp_path / "pair.nc", engine="netcdf4") as ds:
         assert ds["body_Ct"].shape == (2,) and ds.attrs["n_bodies"] == 2

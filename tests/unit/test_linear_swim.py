@@ -227,7 +227,7 @@ def test_flexfin_linear_reports_the_swimmer_and_writes_its_dataset(tmp_path):
     assert data["Re_swim"] == pytest.approx(expected.speed * CHORD / 1e-6)
     assert data["swim_speed_ripple"] is None
     assert f"swim_speed_ripple: {UNDEFINED['swim_speed_ripple']}" in data["warnings"]
-    ds = xr.open_dataset(tmp_path / "swim.nc", engine="h5netcdf")
+    ds = xr.open_dataset(tmp_path / "swim.nc", engine="netcdf4")
     for name in ds.data_vars:
         assert ds[name].attrs["units"] and ds[name].attrs["long_name"], name
     assert float(ds["swim_speed"]) == pytest.approx(expected.speed, rel=1e-12)
@@ -256,7 +256,7 @@ def test_flexfin_run_starts_a_swimmer_without_a_speed_at_the_linear_speed(tmp_pa
     result = invoke("run", path, "--json", "-o", tmp_path / "run.nc")
     assert result.exit_code == 0, result.output
     assert "note: fluid.speed not given" in result.output
-    ds = xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf")
+    ds = xr.open_dataset(tmp_path / "run.nc", engine="netcdf4")
     assert ds.attrs["start_speed"] == pytest.approx(quiet_swim(free).speed, rel=1e-12)
     ds.close()
 
@@ -268,7 +268,7 @@ def test_a_sweep_task_starts_a_swimmer_without_a_speed_at_the_linear_speed(tmp_p
     task = Task(id="case-0", case_toml=free.to_toml(), folder=str(tmp_path), attrs={})
     outcome = run_case_task(task)
     assert outcome["status"] == "done", outcome
-    ds = xr.open_dataset(task.nc_path, engine="h5netcdf")
+    ds = xr.open_dataset(task.nc_path, engine="netcdf4")
     assert ds.attrs["start_speed"] == pytest.approx(quiet_swim(free).speed, rel=1e-12)
     assert ds.attrs["case_toml"] == free.to_toml()  # the sweep's record of the case as given
     ds.close()

@@ -114,7 +114,7 @@ def test_the_folder_holds_a_runnable_best_case_and_the_summary(tmp_path):
     assert flexfin.open_result  # the history re-opens as a Dataset
     import xarray as xr
 
-    with xr.open_dataset(folder / "history.nc", engine="h5netcdf") as h:
+    with xr.open_dataset(folder / "history.nc", engine="netcdf4") as h:
         assert h.sizes["evaluation"] == ds.sizes["evaluation"]
 
 

@@ -101,8 +101,8 @@ def test_history_keeps_a_metric_apart_from_a_variable_of_its_name(tmp_path):
                                                                     "status": 2.0})
     outcome = SearchOutcome([Record("search", 0, 0, ev, True, 0.0)], None, [], [], True, None)
     ds = history_dataset(problem, outcome, {})
-    ds.to_netcdf(tmp_path / "h.nc", engine="h5netcdf")
-    back = xr.open_dataset(tmp_path / "h.nc", engine="h5netcdf")
+    ds.to_netcdf(tmp_path / "h.nc", engine="netcdf4")
+    back = xr.open_dataset(tmp_path / "h.nc", engine="netcdf4")
     assert back["newfact"].values.tolist() == [0.3]
     assert back["metric_newfact"].values.tolist() == [7.0]
     assert back["status"].values.tolist() == ["done"]
@@ -205,7 +205,7 @@ def test_optimize_onto_a_full_disk_says_one_line_exits_1_and_leaves_no_half_file
                 if "evaluations.jsonl" in names else []:
             json.loads(line)
         if "history.nc" in names:
-            xr.open_dataset(out / "history.nc", engine="h5netcdf").close()
+            xr.open_dataset(out / "history.nc", engine="netcdf4").close()
         if "best.toml" in names:
             flexfin.load_case(out / "best.toml")
         if "summary.json" in names:

@@ -54,7 +54,7 @@ def test_no_summary_from_a_missing_corrupt_or_metricless_file(tmp_path):
     assert read_summary(tmp_path / "none.nc") is None
     (tmp_path / "bad.nc").write_bytes(b"not a netcdf file")
     assert read_summary(tmp_path / "bad.nc") is None
-    xr.Dataset({"x": ("t", [1.0])}).to_netcdf(tmp_path / "plain.nc", engine="h5netcdf")
+    xr.Dataset({"x": ("t", [1.0])}).to_netcdf(tmp_path / "plain.nc", engine="netcdf4")
     assert read_summary(tmp_path / "plain.nc") is None
 
 
@@ -105,7 +105,7 @@ def test_a_run_file_describes_itself(tmp_path):
     case = case_from_dict({"foil": {"panels": 40}, "hinge": [{"position": 0.5, "pi_k": 0.3}],
                            "solver": {"steps_per_cycle": 20, "max_cycles": 1, "min_cycles": 1}})
     result = simulate(case, progress=False)
-    with xr.open_dataset(result.to_netcdf(tmp_path / "r.nc"), engine="h5netcdf") as ds:
+    with xr.open_dataset(result.to_netcdf(tmp_path / "r.nc"), engine="netcdf4") as ds:
         assert ds.attrs["Conventions"] == "CF-1.10" and "flexfin" in ds.attrs["history"]
         for name in list(ds.data_vars) + list(ds.coords):
             assert ds[name].attrs.get("units") and ds[name].attrs.get("long_name"), name

@@ -149,7 +149,9 @@ def test_the_twelve_equally_spaced_pi_k_on_the_refined_grid():
 def _fake_sweep_folder(folder: Path, done: dict[tuple[int, int], dict[str, float]]) -> None:
     """A sweep folder as flexfin.sweep writes one: manifest, and a result
     file (metrics and info as attributes) for each case in ``done``."""
-    import h5py
+    import xarray as xr
+
+    from flexfin.results.netcdf import write_netcdf
 
     cases = []
     for i, lam in enumerate(LAMBDAS):
@@ -158,14 +160,13 @@ def _fake_sweep_folder(folder: Path, done: dict[tuple[int, int], dict[str, float
             cases.append({"index": [i, j], "id": cid, "file": f"{cid}.nc",
                           "values": {"lambda": lam, "pi_k": pk}})
             if (i, j) in done:
-                with h5py.File(folder / f"{cid}.nc", "w") as f:
-                    for key, value in done[(i, j)].items():
-                        f.attrs[f"metric_{key}"] = value
-                    f.attrs["git_commit"], f.attrs["git_dirty"] = "abcdef0123", str(j > 2).lower()
-                    f.attrs["sweep_case_id"] = cid  # as a sweep's worker stamps it
-                    f.attrs["info_json"] = json.dumps({"cycles": 7.0, "periodic": False,
-                                                       "wall_time_s": 42.0,
-                                                       "fsi_fallback_steps": 3})
+                attrs = {f"metric_{key}": value for key, value in done[(i, j)].items()}
+                attrs.update(git_commit="abcdef0123", git_dirty=str(j > 2).lower(),
+                             sweep_case_id=cid,  # as a sweep's worker stamps it
+                             info_json=json.dumps({"cycles": 7.0, "periodic": False,
+                                                   "wall_time_s": 42.0,
+                                                   "fsi_fallback_steps": 3}))
+                write_netcdf(xr.Dataset(attrs=attrs), folder / f"{cid}.nc")
     axes = [{"name": n, "size": len(v), "labels": None,
              "keys": [{"key": k, "name": n, "values": list(map(float, v))}]}
             for n, k, v in (("lambda", "hinge[0].position", LAMBDAS),

@@ -333,5 +333,5 @@ def test_a_killed_sweep_resumes_without_losing_or_redoing_a_case(tmp_path):
     assert ds["status"].values.tolist() == ["done"] * n
     assert np.isfinite(ds["Ct"].values).all()
     for name in after:
-        with xr.open_dataset(out / name, engine="h5netcdf") as one:
+        with xr.open_dataset(out / name, engine="netcdf4") as one:
             assert "case_toml" in one.attrs

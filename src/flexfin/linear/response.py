@@ -52,6 +52,7 @@ from flexfin.linear.school import is_school
 from flexfin.linear.school_result import solve_school
 from flexfin.linear.structure import structure_rows
 from flexfin.linear.validity import range_warnings, warn_out_of_range
+from flexfin.results.netcdf import write_netcdf
 from flexfin.results.result import metric_variables
 from flexfin.structure.chain import actuator_load
 
@@ -232,7 +233,7 @@ class LinearResult:
         return xr.Dataset(data, attrs=attrs)
 
     def to_netcdf(self, path) -> None:
-        self.to_dataset().to_netcdf(path, engine="h5netcdf")
+        write_netcdf(self.to_dataset(), path)
 
 
 #: (variable, units, long name) of the complex scalar amplitudes of the Dataset.

@@ -45,6 +45,7 @@ from flexfin.linear.school import SchoolModel, build_school
 from flexfin.linear.school_flow import school_coordinates, school_transfer, wake_energy_flux
 from flexfin.linear.school_means import school_means
 from flexfin.linear.validity import range_warnings, warn_out_of_range
+from flexfin.results.netcdf import write_netcdf
 from flexfin.results.result import metric_variables
 
 __all__ = ["SchoolLinearResult", "solve_school", "SCHOOL_TOTAL_KEYS", "BODY_KEYS"]
@@ -211,7 +212,7 @@ class SchoolLinearResult:
         return xr.Dataset(data, attrs=attrs)
 
     def to_netcdf(self, path) -> None:
-        self.to_dataset().to_netcdf(path, engine="h5netcdf")
+        write_netcdf(self.to_dataset(), path)
 
 
 _BODY_UNITS = {"A": "m", "x": "m", "y": "m", "phase_deg": "deg", "chord": "m"}

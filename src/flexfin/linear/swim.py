@@ -82,6 +82,7 @@ from flexfin.linear.response import (
     response_metrics,
 )
 from flexfin.results.metrics import SWIM_KEYS, swimming
+from flexfin.results.netcdf import write_netcdf
 from flexfin.results.result import metric_variables
 from flexfin.structure.swimmer import Swimmer
 
@@ -310,7 +311,7 @@ class LinearSwim:
         return ds
 
     def to_netcdf(self, path) -> None:
-        self.to_dataset().to_netcdf(path, engine="h5netcdf")
+        write_netcdf(self.to_dataset(), path)
 
 
 def linear_swim(case, *, wake: str = "convected", panel_drag: bool = False) -> LinearSwim:

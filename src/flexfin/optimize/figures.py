@@ -132,8 +132,10 @@ def nonlinear_bending(run_file: Path, case, phases: int = 12):
     time-domain run's file (its ``deflection`` on the chord grid), or None."""
     import xarray as xr
 
+    from flexfin.results.netcdf import ENGINE
+
     try:
-        with xr.open_dataset(run_file, engine="h5netcdf") as ds:
+        with xr.open_dataset(run_file, engine=ENGINE) as ds:
             if "deflection" not in ds:
                 return None
             w = ds["deflection"].values

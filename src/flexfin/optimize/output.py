@@ -179,12 +179,12 @@ def summary(problem, outcome: SearchOutcome, counts: dict[str, Any],
 def write_outputs(folder: Path, problem, outcome: SearchOutcome, info: dict[str, Any],
                   dataset) -> None:
     """history.nc, summary.json, best.toml, front.json."""
-    from flexfin.results.result import netcdf_bytes
+    from flexfin.results.netcdf import write_netcdf
     from flexfin.sweep.store import write_atomic
 
     # Built in memory, written with plain file I/O: a full disk is one
     # OSError, never HDF5 failing to close a half-written file (a crash).
-    write_atomic(folder / "history.nc", bytes(netcdf_bytes(dataset)))
+    write_netcdf(dataset, folder / "history.nc")
     write_atomic(folder / "summary.json", json.dumps(info, indent=1))
     if outcome.front:
         write_atomic(folder / "front.json", json.dumps(info["front"], indent=1))

@@ -9,7 +9,7 @@ A :class:`Result` holds
   one row per fluid step) and the final body and wake geometry, built by
   :func:`history_dataset`.
 
-On disk a result is one NetCDF file (h5netcdf engine): the dataset, with
+On disk a result is one NetCDF-4 file (:mod:`flexfin.results.netcdf`): the dataset, with
 each metric as attribute ``metric_<key>`` and ``info`` as the JSON string
 attribute ``info_json``. :func:`read_summary` reads only those attributes
 (a sweep asks that of every finished case).
@@ -17,7 +17,6 @@ attribute ``info_json``. :func:`read_summary` reads only those attributes
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -27,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from flexfin._version import __version__
+from flexfin.results.netcdf import open_netcdf, read_attributes, write_netcdf
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -79,55 +79,19 @@ class Result:
 
     def to_netcdf(self, path: str | os.PathLike) -> Path:
         """Write the dataset (metrics and info in its attributes) to ``path``,
-        under a temporary name first so a crash never leaves a corrupt file."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        under a temporary name first so a crash never leaves a corrupt file
+        (:func:`flexfin.results.netcdf.write_netcdf`)."""
         ds = self.dataset.copy()
         # As metric_<key>: the names Ct and Cp are the coefficients' time series.
         ds = ds.assign(metric_variables(self.metrics, prefix="metric_"))
         ds.attrs.update({f"metric_{k}": float(v) for k, v in self.metrics.items()})
         ds.attrs["info_json"] = json.dumps(self.info)
-        tmp = path.with_name(path.name + ".tmp")
-        try:
-            data = netcdf_bytes(ds)
-            with open(tmp, "wb") as stream:
-                stream.write(data)
-            os.replace(tmp, path)
-        except BaseException:  # a full disk, a read-only folder, Ctrl-C: no .tmp left
-            with contextlib.suppress(OSError):
-                tmp.unlink()
-            raise
-        return path
-
-
-def netcdf_bytes(ds: xr.Dataset) -> memoryview:
-    """The NetCDF (HDF5) file of ``ds``, built in memory.
-
-    Only plain file I/O touches the disk, so a full disk is one clean
-    OSError (ENOSPC), never a half-written HDF5 file that h5py flushes (or
-    crashes on) at interpreter exit. And no lock: ``to_netcdf`` on a Dask
-    worker would take a distributed lock from the scheduler for every write
-    (and fail once the scheduler is gone); each file has one writer.
-    """
-    import io
-
-    from xarray.backends import H5NetCDFStore
-
-    buffer = io.BytesIO()
-    store = H5NetCDFStore.open(buffer, mode="w", lock=False, invalid_netcdf=False)
-    try:
-        ds.dump_to_store(store)
-    finally:
-        store.close()
-    return buffer.getbuffer()
+        return write_netcdf(ds, path)
 
 
 def open_result(path: str | os.PathLike) -> Result:
     """Read a Result written by :meth:`Result.to_netcdf`."""
-    import xarray as xr
-
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        ds = ds.load()
+    ds = open_netcdf(path)
     metrics = {k[len("metric_"):]: float(v) for k, v in ds.attrs.items() if k.startswith("metric_")}
     info = json.loads(ds.attrs.get("info_json", "{}"))
     return Result(metrics=metrics, info=info, dataset=ds)
@@ -149,10 +113,7 @@ def read_summary(path: str | os.PathLike, case_id: str | None = None) -> dict[st
     import numpy as np
 
     try:
-        import h5py  # attributes only: far cheaper than opening the Dataset
-
-        with h5py.File(path, "r") as f:
-            attrs = dict(f.attrs)
+        attrs = read_attributes(path)  # attributes only: far cheaper than the Dataset
     except Exception:  # any unreadable file is simply not finished
         return None
     if "metric_Ct" not in attrs:
@@ -180,10 +141,7 @@ def read_text_attribute(path: str | os.PathLike, name: str) -> str | None:
     attributes alone (as :func:`read_summary`); None if the file does not
     open or has no such attribute."""
     try:
-        import h5py
-
-        with h5py.File(path, "r") as f:
-            value = f.attrs.get(name)
+        value = read_attributes(path).get(name)
     except Exception:  # any unreadable file: no attribute
         return None
     if value is None:
@@ -193,7 +151,8 @@ def read_text_attribute(path: str | os.PathLike, name: str) -> str | None:
 
 
 def _text(value: Any) -> str | None:
-    """An HDF5 string attribute as str (h5py gives str or bytes)."""
+    """A string attribute as str (a file written by another library may
+    hold bytes)."""
     if isinstance(value, bytes):
         return value.decode("utf-8", "replace")
     return value if isinstance(value, str) else None

@@ -97,14 +97,14 @@ def _code_versions(folder: Path, files: Sequence[str]) -> dict[str, int]:
     ``git_dirty`` attributes a sweep worker stamps on its results (the
     worker's checkout when it first wrote one; "dirty": uncommitted edits
     in the working tree it imported from)."""
-    import h5py
+    from flexfin.results.netcdf import read_attributes
 
     counts: dict[str, int] = {}
     for name in files:
         try:
-            with h5py.File(folder / str(name), "r") as f:
-                commit, dirty = (_text(f.attrs.get("git_commit", "unknown")),
-                                 _text(f.attrs.get("git_dirty", "unknown")))
+            attrs = read_attributes(folder / str(name))
+            commit, dirty = (_text(attrs.get("git_commit", "unknown")),
+                             _text(attrs.get("git_dirty", "unknown")))
         except OSError:
             continue
         key = commit[:7] + (" (dirty)" if dirty == "true" else "")

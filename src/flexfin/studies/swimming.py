@@ -145,7 +145,7 @@ def _case_facts(folder: Path, files: np.ndarray) -> dict[str, np.ndarray]:
     done) and ``max_cycles``, read from the file's run facts and case."""
     import tomllib
 
-    import xarray as xr
+    from flexfin.results.netcdf import read_attributes
 
     periodic = np.full(files.shape, np.nan)
     limit = np.full(files.shape, np.nan)
@@ -153,9 +153,9 @@ def _case_facts(folder: Path, files: np.ndarray) -> dict[str, np.ndarray]:
         path = folder / str(name)
         if not name or not path.exists():
             continue
-        with xr.open_dataset(path) as ds:
-            info = json.loads(ds.attrs["info_json"])
-            case = tomllib.loads(ds.attrs["case_toml"])
+        attrs = read_attributes(path)
+        info = json.loads(attrs["info_json"])
+        case = tomllib.loads(attrs["case_toml"])
         periodic[index] = float(bool(info.get("periodic")))
         limit[index] = float(case["solver"]["max_cycles"])
     return {"periodic": periodic, "max_cycles": limit}

@@ -1,0 +1,93 @@
+"""flexfin's NetCDF files: written, opened and their attributes read.
+
+Every file flexfin writes (a run's result, a sweep's cases, a linear
+result, an optimizer's history) is NetCDF-4 (HDF5 underneath), written by
+the netCDF-C library (the ``netCDF4`` package, xarray's ``netcdf4``
+engine). Measured on the examples' results (39 and 43 variables): 16-19 ms
+to build a file against 87-99 ms through h5netcdf, 15-17 ms against
+63-69 ms to open and load one (benchmarks/bench_netcdf.py); a sweep writes
+and reads one file a case.
+
+A file is built in memory (netCDF-C's diskless mode) and then written
+under a temporary name and renamed, so that only plain file I/O touches
+the disk: a full disk or a read-only folder is one OSError, never a
+half-written HDF5 file (or a crash when HDF5 flushes it at exit). The
+netCDF-C library is not thread-safe: every call into it here holds the
+lock xarray holds for it (Dask workers run several tasks in threads),
+never a distributed lock from a scheduler.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+ENGINE = "netcdf4"  # xarray's engine for every file flexfin reads
+
+
+def _library_lock():
+    """The process's lock around netCDF-C (xarray's, so that our calls and
+    xarray's own reads never run in the library at once)."""
+    from xarray.backends.netCDF4_ import NETCDF4_PYTHON_LOCK
+
+    return NETCDF4_PYTHON_LOCK
+
+
+def netcdf_bytes(ds: xr.Dataset) -> bytes:
+    """The NetCDF-4 file of ``ds``, built in memory (module docstring)."""
+    import netCDF4
+    from xarray.backends import NetCDF4DataStore
+
+    with _library_lock():
+        nc = netCDF4.Dataset("in-memory.nc", mode="w", memory=1 << 16, format="NETCDF4")
+        try:
+            # The store takes no lock of its own: this one is held throughout.
+            ds.dump_to_store(NetCDF4DataStore(nc, lock=False))
+        except BaseException:
+            with contextlib.suppress(Exception):
+                nc.close()
+            raise
+        return bytes(nc.close())
+
+
+def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``ds`` to ``path`` under a temporary name first, then rename:
+    never a half-written file, and no temporary one left behind when the
+    write fails (a full disk, Ctrl-C). Makes the parent folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = netcdf_bytes(ds)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as stream:
+            stream.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    return path
+
+
+def open_netcdf(path: str | os.PathLike) -> xr.Dataset:
+    """The Dataset of a NetCDF file, loaded into memory and the file closed."""
+    import xarray as xr
+
+    with xr.open_dataset(path, engine=ENGINE) as ds:
+        return ds.load()
+
+
+def read_attributes(path: str | os.PathLike) -> dict[str, Any]:
+    """The global attributes of a NetCDF file, without reading its
+    variables (what a sweep asks of every finished case). Raises OSError
+    for a file that does not open as NetCDF."""
+    import netCDF4
+
+    with _library_lock():
+        with netCDF4.Dataset(os.fspath(path), mode="r") as nc:
+            return {name: nc.getncattr(name) for name in nc.ncattrs()}

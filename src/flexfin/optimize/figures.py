@@ -130,16 +130,14 @@ def cycle_shapes(case, phases: int = 12):
 def nonlinear_bending(run_file: Path, case, phases: int = 12):
     """(x/c, deflection/c at ``phases`` instants of the last cycle) of a
     time-domain run's file (its ``deflection`` on the chord grid), or None."""
-    import xarray as xr
-
-    from flexfin.results.netcdf import ENGINE
+    from flexfin.results.netcdf import open_netcdf
 
     try:
-        with xr.open_dataset(run_file, engine=ENGINE) as ds:
-            if "deflection" not in ds:
-                return None
-            w = ds["deflection"].values
-            x = ds["chord_x"].values
+        ds = open_netcdf(run_file)
+        if "deflection" not in ds:
+            return None
+        w = ds["deflection"].values
+        x = ds["chord_x"].values
     except (OSError, ValueError, KeyError):
         return None
     n = case.solver.steps_per_cycle

@@ -13,8 +13,9 @@ under a temporary name and renamed, so that only plain file I/O touches
 the disk: a full disk or a read-only folder is one OSError, never a
 half-written HDF5 file (or a crash when HDF5 flushes it at exit). The
 netCDF-C library is not thread-safe: every call into it here holds the
-lock xarray holds for it (Dask workers run several tasks in threads),
-never a distributed lock from a scheduler.
+lock xarray holds for it, from the open to the close (Dask workers run
+several tasks in threads), never a distributed lock from a scheduler.
+Read flexfin's files with :func:`open_netcdf` where threads may run.
 """
 
 from __future__ import annotations
@@ -75,11 +76,17 @@ def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
 
 
 def open_netcdf(path: str | os.PathLike) -> xr.Dataset:
-    """The Dataset of a NetCDF file, loaded into memory and the file closed."""
+    """The Dataset of a NetCDF file, loaded into memory and the file closed.
+
+    The library's lock is held from the open to the close: xarray takes it
+    only around each read of data, and reads a file's metadata outside it
+    (two threads opening files at once crashed the interpreter, measured).
+    """
     import xarray as xr
 
-    with xr.open_dataset(path, engine=ENGINE) as ds:
-        return ds.load()
+    with _library_lock():
+        with xr.open_dataset(os.fspath(path), engine=ENGINE, lock=False) as ds:
+            return ds.load()
 
 
 def read_attributes(path: str | os.PathLike) -> dict[str, Any]:

@@ -169,9 +169,7 @@ def body_metrics(sweep) -> list[dict]:
     """Each case of an opened sweep (its Dataset) as a dict: the axes'
     values (a zipped axis: its first key's), its status, the school's totals and ``bodies`` (each body's
     metrics, from the case file's ``info["bodies"]``)."""
-    import xarray as xr
-
-    from flexfin.results.netcdf import ENGINE
+    from flexfin.results.netcdf import open_netcdf
 
     folder = Path(sweep.attrs["sweep_dir"])
     dims = list(sweep["status"].dims)
@@ -181,11 +179,10 @@ def body_metrics(sweep) -> list[dict]:
         row = {d: sweep[d].values[i].item() for d, i in at.items()}
         row["status"] = str(sweep["status"].isel(at).values)
         if row["status"] == "done":
-            with xr.open_dataset(folder / str(sweep["file"].isel(at).values),
-                                 engine=ENGINE) as f:
-                info = f.attrs["info_json"]
-                steps = int(np.asarray(f.attrs["steps_per_cycle"]).ravel()[0])
-                ct, cp = f["Ct"].values, f["Cp"].values
+            f = open_netcdf(folder / str(sweep["file"].isel(at).values))
+            info = f.attrs["info_json"]
+            steps = int(np.asarray(f.attrs["steps_per_cycle"]).ravel()[0])
+            ct, cp = f["Ct"].values, f["Cp"].values
             info = json.loads(info.decode() if isinstance(info, bytes) else info)
             # the means over the last LAST_CYCLES cycles (a follower in a
             # wake varies 3-5 % from cycle to cycle)

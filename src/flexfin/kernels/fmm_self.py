@@ -253,7 +253,7 @@ def _rollup(pos, g, coef, size, eps, tol, targets, b1, b2, sigma, gamma_b, body_
 
     def body_share(part):
         _walk_targets(np.int64(part), np.int64(2), targets, b1, b2, sigma, tx, ty, gamma_b, btree,
-                      need, series, body)
+                      need, series, None, body)
 
     _walk_shares(parts, seed_a, seed_b, n0, pos, g, eps, tol, tree, mult, weight, acc, local,
                  terms, also=body_share)

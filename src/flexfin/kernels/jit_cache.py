@@ -16,15 +16,15 @@ then compiles afresh, once) and the new hash is written.  A package
 directory that cannot be written is left alone (numba then caches
 elsewhere, and an installed release changes all its files at once).
 
-A second flaw of numba's cache is mended here too (numba issue #8578,
-open; seen with numba 0.68): a cached kernel without threads of its own that
-calls a parallel one (``tree.body_velocity_tree`` calls
-``_walk_targets_in_two``) does not start numba's thread pool when it is
-loaded, if it was compiled in a process that loaded the parallel callee
+A second flaw of numba's cache is guarded against here too (numba issue
+#8578, open; seen with numba 0.68): a cached kernel without threads of its
+own that calls a parallel one does not start numba's thread pool when it
+is loaded, if it was compiled in a process that loaded the parallel callee
 from the cache; called before any parallel kernel of the process, it
-crashes the interpreter (measured: ``kernels.body_velocity_sum`` as a
-script's first kernel call, after a run had compiled it).  The pool is
-therefore started on the first import of the kernels
+crashes the interpreter (measured on a tree walk that once called a
+parallel one; today Python calls every parallel kernel, and
+tests/unit/test_jit_cache.py builds such a pair to check the guard).  The
+pool is therefore started on the first import of the kernels
 (:func:`start_numba_threads`, ~20 ms; a run starts it anyway).
 """
 

@@ -358,7 +358,7 @@ def _walk_tree_serial(targets, q1, q2, sigma, gamma, tol):
     one panel and one target)."""
     out = np.empty((targets.shape[0], 2))
     tx, ty, tree, need, series = _panels_and_vortices_series(targets, q1, q2, sigma, gamma, tol)
-    _walk_targets(0, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out)
+    _walk_targets(0, 1, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, None, out)
     return out
 
 
@@ -373,7 +373,7 @@ def _walk_tree_in_two(targets, q1, q2, sigma, gamma, tol):
 
     def share(first):
         _walk_targets(np.int64(first), np.int64(2), targets, q1, q2, sigma, tx, ty, gamma, tree,
-                      need, series, out)
+                      need, series, None, out)
 
     in_two(lambda: share(0), lambda: share(1))
     return out
@@ -458,8 +458,8 @@ def _walk_near_tree_serial(targets, q1, q2, sigma, gamma, tol, limits):
     """:func:`body_velocity_near_tree` in the calling thread."""
     out = np.empty((targets.shape[0], 2))
     tx, ty, tree, need, series = _near_series(targets, q1, q2, sigma, gamma, tol)
-    _walk_near_targets(np.int64(0), np.int64(1), targets, q1, q2, sigma, tx, ty, gamma, tree,
-                       need, series, limits, out)
+    _walk_targets(np.int64(0), np.int64(1), targets, q1, q2, sigma, tx, ty, gamma, tree,
+                  need, series, limits, out)
     return out
 
 
@@ -470,30 +470,11 @@ def _walk_near_tree_in_two(targets, q1, q2, sigma, gamma, tol, limits):
     tx, ty, tree, need, series = _near_series(targets, q1, q2, sigma, gamma, float(tol))
 
     def share(first):
-        _walk_near_targets(np.int64(first), np.int64(2), targets, q1, q2, sigma, tx, ty, gamma,
-                           tree, need, series, limits, out)
+        _walk_targets(np.int64(first), np.int64(2), targets, q1, q2, sigma, tx, ty, gamma,
+                      tree, need, series, limits, out)
 
     in_two(lambda: share(0), lambda: share(1))
     return out
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _walk_near_targets(first, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series,
-                       limits, out):
-    """:func:`_walk_targets` with :func:`_near_velocity_at` at each target."""
-    n_t = targets.shape[0]
-    start, stop, skip, centre, radius = tree
-    acc = np.empty((4, _CHUNK))
-    for chunk in range(first, (n_t + _CHUNK - 1) // _CHUNK, stride):
-        i0 = chunk * _CHUNK
-        i1 = min(n_t, i0 + _CHUNK)
-        p = _root_terms(targets, i0, i1, centre, radius, need)
-        if p > 0:
-            _root_series_at(targets, i0, i1, centre, series, p, acc, out)
-            continue
-        for i in range(i0, i1):
-            out[i, 0], out[i, 1] = _near_velocity_at(targets[i, 0], targets[i, 1], q1, q2, sigma,
-                                                     tx, ty, gamma, tree, need, series, limits)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -573,11 +554,15 @@ _CHUNK = 64
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _walk_targets(first, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series, out):
-    """:func:`_source_velocity_at` at the targets of chunks first, first +
-    stride, ... (``_CHUNK`` consecutive targets each); a chunk all of whose
-    targets are far from the root cluster by :func:`series._cluster_far`'s
-    test takes the root's series there in one vectorized pass instead."""
+def _walk_targets(first, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, need, series,
+                  limits, out):
+    """The velocity at the targets of chunks first, first + stride, ...
+    (``_CHUNK`` consecutive targets each): :func:`_source_velocity_at`
+    where ``limits`` is None, else :func:`_near_velocity_at` with those
+    term limits (numba compiles only the branch the argument's type takes).
+    A chunk all of whose targets are far from the root cluster by
+    :func:`series._cluster_far`'s test takes the root's series there in one
+    vectorized pass instead."""
     n_t = targets.shape[0]
     start, stop, skip, centre, radius = tree
     acc = np.empty((4, _CHUNK))
@@ -589,8 +574,14 @@ def _walk_targets(first, stride, targets, q1, q2, sigma, tx, ty, gamma, tree, ne
             _root_series_at(targets, i0, i1, centre, series, p, acc, out)
             continue
         for i in range(i0, i1):
-            out[i, 0], out[i, 1] = _source_velocity_at(targets[i, 0], targets[i, 1], q1, q2,
-                                                       sigma, tx, ty, gamma, tree, need, series)
+            if limits is None:
+                out[i, 0], out[i, 1] = _source_velocity_at(
+                    targets[i, 0], targets[i, 1], q1, q2, sigma, tx, ty, gamma, tree, need,
+                    series)
+            else:
+                out[i, 0], out[i, 1] = _near_velocity_at(
+                    targets[i, 0], targets[i, 1], q1, q2, sigma, tx, ty, gamma, tree, need,
+                    series, limits)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

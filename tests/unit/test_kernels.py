@@ -256,10 +256,10 @@ def test_far_field_series_is_exact_to_rounding_at_the_acceptance_limit(kind):
     q1, q2 = nodes[:-1], nodes[1:]
     if kind == "doublet":  # doublet_potential_sum groups the panels in space first
         mid = 0.5 * (q1 + q2)
-        order = _spatial_order(mid[:, 0].copy(), mid[:, 1].copy())
-        start, stop, skip, centre, radius = _panel_tree(q1[order], q2[order])
+        order = _spatial_order(mid[:, 0].copy(), mid[:, 1].copy(), np.int64(_LEAF))
+        start, stop, skip, centre, radius = _panel_tree(q1[order], q2[order], np.int64(_LEAF))
     else:
-        start, stop, skip, centre, radius = _panel_tree(q1, q2)
+        start, stop, skip, centre, radius = _panel_tree(q1, q2, np.int64(_LEAF))
     ang = np.linspace(0, TWO_PI, 13)[:-1]
     e = np.column_stack([np.cos(ang), np.sin(ang)])
     clusters = [c for c in range(start.size) if stop[c] - start[c] > _LEAF][:4]

@@ -85,15 +85,16 @@ def test_the_spatial_order_is_a_permutation_that_splits_at_medians():
     from flexfin.kernels.tree import _LEAF, _spatial_order
 
     nodes = _spiral_sheet(3000)
-    order = _spatial_order(nodes[:, 0].copy(), nodes[:, 1].copy())
+    # the leaf size passed as the kernels pass it (one compiled version)
+    order = _spatial_order(nodes[:, 0].copy(), nodes[:, 1].copy(), np.int64(_LEAF))
     assert np.array_equal(np.sort(order), np.arange(nodes.shape[0]))
     # the first split: the wider side (x) at its median
     x = nodes[order, 0]
     assert np.max(x[:1500]) <= np.min(x[1500:])
     assert not np.array_equal(order, np.arange(nodes.shape[0]))
     short = nodes[:_LEAF]  # a single leaf is left as it is
-    assert np.array_equal(_spatial_order(short[:, 0].copy(), short[:, 1].copy()),
-                          np.arange(_LEAF))
+    assert np.array_equal(_spatial_order(short[:, 0].copy(), short[:, 1].copy(),
+                                         np.int64(_LEAF)), np.arange(_LEAF))
 
 
 def test_the_wake_potential_of_a_rolled_up_sheet_equals_the_panel_by_panel_sum():

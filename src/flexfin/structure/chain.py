@@ -111,6 +111,14 @@ class Chain:
     stiffness: np.ndarray
     damping: np.ndarray
 
+    def __post_init__(self) -> None:
+        # Contiguous float arrays, whatever they were cut from (a column of
+        # a table): numba compiles one version of each chain kernel per
+        # array layout, and a hinged foil and a beam then share one.
+        for name in ("lengths", "mass", "static", "inertia", "stiffness", "damping"):
+            object.__setattr__(self, name,
+                               np.ascontiguousarray(getattr(self, name), dtype=float))
+
     @property
     def n_passive(self) -> int:
         return self.lengths.size - 1
@@ -373,10 +381,8 @@ def _compile_plain_step() -> None:
     version of :func:`integrate_added` a hinged run's steps call (a fill-in
     of ``kernels.compile_ahead``, made while a cold run waits for the
     second core)."""
-    # the mass properties as columns of one table, as make_chain has them
-    props = np.array([[1.0, 0.01, 1e-3], [1.0, 0.01, 1e-3]])
-    chain = Chain(lengths=np.full(2, 0.05), mass=props[:, 0], static=props[:, 1],
-                  inertia=props[:, 2], stiffness=np.array([0.0, 1.0]), damping=np.zeros(2))
+    chain = Chain(lengths=np.full(2, 0.05), mass=np.ones(2), static=np.full(2, 0.01),
+                  inertia=np.full(2, 1e-3), stiffness=np.array([0.0, 1.0]), damping=np.zeros(2))
     rest = ChainState(np.zeros(2), np.zeros(2), np.zeros(2), load=np.zeros(1))
     still = np.zeros(3)
     advance_chain(chain, rest, (still, still, still, np.zeros((3, 2))), np.zeros(1), 0.01)

@@ -21,9 +21,9 @@ A second flaw of numba's cache is guarded against here too (numba issue
 own that calls a parallel one does not start numba's thread pool when it
 is loaded, if it was compiled in a process that loaded the parallel callee
 from the cache; called before any parallel kernel of the process, it
-crashes the interpreter (measured on a tree walk that once called a
-parallel one; today Python calls every parallel kernel, and
-tests/unit/test_jit_cache.py builds such a pair to check the guard).  The
+crashes the interpreter (measured on a serial tree walk calling a
+parallel one).  flexfin's parallel kernels are all called from Python;
+tests/unit/test_jit_cache.py builds such a pair to check the guard.  The
 pool is therefore started on the first import of the kernels
 (:func:`start_numba_threads`, ~20 ms; a run starts it anyway).
 """

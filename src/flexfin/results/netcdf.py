@@ -56,22 +56,28 @@ def netcdf_bytes(ds: xr.Dataset) -> bytes:
         return bytes(nc.close())
 
 
-def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
-    """Write ``ds`` to ``path`` under a temporary name first, then rename:
+def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
+    """Write ``data`` (text as UTF-8) under a temporary name, then rename:
     never a half-written file, and no temporary one left behind when the
-    write fails (a full disk, Ctrl-C). Makes the parent folder."""
+    write fails (a full disk, Ctrl-C). Every file flexfin writes goes
+    through it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = netcdf_bytes(ds)
     tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
     try:
-        with open(tmp, "wb") as stream:
-            stream.write(data)
+        tmp.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``ds`` to ``path`` (:func:`write_atomic` of
+    :func:`netcdf_bytes`), making the parent folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, netcdf_bytes(ds))
     return path
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from flexfin._version import __version__
+from flexfin.results.netcdf import write_atomic
 from flexfin.results.result import read_summary
 from flexfin.sweep.errors import SweepError, SweepFolderError, write_error_text
 from flexfin.sweep.plan import SweepCase, SweepPlan
@@ -77,20 +78,6 @@ def make_folder(folder: Path) -> None:
     except OSError as err:
         raise SweepFolderError(f"sweep error: cannot create {folder}: "
                                f"{err.strerror or err}") from None
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write ``data`` (text as UTF-8) under a temporary name, then rename:
-    never a half-written file, and no temporary one left when the write
-    fails (a full disk)."""
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    try:
-        tmp.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
 
 
 def read_error(path: Path) -> dict[str, Any] | None:
